@@ -1,0 +1,303 @@
+"""TOML configuration <-> model, and dotted `--set` paths.
+
+Schema (SI units unless the key names another unit)::
+
+    [wing]        span, chord, thickness, youngs_modulus, mass, root_offset
+    [[gauges]]    name, y, length
+    [modes]       source = "cantilever", count, natural_frequency_hz (optional list),
+                  damping_ratio (number or list)
+    [kinematics]  type = "sinusoidal", frequency_hz, amplitude_deg
+    [aero]        model = "vacuum" | "normal-drag", C, density,
+                  coupling = "two-way" | "one-way", linearised
+    [solver]      steps_per_period (optional, default 128)
+
+Every error is a `ConfigError` with a one-line message naming the key and the value.
+"""
+
+from __future__ import annotations
+
+import copy
+import math
+import tomllib
+from pathlib import Path
+
+import numpy as np
+
+from ._checks import ConfigError
+
+NUMBER = "number"
+INT = "integer"
+STR = "string"
+BOOL = "boolean"
+NUMBERS = "number or list of numbers"
+LIST = "list of numbers"
+
+SCHEMA: dict[str, dict[str, str]] = {
+    "wing": {
+        "span": NUMBER, "chord": NUMBER, "thickness": NUMBER, "youngs_modulus": NUMBER,
+        "mass": NUMBER, "root_offset": NUMBER,
+    },
+    "gauges": {"name": STR, "y": NUMBER, "length": NUMBER},
+    "modes": {
+        "source": STR, "count": INT, "natural_frequency_hz": LIST, "damping_ratio": NUMBERS,
+        "quadrature_points": INT,
+    },
+    "kinematics": {"type": STR, "frequency_hz": NUMBER, "amplitude_deg": NUMBER},
+    "aero": {"model": STR, "C": NUMBER, "density": NUMBER, "coupling": STR, "linearised": BOOL},
+    "solver": {"steps_per_period": INT},
+}
+REQUIRED = {
+    "wing": ("span", "chord", "thickness", "youngs_modulus", "mass"),
+    "gauges": ("name", "y", "length"),
+    "modes": ("count",),
+    "kinematics": ("frequency_hz", "amplitude_deg"),
+    "aero": ("model",),
+}
+CHOICES = {
+    ("modes", "source"): ("cantilever",),
+    ("kinematics", "type"): ("sinusoidal",),
+    ("aero", "model"): ("vacuum", "normal-drag"),
+    ("aero", "coupling"): ("two-way", "one-way"),
+}
+
+
+def _is_number(v) -> bool:
+    return isinstance(v, (int, float)) and not isinstance(v, bool)
+
+
+def _check_type(key: str, value, kind: str) -> None:
+    ok = {
+        NUMBER: _is_number(value),
+        INT: isinstance(value, int) and not isinstance(value, bool),
+        STR: isinstance(value, str),
+        BOOL: isinstance(value, bool),
+        LIST: isinstance(value, list) and len(value) > 0 and all(_is_number(v) for v in value),
+        NUMBERS: _is_number(value)
+        or (isinstance(value, list) and len(value) > 0 and all(_is_number(v) for v in value)),
+    }[kind]
+    if not ok:
+        raise ConfigError(f"{key} must be a {kind}, got {value!r}")
+    if kind in (NUMBER, NUMBERS, LIST):
+        vals = value if isinstance(value, list) else [value]
+        if not all(math.isfinite(float(v)) for v in vals):
+            raise ConfigError(f"{key} must be finite, got {value!r}")
+
+
+def validate(cfg: dict) -> dict:
+    """Check keys, types, choices and value ranges of a config dict; return it unchanged."""
+    if not isinstance(cfg, dict):
+        raise ConfigError("config must be a TOML table")
+    for section, body in cfg.items():
+        if section not in SCHEMA:
+            raise ConfigError(f"unknown config section {section!r} (known: {', '.join(SCHEMA)})")
+        tables = body if section == "gauges" else [body]
+        if section == "gauges" and not isinstance(body, list):
+            raise ConfigError("gauges must be an array of tables ([[gauges]])")
+        for i, table in enumerate(tables):
+            where = f"gauges[{i}]" if section == "gauges" else section
+            if not isinstance(table, dict):
+                raise ConfigError(f"{where} must be a table, got {table!r}")
+            for key, value in table.items():
+                if key not in SCHEMA[section]:
+                    raise ConfigError(
+                        f"unknown config key {where}.{key} (known: {', '.join(SCHEMA[section])})"
+                    )
+                _check_type(f"{where}.{key}", value, SCHEMA[section][key])
+                choices = CHOICES.get((section, key))
+                if choices and value not in choices:
+                    raise ConfigError(
+                        f"{where}.{key} must be one of {', '.join(choices)}, got {value!r}"
+                    )
+            for key in REQUIRED.get(section, ()):
+                if key not in table:
+                    raise ConfigError(f"missing config key {where}.{key}")
+    for section in ("wing", "modes", "kinematics", "aero"):
+        if section not in cfg:
+            raise ConfigError(f"missing config section [{section}]")
+    aero = cfg["aero"]
+    if aero["model"] == "normal-drag":
+        for key in ("C", "density"):
+            if key not in aero:
+                raise ConfigError(f"missing config key aero.{key} (needed by normal-drag)")
+    w = cfg["wing"]
+    for key in ("span", "chord", "thickness", "youngs_modulus", "mass"):
+        if w[key] <= 0:
+            raise ConfigError(f"wing.{key} must be positive, got {w[key]!r}")
+    if w.get("root_offset", 0.0) < 0:
+        raise ConfigError(f"wing.root_offset must be non-negative, got {w['root_offset']!r}")
+    m = cfg["modes"]
+    if m["count"] < 1:
+        raise ConfigError(f"modes.count must be at least 1, got {m['count']!r}")
+    zeta = m.get("damping_ratio", 0.0)
+    if any(z < 0 for z in (zeta if isinstance(zeta, list) else [zeta])):
+        raise ConfigError(f"modes.damping_ratio must be non-negative, got {zeta!r}")
+    if isinstance(zeta, list) and len(zeta) != m["count"]:
+        raise ConfigError(
+            f"modes.damping_ratio has {len(zeta)} values for modes.count = {m['count']}"
+        )
+    fn = m.get("natural_frequency_hz")
+    if fn is not None:
+        if len(fn) != m["count"]:
+            raise ConfigError(
+                f"modes.natural_frequency_hz has {len(fn)} values for modes.count = {m['count']}"
+            )
+        if any(f <= 0 for f in fn):
+            raise ConfigError(f"modes.natural_frequency_hz must be positive, got {fn!r}")
+    k = cfg["kinematics"]
+    if k["frequency_hz"] <= 0:
+        raise ConfigError(f"kinematics.frequency_hz must be positive, got {k['frequency_hz']!r}")
+    if k["amplitude_deg"] < 0:
+        raise ConfigError(
+            f"kinematics.amplitude_deg must be non-negative, got {k['amplitude_deg']!r}"
+        )
+    for key in ("C", "density"):
+        if key in aero and aero[key] < 0:
+            raise ConfigError(f"aero.{key} must be non-negative, got {aero[key]!r}")
+    names = []
+    for i, g in enumerate(cfg.get("gauges", [])):
+        if g["length"] <= 0:
+            raise ConfigError(f"gauges[{i}].length must be positive, got {g['length']!r}")
+        lo, hi = g["y"] - g["length"] / 2, g["y"] + g["length"] / 2
+        if lo < -1e-12 or hi > w["span"] + 1e-12:
+            raise ConfigError(
+                f"gauges[{i}] ({g['name']!r}) y={g['y']!r} with length {g['length']!r} lies off "
+                f"the wing (grid [{lo:g}, {hi:g}] m, span {w['span']:g} m)"
+            )
+        if g["name"] in names:
+            raise ConfigError(f"gauges[{i}].name {g['name']!r} is used twice")
+        names.append(g["name"])
+    steps = cfg.get("solver", {}).get("steps_per_period")
+    if steps is not None and (steps < 4 or steps % 4):
+        raise ConfigError(
+            f"solver.steps_per_period must be a positive multiple of 4, got {steps!r}"
+        )
+    return cfg
+
+
+def build_model(cfg: dict):
+    """Validate a config dict and build the `FlappingWing` it describes."""
+    from .aero import NormalDrag, Vacuum
+    from .kinematics import Sinusoidal
+    from .model import FlappingWing
+    from .structure import cantilever_modes
+    from .wing import StrainGauge, Wing
+
+    validate(cfg)
+    w = cfg["wing"]
+    gauges = tuple(
+        StrainGauge(name=g["name"], y=g["y"], length=g["length"]) for g in cfg.get("gauges", [])
+    )
+    wing = Wing(
+        span=w["span"], chord=w["chord"], thickness=w["thickness"],
+        youngs_modulus=w["youngs_modulus"], mass=w["mass"],
+        root_offset=w.get("root_offset", 0.0), gauges=gauges,
+    )
+    m = cfg["modes"]
+    modes = cantilever_modes(
+        wing, m["count"], natural_frequency_hz=m.get("natural_frequency_hz"),
+        damping_ratio=m.get("damping_ratio", 0.0),
+        quadrature_points=m.get("quadrature_points"),
+    )
+    k = cfg["kinematics"]
+    kin = Sinusoidal(frequency=k["frequency_hz"], amplitude=np.deg2rad(k["amplitude_deg"]))
+    a = cfg["aero"]
+    if a["model"] == "vacuum":
+        aero = Vacuum()
+    else:
+        aero = NormalDrag(
+            C=a["C"], density=a["density"], coupling=a.get("coupling", "two-way"),
+            linearised=a.get("linearised", True),
+        )
+    return FlappingWing(modes=modes, kinematics=kin, aero=aero)
+
+
+def solver_options(cfg: dict) -> dict:
+    """Keyword arguments for `steady_state`/`simulate` from the [solver] table."""
+    s = cfg.get("solver", {})
+    return {"steps_per_period": s["steps_per_period"]} if "steps_per_period" in s else {}
+
+
+def load_config(source: str | Path) -> dict:
+    """A config dict from a TOML file path or a preset name (see `flapjax.presets.PRESETS`)."""
+    from .presets import PRESETS
+
+    name = str(source)
+    if name in PRESETS:
+        return PRESETS[name]()
+    path = Path(name)
+    if not path.is_file():
+        raise ConfigError(
+            f"CONFIG {name!r} is neither a file nor a preset (presets: {', '.join(PRESETS)})"
+        )
+    try:
+        with open(path, "rb") as fh:
+            return tomllib.load(fh)
+    except tomllib.TOMLDecodeError as e:
+        raise ConfigError(f"{path}: invalid TOML: {e}") from None
+    except OSError as e:
+        raise ConfigError(f"{path}: cannot read: {e.strerror}") from None
+
+
+def _parse_value(text: str):
+    try:
+        return tomllib.loads(f"v = {text}")["v"]
+    except tomllib.TOMLDecodeError:
+        return text  # bare strings: aero.coupling=one-way
+
+
+def apply_set(cfg: dict, assignment: str) -> dict:
+    """Return a copy of `cfg` with one `PATH=VALUE` applied (`aero.C=2.5`, `gauges.0.y=3e-3`)."""
+    if "=" not in assignment:
+        raise ConfigError(f"--set expects PATH=VALUE, got {assignment!r}")
+    path, text = assignment.split("=", 1)
+    parts = path.strip().split(".")
+    cfg = copy.deepcopy(cfg)
+    value = _parse_value(text.strip())
+    if parts[0] == "gauges":
+        if len(parts) != 3:
+            raise ConfigError(f"--set gauges path must be gauges.INDEX_OR_NAME.KEY, got {path!r}")
+        gauges = cfg.get("gauges", [])
+        idx = next((i for i, g in enumerate(gauges) if g.get("name") == parts[1]), None)
+        if idx is None and parts[1].isdigit() and int(parts[1]) < len(gauges):
+            idx = int(parts[1])
+        if idx is None:
+            raise ConfigError(f"--set {path}: no gauge {parts[1]!r}")
+        if parts[2] not in SCHEMA["gauges"]:
+            raise ConfigError(f"--set {path}: unknown config key gauges.{parts[2]}")
+        gauges[idx][parts[2]] = value
+        return cfg
+    if len(parts) != 2 or parts[0] not in SCHEMA:
+        raise ConfigError(f"--set {path}: unknown config key {path!r}")
+    section, key = parts
+    if key not in SCHEMA[section]:
+        raise ConfigError(f"--set {path}: unknown config key {path!r}")
+    if SCHEMA[section][key] in (NUMBERS, LIST) and _is_number(value):
+        value = [value] if SCHEMA[section][key] == LIST else value
+    cfg.setdefault(section, {})[key] = value
+    return cfg
+
+
+def to_toml(cfg: dict) -> str:
+    """Serialise a config dict (as produced by `load_config`) to TOML text."""
+
+    def fmt(v):
+        if isinstance(v, bool):
+            return "true" if v else "false"
+        if isinstance(v, str):
+            return '"' + v.replace("\\", "\\\\").replace('"', '\\"') + '"'
+        if isinstance(v, list):
+            return "[" + ", ".join(fmt(x) for x in v) + "]"
+        return repr(v)
+
+    lines = []
+    for section, body in cfg.items():
+        if section == "gauges":
+            for g in body:
+                lines.append("[[gauges]]")
+                lines += [f"{k} = {fmt(v)}" for k, v in g.items()]
+                lines.append("")
+        else:
+            lines.append(f"[{section}]")
+            lines += [f"{k} = {fmt(v)}" for k, v in body.items()]
+            lines.append("")
+    return "\n".join(lines)

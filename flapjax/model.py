@@ -1,0 +1,141 @@
+r"""`FlappingWing`: where structure, kinematics and aerodynamics meet.
+
+Modal equations (DESIGN.md), for mass-normalised modes $\int\phi_j\phi_k\,dm = \delta_{jk}$:
+
+$$\ddot q_k + 2\zeta_k\omega_k\dot q_k + \omega_k^2 q_k - (\Omega_x^2 + \Omega_y^2)q_k
+  = -\int\phi_k\,[a_{0,z} + \dot\Omega_x y - \dot\Omega_y x + \Omega_z(\Omega_x x + \Omega_y y)]\,dm
+    + Q_k(t, q, \dot q).$$
+
+Derivation: a point at $r = (x, y, W)$ in the rotating wing frame has the z acceleration
+$\ddot W + (\dot\Omega\times r)_z + (\Omega\times(\Omega\times r))_z + a_{0,z}$, where
+$(\dot\Omega\times r)_z = \dot\Omega_x y - \dot\Omega_y x$ and
+$(\Omega\times(\Omega\times r))_z = \Omega_z(\Omega_x x + \Omega_y y) - (\Omega_x^2+\Omega_y^2)W$
+(the Coriolis term $2\Omega\times\dot W e_z$ has no z part). Newton's law in z,
+$\rho\,a_z = -\mathcal{L}W + p$, projected on $\phi_k$ gives the equation above. For single-axis
+flapping $\Omega = (\dot\alpha, 0, 0)$ it reads
+
+$$\ddot q_k + 2\zeta_k\omega_k\dot q_k + (\omega_k^2 - \dot\alpha^2)q_k
+  = -\ddot\alpha\int y\,\phi_k\,dm + Q_k,$$
+
+i.e. eq. 5 of `000_458aeb0ddcb5d5c1.txt` with the opposite sign of the inertial term: the
+inertial load opposes the acceleration of each wing point, $\ddot\alpha y$, exactly as the
+velocity of eq. 3, $\dot R_z = \dot\alpha y + \dot W$, implies. The paper's printed $+\ddot\alpha$
+would make the inertial load and the drag of eq. 8 (which opposes $\dot\alpha y$) act as if
+one of them had the wrong sign. Modal damping $\zeta_k$ is added after the fact, as in the paper.
+"""
+
+from __future__ import annotations
+
+import equinox as eqx
+import jax.numpy as jnp
+from jaxtyping import Array, Float
+
+from .aero import AbstractAero
+from .kinematics import AbstractKinematics
+from .structure import Modes
+
+
+class FlappingWing(eqx.Module):
+    """The reduced-order flexible flapping-wing model (one pytree).
+
+    **Arguments:**
+
+    - `modes`: `Modes` of the wing.
+    - `kinematics`: an `AbstractKinematics` (e.g. `Sinusoidal`).
+    - `aero`: an `AbstractAero` (`Vacuum`, `NormalDrag`).
+
+    The state is $z = (q, \\dot q)$, shape (2n,).
+    """
+
+    modes: Modes
+    kinematics: AbstractKinematics
+    aero: AbstractAero
+
+    @property
+    def period(self) -> Array:
+        return self.kinematics.period
+
+    @property
+    def state_size(self) -> int:
+        return 2 * self.modes.count
+
+    def reduced(self) -> "ReducedSystem":
+        """The modal equations with every spanwise integral done once (see `ReducedSystem`)."""
+        md = self.modes
+        return ReducedSystem(
+            natural_frequency=md.natural_frequency,
+            damping_ratio=md.damping_ratio,
+            mass_moment_0=md.integral_dm(jnp.ones_like(md.y)),
+            mass_moment_y=md.integral_dm(md.y),
+            modes=md,
+            kinematics=self.kinematics,
+            aero=self.aero.prepare(md, self.kinematics),
+        )
+
+    def acceleration(self, t, q, qdot) -> Float[Array, " n"]:
+        """Modal acceleration $\\ddot q$ [kg^{1/2} m/s^2] from the modal equations above."""
+        return self.reduced().acceleration(t, q, qdot)
+
+    def vector_field(self, t, z, args=None):
+        """dz/dt for diffrax: $z = (q, \\dot q)$."""
+        return self.reduced().vector_field(t, z, args)
+
+    # ---- outputs -------------------------------------------------------------------------
+    def strain(self, z) -> Float[Array, "... g"]:
+        """Strain at every gauge [-] (not microstrain) for states z (..., 2n)."""
+        q = z[..., : self.modes.count]
+        return q @ self.modes.gauge_strain.T
+
+    def tip_deflection(self, z) -> Float[Array, "..."]:
+        """Deflection W at the wing tip on the strip line x = 0 [m]."""
+        q = z[..., : self.modes.count]
+        return q @ self.modes.tip_shape
+
+    def output(self, name: str, z) -> Array:
+        """A named output for states z: a gauge name (strain, microstrain) or 'tip' [m]."""
+        if name in ("tip", "tip_deflection"):
+            return self.tip_deflection(z)
+        return 1e6 * self.strain(z)[..., self.modes.gauge_index(name)]
+
+    @property
+    def output_names(self) -> tuple[str, ...]:
+        return (*self.modes.gauge_names, "tip")
+
+
+class ReducedSystem(eqx.Module):
+    """The modal equations ready to integrate: the spanwise integrals that do not depend on time
+    are done once, so each evaluation of the vector field costs O(n^2), not O(n m).
+
+    Rigid inertial load (strip line x = 0, modes uniform along the chord):
+    $-\\int\\phi_k[a_{0,z} + (\\dot\\Omega_x + \\Omega_z\\Omega_y) y]\\,dm
+    = -a_{0,z} S^{(0)}_k - (\\dot\\Omega_x + \\Omega_z\\Omega_y) S^{(y)}_k$ with
+    $S^{(0)}_k = \\int\\phi_k\\,dm$ and $S^{(y)}_k = \\int y\\,\\phi_k\\,dm$.
+    """
+
+    natural_frequency: Float[Array, " n"]
+    damping_ratio: Float[Array, " n"]
+    mass_moment_0: Float[Array, " n"]
+    mass_moment_y: Float[Array, " n"]
+    modes: Modes
+    kinematics: AbstractKinematics
+    aero: AbstractAero
+
+    @property
+    def period(self):
+        return self.kinematics.period
+
+    def acceleration(self, t, q, qdot):
+        mo = self.kinematics.motion(t)
+        w, wd = mo.omega, mo.omega_dot
+        inertial = -(
+            mo.acceleration[2] * self.mass_moment_0 + (wd[0] + w[2] * w[1]) * self.mass_moment_y
+        )
+        stiffness = self.natural_frequency**2 - (w[0] ** 2 + w[1] ** 2)
+        damping = 2.0 * self.damping_ratio * self.natural_frequency
+        aero = self.aero.modal_force(self.modes, mo, q, qdot)
+        return -damping * qdot - stiffness * q + inertial + aero
+
+    def vector_field(self, t, z, args=None):
+        n = self.natural_frequency.shape[-1]
+        q, qdot = z[:n], z[n:]
+        return jnp.concatenate([qdot, self.acceleration(t, q, qdot)])

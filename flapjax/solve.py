@@ -1,0 +1,398 @@
+r"""Solvers: transient response from rest, periodic steady state, Floquet multipliers.
+
+Time is integrated in the phase variable $\tau = t/T$ ($T$ the flapping period) with a fixed
+step $1/N$: the step grid is the same for every frequency, so a batch of models with different
+frequencies shares one compiled function, and every stroke reversal (where the drag has a kink)
+is a step boundary, so the Runge-Kutta method keeps its full order.
+
+Periodic orbit (shooting on one period). Let $\Phi(z_0)$ be the one-period flow map. Integrating
+the variational equation $\dot Z = (\partial f/\partial z) Z$, $Z(0) = I$, beside the state
+(the tangent map is taken of the vector field by `jax.jvp`; for an explicit Runge-Kutta method
+this is exactly the Jacobian of the discrete flow map, i.e. `jacfwd` of the flow map) gives the
+monodromy matrix $M = \partial\Phi/\partial z_0$ in the same pass. A Newton step from a base
+state $z_b$ is $\delta = (I - M)^{-1}(\Phi(z_b) - z_b)$ and the orbit is
+$z(t) = z(t; z_b) + Z(t)\,\delta$.
+
+- Models affine in the state (vacuum, linearised or one-way drag): with $z_b = 0$ this is exact,
+  one augmented pass gives the orbit, and it is an explicit differentiable formula.
+- Nonlinear models (exact two-way drag): Newton iterations (with `stop_gradient`, never
+  differentiated) converge $z_b \to z^*$; one final augmented pass from $z^*$ gives the orbit.
+  Because $\Phi(z^*) - z^* \approx 0$, the derivative of $z^* + \delta$ with respect to any
+  parameter $\theta$ is $(I - M)^{-1}\partial\Phi/\partial\theta$: the implicit function theorem,
+  not an unrolled Newton loop.
+
+Gradients: reverse mode (`jax.grad`) works with the default
+`diffrax.RecursiveCheckpointAdjoint()`; forward mode (`jax.jacfwd`) needs
+`adjoint=diffrax.ForwardMode()`.
+
+Stability: the eigenvalues of $M$ are the Floquet multipliers. An orbit with a multiplier of
+modulus above one is unstable (negative aerodynamic damping or parametric resonance); it is
+flagged (`stable=False`, `status="unstable"`) and raises under `throw=True`.
+"""
+
+from __future__ import annotations
+
+import equinox as eqx
+import jax
+import jax.numpy as jnp
+import numpy as np
+from jaxtyping import Array, Bool, Complex, Float, Int
+
+import diffrax
+
+from ._checks import ConfigError
+from .model import FlappingWing
+from .signal import peak_to_peak
+
+#: status codes of a steady-state solve, in order.
+STATUS = ("ok", "unstable", "failed")
+
+DEFAULT_STEPS = 128
+
+
+def default_solver():
+    """The default fixed-step integrator: Tsit5 (5th order, 7 stages, FSAL)."""
+    return diffrax.Tsit5()
+
+
+def _check_steps(model: FlappingWing, steps: int) -> int:
+    if not isinstance(steps, (int, np.integer)) or isinstance(steps, bool) or steps < 4:
+        raise ConfigError(f"steps_per_period must be an integer >= 4, got {steps!r}")
+    for p in model.kinematics.reversal_phases:
+        if abs(p * steps - round(p * steps)) > 1e-9:
+            raise ConfigError(
+                f"steps_per_period={steps} does not put a step on the stroke reversal at "
+                f"phase {p:g} of the period (use a multiple of "
+                f"{int(round(1 / min(abs(p - round(p)) or 1 for p in (p,))))})"
+            )
+    return int(steps)
+
+
+def _phase_field(tau, z, system):
+    # `system` is a `ReducedSystem` (integrals done once, outside the time loop).
+    T = system.period
+    return T * system.vector_field(T * tau, z)
+
+
+def _augmented_field(tau, state, system):
+    z, Z = state
+    dz, jvp_fn = jax.linearize(lambda zz: _phase_field(tau, zz, system), z)
+    dZ = jax.vmap(jvp_fn, in_axes=1, out_axes=1)(Z)
+    return dz, dZ
+
+
+def _integrate(field, y0, system, *, steps, periods, solver, adjoint, save_steps):
+    """One diffeqsolve on the fixed phase grid. `system` is passed as diffrax `args`."""
+    grid = jnp.linspace(0.0, float(periods), int(periods) * steps + 1)
+    saveat = diffrax.SaveAt(t0=True, steps=True) if save_steps else diffrax.SaveAt(t1=True)
+    sol = diffrax.diffeqsolve(
+        diffrax.ODETerm(field),
+        solver,
+        t0=0.0,
+        t1=float(periods),
+        dt0=None,
+        y0=y0,
+        args=system,
+        stepsize_controller=diffrax.StepTo(ts=grid),
+        saveat=saveat,
+        max_steps=int(periods) * steps,
+        adjoint=adjoint,
+        throw=False,
+    )
+    return sol.ys
+
+
+def _batched(field):
+    """Lift a one-lane vector field to a batch of lanes sharing the phase grid.
+
+    A batch of models is integrated as *one* ODE whose state has a leading batch axis, rather
+    than by vmapping `diffeqsolve`: all lanes share the step grid, so the solver's control flow
+    stays scalar and only the vector field is vectorised (several times faster on CPU than a
+    vmapped while loop, which carries per-lane selects at every step).
+    """
+
+    def f(tau, y, systems):
+        return jax.vmap(lambda s, yy: field(tau, yy, s))(systems, y)
+
+    return f
+
+
+def _augmented_period(systems, z_base, *, steps, solver, adjoint, save_steps, batched):
+    eye = jnp.broadcast_to(jnp.eye(z_base.shape[-1]), z_base.shape + z_base.shape[-1:])
+    field = _batched(_augmented_field) if batched else _augmented_field
+    return _integrate(
+        field, (z_base, eye), systems, steps=steps, periods=1, solver=solver, adjoint=adjoint,
+        save_steps=save_steps,
+    )
+
+
+class SteadyState(eqx.Module):
+    """One period of the periodic response.
+
+    **Attributes:**
+
+    - `model`: the `FlappingWing` that was solved.
+    - `t`: sample times $t_j = jT/N$, j = 0..N-1 [s].
+    - `z`: states $(q, \\dot q)$ at `t`, shape (N, 2n).
+    - `multipliers`: Floquet multipliers (eigenvalues of the monodromy matrix), shape (2n,).
+    - `stable`: all multipliers inside the unit circle.
+    - `newton_steps`, `residual`: Newton iterations used and the last relative correction.
+    - `status`: index into `flapjax.solve.STATUS` (0 ok, 1 unstable, 2 failed).
+
+    From `steady_state_batch` every attribute carries a leading batch axis.
+    """
+
+    model: FlappingWing
+    t: Float[Array, " N"]
+    z: Float[Array, "N s"]
+    multipliers: Complex[Array, " s"]
+    stable: Bool[Array, ""]
+    newton_steps: Int[Array, ""]
+    residual: Float[Array, ""]
+    status: Int[Array, ""]
+
+    @property
+    def floquet_max_abs(self) -> Array:
+        return jnp.max(jnp.abs(self.multipliers), axis=-1)
+
+    def output(self, sensor: str) -> Array:
+        """Time series of a sensor over one period: gauge strain [microstrain] or 'tip' [m]."""
+        return self.model.output(sensor, self.z)
+
+    def harmonics(self, sensor: str, orders=(1, 3)) -> Array:
+        """Peak-to-peak amplitude $2|c_n|$ of harmonics `orders` of a sensor.
+
+        Gauge strain in microstrain (as Table 3 of `000_...txt`), tip deflection in m.
+        """
+        return peak_to_peak(self.output(sensor), orders)
+
+
+def _finish(model, z_base, traj, Z, newton_steps, newton_ok, *, steps, throw):
+    """Orbit, multipliers and status of one lane from an augmented pass (see module doc)."""
+    eye = jnp.eye(z_base.shape[-1])
+    Phi, M = traj[-1], Z[-1]
+    delta = jnp.linalg.solve(eye - M, Phi - z_base)
+    z = traj[:-1] + Z[:-1] @ delta
+    if model.aero.linear_in_state:
+        residual = jnp.zeros(())  # the affine step is exact; delta is the whole answer
+    else:
+        residual = jnp.linalg.norm(delta) / (jnp.linalg.norm(z[0]) + 1e-300)
+    mult = jnp.linalg.eigvals(jax.lax.stop_gradient(M))
+    stable = jnp.max(jnp.abs(mult)) < 1.0
+    finite = jnp.all(jnp.isfinite(z)) & jnp.all(jnp.isfinite(mult))
+    ok = finite & newton_ok
+    status = jnp.where(ok, jnp.where(stable, 0, 1), 2)
+    if throw:
+        z = eqx.error_if(
+            z, ~ok, "flapjax.steady_state: solve failed (non-finite state or Newton did not "
+            "converge); try more steps_per_period"
+        )
+        z = eqx.error_if(
+            z, ~stable, "flapjax.steady_state: the periodic orbit is unstable (a Floquet "
+            "multiplier has modulus > 1); use throw=False to inspect it"
+        )
+    t = model.period * jnp.arange(steps) / steps
+    return SteadyState(
+        model=model, t=t, z=z, multipliers=mult, stable=stable,
+        newton_steps=jnp.asarray(newton_steps), residual=residual, status=status,
+    )
+
+
+def _steady(model, *, steps_per_period, solver, adjoint, max_newton, rtol, throw, batched):
+    probe = _unbatch_probe(model) if batched else model
+    steps = _check_steps(probe, steps_per_period)
+    solver = default_solver() if solver is None else solver
+    adjoint = diffrax.RecursiveCheckpointAdjoint() if adjoint is None else adjoint
+    lift = eqx.filter_vmap if batched else (lambda f: f)
+    systems = lift(lambda m: m.reduced())(model)
+    n2 = probe.state_size
+    shape = (_batch_size(model),) if batched else ()
+    z0 = jnp.zeros(shape + (n2,))
+    aug = dict(steps=steps, solver=solver, batched=batched)
+
+    if probe.aero.linear_in_state:
+        z_base = z0
+        newton_steps = jnp.ones(shape, dtype=int)
+        newton_ok = jnp.ones(shape, dtype=bool)
+    else:
+        frozen = jax.tree.map(jax.lax.stop_gradient, systems)
+
+        def newton_update(z, zT, MT):
+            dz = jnp.linalg.solve(jnp.eye(n2) - MT, zT - z)
+            return z + dz, jnp.linalg.norm(dz) / (jnp.linalg.norm(z + dz) + 1e-300)
+
+        def cond(c):
+            _, res, k = c
+            return (k < max_newton) & jnp.any(res > rtol)
+
+        def body(c):
+            z, _, k = c
+            (zT,), (MT,) = _augmented_period(
+                frozen, z, adjoint=diffrax.RecursiveCheckpointAdjoint(), save_steps=False, **aug
+            )
+            z, res = lift(newton_update)(z, zT, MT)
+            return z, res, k + 1
+
+        z_base, res, k = jax.lax.while_loop(
+            cond, body, (z0, jnp.full(shape, jnp.inf), jnp.array(0))
+        )
+        newton_steps = jnp.broadcast_to(k + 1, shape)
+        newton_ok = res <= rtol
+
+    traj, Z = _augmented_period(systems, z_base, adjoint=adjoint, save_steps=True, **aug)
+    if batched:  # saved as (N+1, B, ...): put the batch axis first
+        traj, Z = jnp.moveaxis(traj, 1, 0), jnp.moveaxis(Z, 1, 0)
+    finish = lambda m, zb, tr, ZZ, ns, ok: _finish(  # noqa: E731
+        m, zb, tr, ZZ, ns, ok, steps=steps, throw=throw
+    )
+    return lift(finish)(model, z_base, traj, Z, newton_steps, newton_ok)
+
+
+def _batch_size(model) -> int:
+    leaves = [x for x in jax.tree.leaves(model) if eqx.is_array(x)]
+    sizes = {x.shape[0] if x.ndim else None for x in leaves}
+    if len(sizes) != 1 or None in sizes:
+        raise ConfigError(
+            "steady_state_batch needs a model whose every array leaf has the same leading batch "
+            "axis (build it with eqx.filter_vmap or flapjax.solve.stack_models)"
+        )
+    return sizes.pop()
+
+
+def _unbatch_probe(model):
+    """Lane 0 of a batched model (for static checks: shapes, reversal phases)."""
+    return jax.tree.map(lambda x: x[0] if eqx.is_array(x) else x, model)
+
+
+def stack_models(models) -> FlappingWing:
+    """Stack a sequence of models with the same structure into one batched model."""
+    return jax.tree.map(lambda *xs: jnp.stack(xs) if eqx.is_array(xs[0]) else xs[0], *models)
+
+
+def steady_state(
+    model: FlappingWing,
+    *,
+    steps_per_period: int = DEFAULT_STEPS,
+    solver=None,
+    adjoint=None,
+    max_newton: int = 20,
+    rtol: float = 1e-12,
+    throw: bool = True,
+) -> SteadyState:
+    """Periodic steady-state response by shooting on one period (see module docstring).
+
+    **Arguments:**
+
+    - `model`: the `FlappingWing`.
+    - `steps_per_period`: fixed steps per period N (static); must put a step boundary on every
+      stroke reversal (a multiple of 4 for `Sinusoidal`).
+    - `solver`: a diffrax Runge-Kutta solver (default `Tsit5`).
+    - `adjoint`: diffrax adjoint (default `RecursiveCheckpointAdjoint`; `ForwardMode()` for
+      `jax.jacfwd`).
+    - `max_newton`, `rtol`: Newton iteration limit and tolerance on the relative correction
+      (nonlinear models only; affine models need one exact step).
+    - `throw`: raise (via `eqx.error_if`) if the solve failed or the orbit is unstable. With
+      `throw=False` read `status` instead (what sweeps do).
+
+    **Returns:** `SteadyState`.
+    """
+    return _steady(
+        model, steps_per_period=steps_per_period, solver=solver, adjoint=adjoint,
+        max_newton=max_newton, rtol=rtol, throw=throw, batched=False,
+    )
+
+
+def steady_state_batch(
+    models: FlappingWing,
+    *,
+    steps_per_period: int = DEFAULT_STEPS,
+    solver=None,
+    adjoint=None,
+    max_newton: int = 20,
+    rtol: float = 1e-12,
+    throw: bool = False,
+) -> SteadyState:
+    """`steady_state` of a batch of models in one integration (same results as a vmap).
+
+    `models` is a `FlappingWing` whose array leaves all carry a leading batch axis of the same
+    size (e.g. from `eqx.filter_vmap(build)(frequencies)` or `stack_models`). The batch is
+    integrated as a single ODE on the shared phase grid. Returns a `SteadyState` whose
+    attributes have the batch axis first. `throw` defaults to False: read `status`.
+    """
+    return _steady(
+        models, steps_per_period=steps_per_period, solver=solver, adjoint=adjoint,
+        max_newton=max_newton, rtol=rtol, throw=throw, batched=True,
+    )
+
+
+def floquet(model: FlappingWing, **kwargs) -> Complex[Array, " s"]:
+    """Floquet multipliers of the periodic orbit (eigenvalues of the monodromy matrix)."""
+    kwargs.setdefault("throw", False)
+    return steady_state(model, **kwargs).multipliers
+
+
+class Transient(eqx.Module):
+    """A transient response sampled at every step.
+
+    **Attributes:** `model`, `t` [s] shape (K,), `z` states shape (K, 2n).
+    """
+
+    model: FlappingWing
+    t: Float[Array, " K"]
+    z: Float[Array, "K s"]
+
+    def output(self, sensor: str) -> Array:
+        return self.model.output(sensor, self.z)
+
+    def last_period(self) -> tuple[Array, Array]:
+        """(t, z) of the last full period, N samples without the end point."""
+        n = self._steps
+        return self.t[-n - 1 : -1], self.z[-n - 1 : -1]
+
+    @property
+    def _steps(self) -> int:
+        return int(round((self.t.shape[0] - 1) / max(1, self._periods)))
+
+    @property
+    def _periods(self) -> int:
+        T = float(self.model.period)
+        return int(round(float(self.t[-1] - self.t[0]) / T))
+
+    def harmonics(self, sensor: str, orders=(1, 3)) -> Array:
+        """Peak-to-peak harmonics of the last period (a transient is periodic only at the end)."""
+        n = self._steps
+        return peak_to_peak(self.model.output(sensor, self.z[-n - 1 : -1]), orders)
+
+
+def simulate(
+    model: FlappingWing,
+    periods: int = 50,
+    *,
+    steps_per_period: int = DEFAULT_STEPS,
+    z0=None,
+    solver=None,
+    adjoint=None,
+) -> Transient:
+    """Transient response from rest (or from `z0`) over a whole number of periods.
+
+    **Arguments:**
+
+    - `model`: the `FlappingWing`.
+    - `periods`: number of flapping periods to integrate (static).
+    - `steps_per_period`, `solver`, `adjoint`: as for `steady_state`.
+    - `z0`: initial state (q, qdot), default rest.
+
+    **Returns:** `Transient` with every step saved.
+    """
+    steps = _check_steps(model, steps_per_period)
+    if not isinstance(periods, (int, np.integer)) or periods < 1:
+        raise ConfigError(f"periods must be a positive integer, got {periods!r}")
+    solver = default_solver() if solver is None else solver
+    adjoint = diffrax.RecursiveCheckpointAdjoint() if adjoint is None else adjoint
+    y0 = jnp.zeros(model.state_size) if z0 is None else jnp.asarray(z0, dtype=jnp.float64)
+    ys = _integrate(
+        _phase_field, y0, model, steps=steps, periods=periods, solver=solver, adjoint=adjoint,
+        save_steps=True,
+    )
+    t = model.period * jnp.linspace(0.0, periods, periods * steps + 1)
+    return Transient(model=model, t=t, z=ys)
