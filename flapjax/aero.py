@@ -56,7 +56,7 @@ class Vacuum(AbstractAero):
     """No aerodynamic load: Q = 0."""
 
     def modal_force(self, modes, motion, q, qdot):
-        return jnp.zeros_like(q)
+        return jnp.zeros_like(qdot)
 
     @property
     def linear_in_state(self):

@@ -191,7 +191,7 @@ def _finish(model, z_base, traj, Z, newton_steps, newton_ok, *, steps, throw):
             z, ~stable, "flapjax.steady_state: the periodic orbit is unstable (a Floquet "
             "multiplier has modulus > 1); use throw=False to inspect it"
         )
-    t = model.period * jnp.arange(steps) / steps
+    t = model.period * jnp.arange(steps, dtype=jnp.float64) / steps
     return SteadyState(
         model=model, t=t, z=z, multipliers=mult, stable=stable,
         newton_steps=jnp.asarray(newton_steps), residual=residual, status=status,

@@ -1,0 +1,175 @@
+"""The `flapjax` command: `flapjax demo`, `flapjax steady`.
+
+Bad input (unknown key, wrong type, bad value) prints one line `flapjax: error: ...` to stderr
+and exits with status 2; nothing is written. An unstable or failed solve is reported and exits
+with status 1.
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import io
+import json
+import os
+import sys
+import time
+from pathlib import Path
+
+from ._checks import ConfigError
+
+EXIT_BAD_INPUT = 2
+EXIT_SOLVE_FAILED = 1
+
+
+def _parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(
+        prog="flapjax", description="Reduced-order flexible flapping-wing solver (JAX)."
+    )
+    sub = p.add_subparsers(dest="command", required=True)
+    d = sub.add_parser("demo", help="paper-wing study of Schwab et al. 2019 (Figs. 7-9, Table 3)")
+    d.add_argument("--out", default="flapjax-demo", help="output folder (default flapjax-demo)")
+    s = sub.add_parser("steady", help="periodic steady state of one configuration")
+    s.add_argument("config", help="TOML file or preset name (schwab2019-air, schwab2019-vacuum)")
+    s.add_argument("--set", action="append", default=[], metavar="PATH=VALUE",
+                   help="override a config key, e.g. aero.C=2.5 (repeatable)")
+    s.add_argument("--json", action="store_true", help="print one JSON object")
+    return p
+
+
+def main(argv=None) -> int:
+    args = _parser().parse_args(argv)
+    try:
+        if args.command == "demo":
+            return _demo(Path(args.out))
+        return _steady(args)
+    except ConfigError as e:
+        print(f"flapjax: error: {e}", file=sys.stderr)
+        return EXIT_BAD_INPUT
+
+
+def _steady(args) -> int:
+    from .config import apply_set, build_model, load_config, solver_options, validate
+
+    cfg = load_config(args.config)
+    for assignment in args.set:
+        cfg = apply_set(cfg, assignment)
+    validate(cfg)
+    model = build_model(cfg)
+
+    import numpy as np
+
+    from .solve import STATUS, steady_state
+
+    sol = steady_state(model, throw=False, **solver_options(cfg))
+    orders = tuple(range(1, 8))
+    harmonics = {
+        name: {str(k): float(v) for k, v in zip(orders, np.asarray(sol.harmonics(name, orders)))}
+        for name in model.modes.gauge_names
+    }
+    status = STATUS[int(sol.status)]
+    result = {
+        "frequency_hz": float(model.kinematics.frequency),
+        "amplitude_deg": float(np.rad2deg(model.kinematics.amplitude)),
+        "harmonics": harmonics,
+        "units": "microstrain peak-to-peak (2|c_n|)",
+        "tip_deflection_pp_m": float(np.ptp(np.asarray(sol.output("tip")))),
+        "floquet_max_abs": float(sol.floquet_max_abs),
+        "stable": bool(sol.stable),
+        "status": status,
+    }
+    if args.json:
+        print(json.dumps(result))
+    else:
+        print(f"flapping {result['frequency_hz']:g} Hz, {result['amplitude_deg']:g} deg; "
+              f"max |Floquet multiplier| {result['floquet_max_abs']:.4f} ({status})")
+        for name, h in harmonics.items():
+            row = "  ".join(f"{k}w {v:9.3f}" for k, v in h.items())
+            print(f"{name}: {row}  [microstrain p-p]")
+    if status != "ok":
+        print(f"flapjax: warning: steady state is {status}"
+              + (" (a Floquet multiplier has modulus > 1)" if status == "unstable" else ""),
+              file=sys.stderr)
+        return EXIT_SOLVE_FAILED
+    return 0
+
+
+def _demo(out: Path) -> int:
+    if out.exists() and not out.is_dir():
+        raise ConfigError(f"--out {str(out)!r} exists and is not a folder")
+    t0 = time.perf_counter()
+    import numpy as np
+
+    from . import plot
+    from .presets import SCHWAB2019_PAPER
+    from .study import paper_study
+
+    print("flapjax demo: paper wing of Schwab, Reid & Jankauski (2019), A = 45 deg, "
+          "frequency 5-15 Hz", flush=True)
+    res = paper_study()
+    f = res["freq_hz"]
+    H = res["harmonics"]
+    for name, status in res["status"].items():
+        if np.any(status != 0):
+            print(f"flapjax: warning: {name}: {int(np.sum(status != 0))} points not ok",
+                  file=sys.stderr)
+
+    # -- table -------------------------------------------------------------------------------
+    cases = list(H)
+    head = "  f [Hz] " + "".join(f"| {c:^21s} " for c in cases)
+    sub = "         " + "".join("|   1w p-p    3w p-p  " for _ in cases)
+    print(head + "\n" + sub + "   [microstrain]")
+    for i in range(0, len(f), 10 if len(f) > 20 else 1):
+        print(f"  {f[i]:6.2f} " + "".join(f"| {H[c][i, 0]:8.1f}  {H[c][i, 1]:8.1f}  "
+                                           for c in cases))
+    print("\nTable 3 comparison (air, 10 Hz, 45 deg), microstrain p-p:")
+    print("                     1w      3w    3w/1w")
+    paper = SCHWAB2019_PAPER
+    for coupling in ("one-way", "two-way"):
+        h = res["table3"][coupling]
+        print(f"  flapjax {coupling:8s} {h[0]:7.1f} {h[1]:7.1f}  {h[1] / h[0]:6.3f}")
+        p = paper[coupling]
+        print(f"  paper   {coupling:8s} {p[1]:7.1f} {p[3]:7.1f}  {p[3] / p[1]:6.3f}")
+    e = paper["experiment"]
+    print(f"  experiment (air)  {e[1]:7.1f} {e[3]:7.1f}  {e[3] / e[1]:6.3f}")
+    ow, tw = res["table3"]["one-way"], res["table3"]["two-way"]
+    print(f"  two-way vs one-way: 3w {100 * (tw[1] / ow[1] - 1):+.1f} % (paper "
+          f"{100 * (paper['two-way'][3] / paper['one-way'][3] - 1):+.1f} %), "
+          f"1w {100 * (tw[0] / ow[0] - 1):+.2f} %")
+    for name, (medium, _) in {"vacuum": ("vacuum", 0), "air two-way": ("air", 0)}.items():
+        k = int(np.argmax(H[name][:, 1]))
+        print(f"  {name}: 3w peak at {f[k]:.2f} Hz")
+
+    # -- files (built in memory, then written atomically) --------------------------------------
+    buf = io.StringIO()
+    w = csv.writer(buf, lineterminator="\n")
+    w.writerow(["frequency_hz"] + [f"{c} {k} pp_microstrain".replace(" ", "_")
+                                   for c in cases for k in ("1w", "3w")])
+    for i in range(len(f)):
+        w.writerow([f"{f[i]:.4f}"] + [f"{H[c][i, j]:.6f}" for c in cases for j in (0, 1)])
+    figs = {
+        "fig7_vacuum.png": plot.harmonics_vs_frequency(
+            f, {"1w (vacuum)": H["vacuum"][:, 0], "3w (vacuum)": H["vacuum"][:, 1]},
+            title="Strain magnitude vs flap frequency, in vacuum (cf. Fig. 7)"),
+        "fig8_air.png": plot.harmonics_vs_frequency(
+            f, {"1w two-way": H["air two-way"][:, 0], "3w two-way": H["air two-way"][:, 1],
+                "1w one-way": H["air one-way"][:, 0], "3w one-way": H["air one-way"][:, 1]},
+            title="Strain magnitude vs flap frequency, in air (cf. Fig. 8)"),
+        "fig9_wingbeat.png": plot.wingbeat(
+            res["phase"], {"one-way": res["wingbeat"]["one-way"],
+                           "two-way": res["wingbeat"]["two-way"]},
+            title="Strain over one wingbeat at 10 Hz (cf. Fig. 9)"),
+    }
+    out.mkdir(parents=True, exist_ok=True)
+    tmp = out / ".results.csv.tmp"
+    tmp.write_text(buf.getvalue())
+    os.replace(tmp, out / "results.csv")
+    for name, fig in figs.items():
+        plot.save(fig, out / name)
+    print(f"\nwrote {out / 'results.csv'} and {', '.join(figs)} in {out}/ "
+          f"({time.perf_counter() - t0:.1f} s)")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

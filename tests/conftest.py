@@ -1,0 +1,30 @@
+import os
+import sys
+from pathlib import Path
+
+import jax
+import pytest
+
+import flapjax as fj  # turns on float64
+
+jax.config.update("jax_numpy_dtype_promotion", "strict")
+
+ROOT = Path(__file__).resolve().parents[1]
+SHARED = ROOT.parent / "shared"
+sys.path.insert(0, str(Path(__file__).parent))
+os.environ.setdefault("MPLBACKEND", "Agg")
+
+
+@pytest.fixture(scope="session")
+def air2():
+    return fj.presets.schwab2019("air", "two-way")
+
+
+@pytest.fixture(scope="session")
+def air1():
+    return fj.presets.schwab2019("air", "one-way")
+
+
+@pytest.fixture(scope="session")
+def vac():
+    return fj.presets.schwab2019("vacuum", "two-way")

@@ -1,0 +1,194 @@
+import diffrax
+import equinox as eqx
+import jax
+import jax.numpy as jnp
+import numpy as np
+import pytest
+from reference import PaperWing
+
+import flapjax as fj
+
+A45 = np.deg2rad(45.0)
+
+
+def with_(model, **leaves):
+    paths = {
+        "C": lambda m: m.aero.C,
+        "zeta": lambda m: m.modes.damping_ratio,
+        "frequency": lambda m: m.kinematics.frequency,
+        "amplitude": lambda m: m.kinematics.amplitude,
+    }
+    for k, v in leaves.items():
+        model = eqx.tree_at(paths[k], model, jnp.asarray(v, dtype=jnp.float64))
+    return model
+
+
+@eqx.filter_jit
+def h13(model):
+    return fj.steady_state(model).harmonics("gauge", (1, 3))
+
+
+# --- steady state against a long transient and against scipy ------------------------------------
+
+
+@pytest.mark.parametrize("case, periods", [("air2", 80), ("vac", 120)])
+def test_steady_equals_long_transient(case, periods, request):
+    # the transient from rest decays like max|multiplier|^periods: 0.26^80 in air and
+    # 0.845^120 = 2e-9 in vacuum, so the last period is periodic to well below 1e-6.
+    model = request.getfixturevalue(case)
+    tr = fj.simulate(model, periods)
+    np.testing.assert_allclose(tr.harmonics("gauge", (1, 3)), h13(model), rtol=1e-6)
+    assert tr.t.shape == (periods * 128 + 1,)
+
+
+@pytest.mark.parametrize(
+    "medium, coupling, linearised",
+    [("air", "two-way", True), ("air", "one-way", True), ("vacuum", "two-way", True),
+     ("air", "two-way", False)],
+)
+def test_against_independent_scipy(medium, coupling, linearised):
+    model = fj.presets.schwab2019(medium, coupling)
+    if not linearised:
+        model = eqx.tree_at(lambda m: m.aero, model,
+                            fj.NormalDrag(3.0, 1.22, coupling, linearised=False))
+    air = medium == "air"
+    ref = PaperWing(fn_hz=29.06 if air else 30.23, zeta=0.0129 if air else 0.0089,
+                    rho=1.22 if air else 0.0, coupling=coupling, linearised=linearised)
+    expected, z0 = ref.harmonics(10.0, A45, periods=100 if air else 160)
+    sol = fj.steady_state(model)
+    np.testing.assert_allclose(sol.harmonics("gauge", (1, 3)), expected, rtol=1e-6)
+    np.testing.assert_allclose(sol.z[0], z0, rtol=1e-6, atol=1e-12)
+
+
+def test_nonlinear_newton_converges(air2):
+    model = eqx.tree_at(lambda m: m.aero, air2, fj.NormalDrag(3.0, 1.22, linearised=False))
+    sol = fj.steady_state(model)
+    assert int(sol.newton_steps) <= 8 and float(sol.residual) < 1e-10
+    assert int(sol.status) == 0
+    # the exact drag differs from the paper's linearisation, but only slightly here
+    np.testing.assert_allclose(sol.harmonics("gauge", (1,)), h13(air2)[:1], rtol=0.05)
+
+
+# --- convergence order ----------------------------------------------------------------------
+
+
+@pytest.mark.parametrize("solver, order", [(diffrax.Tsit5(), 5), (diffrax.Heun(), 2)])
+def test_fixed_step_convergence_order(air1, solver, order):
+    # The one-way drag |alpha'| alpha' has kinks at the stroke reversals; the phase grid puts
+    # them on step boundaries, so the method keeps its classical order.
+    Ns = [48, 64, 96, 128]
+    ref = fj.steady_state(air1, steps_per_period=1024, solver=diffrax.Dopri8()).z[0]
+    err = [float(jnp.max(jnp.abs(fj.steady_state(air1, steps_per_period=N, solver=solver).z[0]
+                                 - ref))) for N in Ns]
+    slope = -np.polyfit(np.log(Ns), np.log(err), 1)[0]
+    # Tsit5's optimised error constants give a slightly steeper slope before the asymptotic
+    # regime (5.3-5.5 measured here); a kink off the grid would drop either method to ~2.
+    assert order - 0.3 < slope < order + 0.7, (slope, err)
+
+
+def test_step_grid_must_contain_reversals(air2):
+    with pytest.raises(fj.ConfigError, match="stroke reversal"):
+        fj.steady_state(air2, steps_per_period=130)
+
+
+# --- transformations ------------------------------------------------------------------------
+
+
+def test_jit_equals_eager(air2):
+    eager = fj.steady_state(air2)
+    jitted = eqx.filter_jit(fj.steady_state)(air2)
+    np.testing.assert_allclose(jitted.z, eager.z, rtol=1e-13, atol=1e-20)
+    np.testing.assert_allclose(h13(air2), eager.harmonics("gauge", (1, 3)), rtol=1e-13)
+
+
+def test_vmap_over_frequency_equals_loop(air2):
+    freqs = jnp.array([6.0, 9.7, 12.5])
+    loop = np.stack([h13(with_(air2, frequency=f)) for f in freqs])
+    vm = eqx.filter_jit(eqx.filter_vmap(lambda f: h13(with_(air2, frequency=f))))(freqs)
+    np.testing.assert_allclose(vm, loop, rtol=1e-12)
+    batch = fj.steady_state_batch(eqx.filter_vmap(lambda f: with_(air2, frequency=f))(freqs))
+    np.testing.assert_allclose(batch.harmonics("gauge", (1, 3)), loop, rtol=1e-12)
+    assert batch.status.shape == (3,)
+
+
+@pytest.mark.parametrize("name", ["C", "zeta"])
+def test_grad_3w_matches_central_differences(air2, name):
+    x0 = {"C": 3.0, "zeta": 0.0129}[name]
+
+    def f(x):
+        return h13(with_(air2, **{name: jnp.reshape(x, (-1,)) if name == "zeta" else x}))[1]
+
+    g = jax.grad(f)(jnp.asarray(x0))
+    h = 1e-4 * x0
+    fd = (f(jnp.asarray(x0 + h)) - f(jnp.asarray(x0 - h))) / (2 * h)
+    np.testing.assert_allclose(g, fd, rtol=1e-5)
+    assert g != 0
+
+
+def test_forward_mode_matches_reverse(air2):
+    def f(C, adjoint):
+        m = with_(air2, C=C)
+        return fj.steady_state(m, adjoint=adjoint).harmonics("gauge", (1, 3))
+
+    jf = jax.jacfwd(lambda c: f(c, diffrax.ForwardMode()))(jnp.asarray(3.0))
+    jr = jax.jacrev(lambda c: f(c, None))(jnp.asarray(3.0))
+    np.testing.assert_allclose(jf, jr, rtol=1e-10)
+
+
+def test_grad_through_nonlinear_newton_by_ift(air2):
+    model = eqx.tree_at(lambda m: m.aero, air2, fj.NormalDrag(3.0, 1.22, linearised=False))
+
+    def f(C):
+        return fj.steady_state(with_(model, C=C)).harmonics("gauge", (3,))[0]
+
+    g = jax.grad(f)(jnp.asarray(3.0))
+    fd = (f(jnp.asarray(3.0003)) - f(jnp.asarray(2.9997))) / 6e-4
+    np.testing.assert_allclose(g, fd, rtol=1e-5)
+
+
+def test_no_recompilation_when_values_change(air2):
+    @eqx.filter_jit
+    @eqx.debug.assert_max_traces(max_traces=1)
+    def run(model):
+        return fj.steady_state(model).harmonics("gauge", (1, 3))
+
+    for C, f, zeta in [(3.0, 10.0, 0.0129), (2.0, 12.0, 0.02), (0.5, 7.0, 0.001)]:
+        run(with_(air2, C=C, frequency=f, zeta=jnp.array([zeta])))
+
+
+# --- Floquet and stability -------------------------------------------------------------------
+
+
+def test_floquet_multipliers_of_a_damped_oscillator(vac):
+    # with zero amplitude the monodromy matrix is exp(A T) of a damped oscillator:
+    # multipliers exp((-zeta +- i sqrt(1 - zeta^2)) w T)
+    model = with_(vac, amplitude=0.0)
+    mult = np.sort_complex(np.asarray(fj.floquet(model, steps_per_period=512)))
+    w, z, T = 2 * np.pi * 30.23, 0.0089, 0.1
+    lam = np.exp((-z + 1j * np.array([-1, 1]) * np.sqrt(1 - z * z)) * w * T)
+    # Tsit5 error of the monodromy matrix at w1 h = 0.037: ~1e-10 (7e-8 at 128 steps)
+    np.testing.assert_allclose(mult, np.sort_complex(lam), rtol=1e-9)
+
+
+def test_unstable_orbit_is_flagged(vac):
+    model = eqx.tree_at(lambda m: m.modes.damping_ratio, vac, jnp.array([-0.01]))
+    sol = fj.steady_state(model, throw=False)
+    assert not bool(sol.stable) and fj.solve.STATUS[int(sol.status)] == "unstable"
+    assert float(sol.floquet_max_abs) > 1.0
+    with pytest.raises(Exception, match="unstable"):
+        fj.steady_state(model)
+
+
+def test_parametric_resonance_is_flagged(vac):
+    # alpha'^2 = (A w)^2 (1 + cos 2wt)/2 modulates the stiffness at 2w (Mathieu equation
+    # q'' + (d + e cos 2wt) q = ...): the principal instability tongue lies where the flapping
+    # frequency equals the softened natural frequency, w^2 = w1^2 - A^2 w^2 / 2, i.e.
+    # f = 30.23 / sqrt(1 + A^2/2) = 28.35 Hz for A = 30 deg; it needs e/d > ~4 zeta.
+    def mult(f):
+        model = with_(vac, frequency=f, amplitude=np.deg2rad(30.0))
+        model = eqx.tree_at(lambda m: m.modes.damping_ratio, model, jnp.array([0.001]))
+        return fj.steady_state(model, throw=False)
+
+    inside, outside = mult(28.4), mult(26.0)
+    assert not bool(inside.stable) and float(inside.floquet_max_abs) > 1.1
+    assert bool(outside.stable)
