@@ -10,7 +10,12 @@ _jax.config.update("jax_enable_x64", True)
 from . import presets  # noqa: E402
 from ._checks import ConfigError  # noqa: E402
 from .aero import AbstractAero, NormalDrag, Vacuum  # noqa: E402
-from .kinematics import AbstractKinematics, AbstractSingleAxis, Sinusoidal, motion_from_rotation  # noqa: E402
+from .kinematics import (  # noqa: E402
+    AbstractKinematics,
+    AbstractSingleAxis,
+    Sinusoidal,
+    motion_from_rotation,
+)  # noqa: E402
 from .model import FlappingWing  # noqa: E402
 from .signal import harmonic_coefficients, peak_to_peak  # noqa: E402
 from .solve import (  # noqa: E402
@@ -28,8 +33,28 @@ from .wing import StrainGauge, Wing  # noqa: E402
 __version__ = "0.1.0"
 
 __all__ = [
-    "AbstractAero", "AbstractKinematics", "AbstractSingleAxis", "motion_from_rotation", "ConfigError", "FlappingWing", "Modes", "NormalDrag",
-    "Sinusoidal", "SteadyState", "StrainGauge", "Transient", "Vacuum", "Wing",
-    "cantilever_modes", "floquet", "harmonic_coefficients", "peak_to_peak", "presets",
-    "simulate", "stack_models", "steady_state", "steady_state_batch", "__version__",
+    "AbstractAero",
+    "AbstractKinematics",
+    "AbstractSingleAxis",
+    "ConfigError",
+    "FlappingWing",
+    "Modes",
+    "NormalDrag",
+    "Sinusoidal",
+    "SteadyState",
+    "StrainGauge",
+    "Transient",
+    "Vacuum",
+    "Wing",
+    "__version__",
+    "cantilever_modes",
+    "floquet",
+    "harmonic_coefficients",
+    "motion_from_rotation",
+    "peak_to_peak",
+    "presets",
+    "simulate",
+    "stack_models",
+    "steady_state",
+    "steady_state_batch",
 ]

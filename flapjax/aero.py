@@ -32,14 +32,14 @@ class AbstractAero(eqx.Module):
 
     @abc.abstractmethod
     def modal_force(self, modes: Modes, motion: FrameMotion, q, qdot) -> Float[Array, " n"]:
-        """Aerodynamic modal force Q_k [N m / (kg^{1/2} m)... i.e. m kg^{1/2} / s^2]."""
+        """Aerodynamic modal force $Q_k = \\int p\\,\\phi_k\\,dA$ [N kg^{-1/2}], shape (n,)."""
 
     @property
     @abc.abstractmethod
     def linear_in_state(self) -> bool:
         """True when Q is affine in (q, qdot): one Newton step gives the periodic orbit."""
 
-    def prepare(self, modes: Modes, kinematics) -> "AbstractAero":
+    def prepare(self, modes: Modes, kinematics) -> AbstractAero:
         """An equivalent model with time-independent spanwise integrals done once.
 
         Called once per solve, outside the time loop. The default is the model itself.
@@ -136,8 +136,10 @@ class ProjectedNormalDrag(AbstractAero):
     r"""`NormalDrag` (linearised or one-way) projected on the modes, for rotation-only motion.
 
     $Q_k = a_k\,\Omega_x|\Omega_x| + |\Omega_x|\sum_r B_{kr}\dot q_r$ with
-    $a_k = -	frac12ho C\int y^2 c\,\phi_k\,dy$ ($Q_{A,k}$ of eq. 13 of `000_...txt`) and
-    $B_{kr} = -ho C\int y\,c\,\phi_k\phi_r\,dy$ ($Q_{\zeta,k}$, the aerodynamic damping).
+    $a_k = -	frac12
+ho C\int y^2 c\,\phi_k\,dy$ ($Q_{A,k}$ of eq. 13 of `000_...txt`) and
+    $B_{kr} = -
+ho C\int y\,c\,\phi_k\phi_r\,dy$ ($Q_{\zeta,k}$, the aerodynamic damping).
     Built by `NormalDrag.prepare`; not meant to be constructed by hand.
     """
 

@@ -64,7 +64,7 @@ def _steady(args) -> int:
     sol = steady_state(model, throw=False, **solver_options(cfg))
     orders = tuple(range(1, 8))
     harmonics = {
-        name: {str(k): float(v) for k, v in zip(orders, np.asarray(sol.harmonics(name, orders)))}
+        name: {str(k): float(v) for k, v in zip(orders, np.asarray(sol.harmonics(name, orders)), strict=True)}
         for name in model.modes.gauge_names
     }
     status = STATUS[int(sol.status)]
@@ -136,7 +136,7 @@ def _demo(out: Path) -> int:
     print(f"  two-way vs one-way: 3w {100 * (tw[1] / ow[1] - 1):+.1f} % (paper "
           f"{100 * (paper['two-way'][3] / paper['one-way'][3] - 1):+.1f} %), "
           f"1w {100 * (tw[0] / ow[0] - 1):+.2f} %")
-    for name, (medium, _) in {"vacuum": ("vacuum", 0), "air two-way": ("air", 0)}.items():
+    for name in ("vacuum", "air two-way"):
         k = int(np.argmax(H[name][:, 1]))
         print(f"  {name}: 3w peak at {f[k]:.2f} Hz")
 

@@ -76,7 +76,8 @@ def _check_type(key: str, value, kind: str) -> None:
         or (isinstance(value, list) and len(value) > 0 and all(_is_number(v) for v in value)),
     }[kind]
     if not ok:
-        raise ConfigError(f"{key} must be a {kind}, got {value!r}")
+        article = "an" if kind[0] in "aeiou" else "a"
+        raise ConfigError(f"{key} must be {article} {kind}, got {value!r}")
     if kind in (NUMBER, NUMBERS, LIST):
         vals = value if isinstance(value, list) else [value]
         if not all(math.isfinite(float(v)) for v in vals):

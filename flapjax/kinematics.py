@@ -34,10 +34,10 @@ def rot_x(angle):
 class FrameMotion(eqx.Module):
     """Rigid motion of the wing frame at one instant, in wing axes (SI units)."""
 
-    omega: Float[Array, "3"]  # angular velocity [rad/s]
-    omega_dot: Float[Array, "3"]  # angular acceleration [rad/s^2]
-    velocity: Float[Array, "3"]  # origin velocity [m/s]
-    acceleration: Float[Array, "3"]  # origin acceleration [m/s^2]
+    omega: Float[Array, 3]  # angular velocity [rad/s]
+    omega_dot: Float[Array, 3]  # angular acceleration [rad/s^2]
+    velocity: Float[Array, 3]  # origin velocity [m/s]
+    acceleration: Float[Array, 3]  # origin acceleration [m/s^2]
 
 
 class AbstractKinematics(eqx.Module):
@@ -47,7 +47,7 @@ class AbstractKinematics(eqx.Module):
     def rotation(self, t) -> Float[Array, "3 3"]:
         """R(t): wing axes -> inertial axes."""
 
-    def origin(self, t) -> Float[Array, "3"]:
+    def origin(self, t) -> Float[Array, 3]:
         """r0(t): wing-frame origin in inertial axes [m]. Fixed at zero unless overridden."""
         return jnp.zeros(3) * t
 

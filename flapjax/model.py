@@ -59,7 +59,7 @@ class FlappingWing(eqx.Module):
     def state_size(self) -> int:
         return 2 * self.modes.count
 
-    def reduced(self) -> "ReducedSystem":
+    def reduced(self) -> ReducedSystem:
         """The modal equations with every spanwise integral done once (see `ReducedSystem`)."""
         md = self.modes
         return ReducedSystem(
@@ -86,7 +86,7 @@ class FlappingWing(eqx.Module):
         q = z[..., : self.modes.count]
         return q @ self.modes.gauge_strain.T
 
-    def tip_deflection(self, z) -> Float[Array, "..."]:
+    def tip_deflection(self, z) -> Float[Array, ...]:
         """Deflection W at the wing tip on the strip line x = 0 [m]."""
         q = z[..., : self.modes.count]
         return q @ self.modes.tip_shape
@@ -109,7 +109,7 @@ class ReducedSystem(eqx.Module):
     Rigid inertial load (strip line x = 0, modes uniform along the chord):
     $-\\int\\phi_k[a_{0,z} + (\\dot\\Omega_x + \\Omega_z\\Omega_y) y]\\,dm
     = -a_{0,z} S^{(0)}_k - (\\dot\\Omega_x + \\Omega_z\\Omega_y) S^{(y)}_k$ with
-    $S^{(0)}_k = \\int\\phi_k\\,dm$ and $S^{(y)}_k = \\int y\\,\\phi_k\\,dm$.
+    $S^{(0)}_k = \\int\\phi_k\\,dm$ and $S^{(y)}_k = \\int y\\,\\phi_k\\,dm$ [kg^{1/2} m].
     """
 
     natural_frequency: Float[Array, " n"]

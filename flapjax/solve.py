@@ -32,13 +32,16 @@ flagged (`stable=False`, `status="unstable"`) and raises under `throw=True`.
 
 from __future__ import annotations
 
+import dataclasses
+import math
+from fractions import Fraction
+
+import diffrax
 import equinox as eqx
 import jax
 import jax.numpy as jnp
 import numpy as np
 from jaxtyping import Array, Bool, Complex, Float, Int
-
-import diffrax
 
 from ._checks import ConfigError
 from .model import FlappingWing
@@ -58,12 +61,14 @@ def default_solver():
 def _check_steps(model: FlappingWing, steps: int) -> int:
     if not isinstance(steps, (int, np.integer)) or isinstance(steps, bool) or steps < 4:
         raise ConfigError(f"steps_per_period must be an integer >= 4, got {steps!r}")
-    for p in model.kinematics.reversal_phases:
+    phases = model.kinematics.reversal_phases
+    for p in phases:
         if abs(p * steps - round(p * steps)) > 1e-9:
+            dens = (Fraction(q).limit_denominator(10_000).denominator for q in phases)
+            multiple = math.lcm(*dens)
             raise ConfigError(
                 f"steps_per_period={steps} does not put a step on the stroke reversal at "
-                f"phase {p:g} of the period (use a multiple of "
-                f"{int(round(1 / min(abs(p - round(p)) or 1 for p in (p,))))})"
+                f"phase {p:g} of the period (use a multiple of {multiple})"
             )
     return int(steps)
 
@@ -150,6 +155,9 @@ class SteadyState(eqx.Module):
     newton_steps: Int[Array, ""]
     residual: Float[Array, ""]
     status: Int[Array, ""]
+    # static: whether every leaf carries a leading batch axis (from steady_state_batch); it
+    # selects how outputs are evaluated.
+    batched: bool = eqx.field(static=True, default=False)
 
     @property
     def floquet_max_abs(self) -> Array:
@@ -157,6 +165,8 @@ class SteadyState(eqx.Module):
 
     def output(self, sensor: str) -> Array:
         """Time series of a sensor over one period: gauge strain [microstrain] or 'tip' [m]."""
+        if self.batched:
+            return eqx.filter_vmap(lambda m, z: m.output(sensor, z))(self.model, self.z)
         return self.model.output(sensor, self.z)
 
     def harmonics(self, sensor: str, orders=(1, 3)) -> Array:
@@ -245,7 +255,8 @@ def _steady(model, *, steps_per_period, solver, adjoint, max_newton, rtol, throw
     finish = lambda m, zb, tr, ZZ, ns, ok: _finish(  # noqa: E731
         m, zb, tr, ZZ, ns, ok, steps=steps, throw=throw
     )
-    return lift(finish)(model, z_base, traj, Z, newton_steps, newton_ok)
+    sol = lift(finish)(model, z_base, traj, Z, newton_steps, newton_ok)
+    return dataclasses.replace(sol, batched=True) if batched else sol
 
 
 def _batch_size(model) -> int:
@@ -334,33 +345,23 @@ def floquet(model: FlappingWing, **kwargs) -> Complex[Array, " s"]:
 class Transient(eqx.Module):
     """A transient response sampled at every step.
 
-    **Attributes:** `model`, `t` [s] shape (K,), `z` states shape (K, 2n).
+    **Attributes:** `model`, `t` [s] shape (K,), `z` states shape (K, 2n),
+    `steps_per_period`.
     """
 
     model: FlappingWing
     t: Float[Array, " K"]
     z: Float[Array, "K s"]
+    # static: fixes the slicing of the last period.
+    steps_per_period: int = eqx.field(static=True)
 
     def output(self, sensor: str) -> Array:
+        """Time series of a sensor: gauge strain [microstrain] or 'tip' [m]."""
         return self.model.output(sensor, self.z)
-
-    def last_period(self) -> tuple[Array, Array]:
-        """(t, z) of the last full period, N samples without the end point."""
-        n = self._steps
-        return self.t[-n - 1 : -1], self.z[-n - 1 : -1]
-
-    @property
-    def _steps(self) -> int:
-        return int(round((self.t.shape[0] - 1) / max(1, self._periods)))
-
-    @property
-    def _periods(self) -> int:
-        T = float(self.model.period)
-        return int(round(float(self.t[-1] - self.t[0]) / T))
 
     def harmonics(self, sensor: str, orders=(1, 3)) -> Array:
         """Peak-to-peak harmonics of the last period (a transient is periodic only at the end)."""
-        n = self._steps
+        n = self.steps_per_period
         return peak_to_peak(self.model.output(sensor, self.z[-n - 1 : -1]), orders)
 
 
@@ -394,5 +395,5 @@ def simulate(
         _phase_field, y0, model, steps=steps, periods=periods, solver=solver, adjoint=adjoint,
         save_steps=True,
     )
-    t = model.period * jnp.linspace(0.0, periods, periods * steps + 1)
-    return Transient(model=model, t=t, z=ys)
+    t = model.period * jnp.linspace(0.0, float(periods), periods * steps + 1)
+    return Transient(model=model, t=t, z=ys, steps_per_period=steps)

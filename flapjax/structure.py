@@ -82,8 +82,8 @@ class Modes(eqx.Module):
     - `mass_per_length`: $\\mu$ at the quadrature points [kg/m], shape (m,).
     - `shape`: mass-normalised mode shapes $\\phi_k(y_j)$ [kg$^{-1/2}$], shape (n, m).
     - `tip_shape`: $\\phi_k$ at the wing tip [kg$^{-1/2}$], shape (n,).
-    - `gauge_strain`: modal strain $\\varepsilon_k$ at each gauge [kg$^{-1/2}$... per unit
-      $q_k$], shape (g, n).
+    - `gauge_strain`: modal strain $\\varepsilon_k$ at each gauge, strain per unit $q_k$
+      [kg$^{-1/2}$ m$^{-1}$], shape (g, n).
     - `gauge_names`: names of the gauges, in row order of `gauge_strain`.
     """
 

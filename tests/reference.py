@@ -81,7 +81,7 @@ class PaperWing:
         edges = [0.0, T / 4, 3 * T / 4, T]
         out = np.zeros((2, ts.size))
         s = np.asarray(s0, dtype=float)
-        for lo, hi in zip(edges[:-1], edges[1:]):
+        for lo, hi in zip(edges[:-1], edges[1:], strict=True):
             sol = solve_ivp(self.rhs(f, A), (lo, hi), s, method=method, rtol=rtol, atol=atol,
                             dense_output=ts.size > 0)
             sel = (ts >= lo) & (ts < hi)

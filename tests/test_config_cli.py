@@ -85,8 +85,10 @@ def test_steady_json(capsys):
 
 
 def test_steady_unstable_exit_1(capsys):
-    code = cli.main(["steady", "schwab2019-vacuum", "--json", "--set", "kinematics.frequency_hz=28.4",
-                     "--set", "kinematics.amplitude_deg=30", "--set", "modes.damping_ratio=0.001"])
+    code = cli.main(["steady", "schwab2019-vacuum", "--json",
+                     "--set", "kinematics.frequency_hz=28.4",
+                     "--set", "kinematics.amplitude_deg=30",
+                     "--set", "modes.damping_ratio=0.001"])
     cap = capsys.readouterr()
     assert code == 1 and json.loads(cap.out)["stable"] is False and "unstable" in cap.err
 

@@ -73,7 +73,7 @@ def test_aero_conformance_jit_vmap_grad(air2):
         np.testing.assert_allclose(jax.jit(f)(TS[2], qd), f(TS[2], qd), rtol=1e-14)
         batched = jax.vmap(f, in_axes=(0, None))(TS, qd)
         np.testing.assert_allclose(batched, jnp.stack([f(t, qd) for t in TS]), rtol=1e-14)
-        g = jax.grad(lambda x: f(TS[2], x).sum())(qd)
+        g = jax.grad(lambda x, f=f: f(TS[2], x).sum())(qd)
         assert np.all(np.isfinite(g))
 
 

@@ -192,3 +192,15 @@ def test_parametric_resonance_is_flagged(vac):
     inside, outside = mult(28.4), mult(26.0)
     assert not bool(inside.stable) and float(inside.floquet_max_abs) > 1.1
     assert bool(outside.stable)
+
+
+def test_batched_outputs_per_lane(air2):
+    # lanes with different gauge positions: every lane's strain uses its own modal strain
+    def build(y):
+        return eqx.tree_at(lambda m: m.modes.gauge_strain, air2, air2.modes.gauge_strain * y)
+
+    scales = jnp.array([1.0, 0.5, 2.0])
+    sol = fj.steady_state_batch(eqx.filter_vmap(build)(scales))
+    h = np.asarray(sol.harmonics("gauge", (1, 3)))
+    np.testing.assert_allclose(h, np.outer(np.abs(scales), h13(air2)), rtol=1e-12)
+    assert sol.output("tip").shape == (3, 128)
