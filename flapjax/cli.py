@@ -63,10 +63,10 @@ def _steady(args) -> int:
 
     sol = steady_state(model, throw=False, **solver_options(cfg))
     orders = tuple(range(1, 8))
-    harmonics = {
-        name: {str(k): float(v) for k, v in zip(orders, np.asarray(sol.harmonics(name, orders)), strict=True)}
-        for name in model.modes.gauge_names
-    }
+    harmonics = {}
+    for name in model.modes.gauge_names:
+        pp = np.asarray(sol.harmonics(name, orders))
+        harmonics[name] = {str(k): float(v) for k, v in zip(orders, pp, strict=True)}
     status = STATUS[int(sol.status)]
     result = {
         "frequency_hz": float(model.kinematics.frequency),
@@ -154,7 +154,9 @@ def _demo(out: Path) -> int:
         "fig8_air.png": plot.harmonics_vs_frequency(
             f, {"1w two-way": H["air two-way"][:, 0], "3w two-way": H["air two-way"][:, 1],
                 "1w one-way": H["air one-way"][:, 0], "3w one-way": H["air one-way"][:, 1]},
-            title="Strain magnitude vs flap frequency, in air (cf. Fig. 8)"),
+            title="Strain magnitude vs flap frequency, in air (cf. Fig. 8)",
+            styles={"1w two-way": "C0-", "3w two-way": "C1-", "1w one-way": "C0--",
+                    "3w one-way": "C1--"}),
         "fig9_wingbeat.png": plot.wingbeat(
             res["phase"], {"one-way": res["wingbeat"]["one-way"],
                            "two-way": res["wingbeat"]["two-way"]},

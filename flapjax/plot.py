@@ -14,7 +14,8 @@ def _plt():
     return plt
 
 
-def harmonics_vs_frequency(freq_hz, curves: dict, *, title: str, markers: dict | None = None):
+def harmonics_vs_frequency(freq_hz, curves: dict, *, title: str, markers: dict | None = None,
+                           styles: dict | None = None):
     """Peak-to-peak strain of harmonics against flapping frequency (style of Figs. 7-8 of
     `000_458aeb0ddcb5d5c1.txt`).
 
@@ -24,12 +25,14 @@ def harmonics_vs_frequency(freq_hz, curves: dict, *, title: str, markers: dict |
     - `curves`: label -> peak-to-peak values [microstrain], same length as `freq_hz`.
     - `title`: figure title.
     - `markers`: optional label -> (x [Hz], y [microstrain]) points drawn as symbols.
+    - `styles`: optional label -> matplotlib format string (e.g. "C0--").
     """
     plt = _plt()
     fig, ax = plt.subplots(figsize=(6.4, 4.2), layout="constrained")
-    styles = ["-", "--", "-.", ":"]
+    default = ["-", "--", "-.", ":"]
     for i, (label, values) in enumerate(curves.items()):
-        ax.plot(freq_hz, values, styles[i % 4], lw=1.8, label=label)
+        fmt = (styles or {}).get(label, default[i % 4])
+        ax.plot(freq_hz, values, fmt, lw=1.8, label=label)
     for label, (x, y) in (markers or {}).items():
         ax.plot(x, y, "D", ms=6, label=label)
     ax.set_xlabel("flapping frequency [Hz]")

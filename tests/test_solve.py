@@ -204,3 +204,31 @@ def test_batched_outputs_per_lane(air2):
     h = np.asarray(sol.harmonics("gauge", (1, 3)))
     np.testing.assert_allclose(h, np.outer(np.abs(scales), h13(air2)), rtol=1e-12)
     assert sol.output("tip").shape == (3, 128)
+
+
+def test_monodromy_equals_jacfwd_of_flow_map(air2):
+    """The variational pass gives exactly jacfwd of the discrete one-period flow map, computed
+    here independently through diffeqsolve with diffrax's ForwardMode adjoint."""
+    system = air2.reduced()
+    T = air2.period
+
+    def flow(z0):
+        sol = diffrax.diffeqsolve(
+            diffrax.ODETerm(lambda tau, z, s: T * s.vector_field(T * tau, z)), diffrax.Tsit5(),
+            0.0, 1.0, None, z0, args=system,
+            stepsize_controller=diffrax.StepTo(ts=jnp.linspace(0.0, 1.0, 129)),
+            max_steps=128, adjoint=diffrax.ForwardMode())
+        return sol.ys[-1]
+
+    M = jax.jacfwd(flow)(jnp.array([1e-5, 2e-4]))
+    sol = fj.steady_state(air2)
+    np.testing.assert_allclose(np.sort_complex(np.linalg.eigvals(M)),
+                               np.sort_complex(np.asarray(sol.multipliers)), rtol=1e-11)
+    # and the orbit is a fixed point of that flow map
+    np.testing.assert_allclose(flow(sol.z[0]), sol.z[0], rtol=1e-9, atol=1e-14)
+
+
+def test_stack_models_equals_filter_vmap(air2):
+    ms = [with_(air2, C=c) for c in (1.0, 2.0)]
+    a = fj.steady_state_batch(fj.stack_models(ms)).harmonics("gauge", (1, 3))
+    np.testing.assert_allclose(a, np.stack([h13(m) for m in ms]), rtol=1e-12)
