@@ -73,6 +73,15 @@ class AbstractKinematics(eqx.Module):
         """Angular velocity/acceleration and origin velocity/acceleration in wing axes."""
         return motion_from_rotation(self, t)
 
+    def phase_motion(self, tau) -> FrameMotion:
+        """`motion` at the phase tau = t/T (in periods), in physical units.
+
+        Periodic kinematics written as functions of the phase evaluate their transcendental
+        functions of tau alone, so in a batch of lanes sharing the phase grid they are computed
+        once per stage instead of once per lane.
+        """
+        return self.motion(self.period * tau)
+
 
 def motion_from_rotation(kin: AbstractKinematics, t) -> FrameMotion:
     """`FrameMotion` of any kinematics from `jax.jvp` of its rotation R(t) and origin r0(t):
@@ -105,26 +114,36 @@ def motion_from_rotation(kin: AbstractKinematics, t) -> FrameMotion:
 
 
 class AbstractSingleAxis(AbstractKinematics):
-    r"""Rotation by an angle $\alpha(t)$ about the fixed wing-frame x axis (the root chord axis).
+    r"""Rotation by an angle $\alpha$ about the fixed wing-frame x axis (the root chord axis),
+    given as a function of the phase $p = t/T$ of the period $T$.
 
     For a fixed axis, $R^\top\dot R = \dot\alpha\,e_x^\times$, so $\Omega = (\dot\alpha, 0, 0)$ and
-    $\dot\Omega = (\ddot\alpha, 0, 0)$, with $\dot\alpha$, $\ddot\alpha$ from `jax.jvp` of the
-    angle. This is the same as `motion_from_rotation` (tested) but avoids differentiating 3x3
-    matrices inside the time loop, which dominates the cost of a batched solve.
+    $\dot\Omega = (\ddot\alpha, 0, 0)$, with $\dot\alpha = T^{-1} d\alpha/dp$ and
+    $\ddot\alpha = T^{-2} d^2\alpha/dp^2$ from `jax.jvp` of the angle. This equals
+    `motion_from_rotation` (tested) but avoids differentiating 3x3 matrices inside the time loop.
     """
 
     @abc.abstractmethod
+    def angle_of_phase(self, phase) -> Array:
+        """Flapping angle [rad] at the phase `phase` = t/T (periods)."""
+
     def angle(self, t) -> Array:
         """Flapping angle alpha(t) [rad]."""
+        return self.angle_of_phase(t / self.period)
 
     def rotation(self, t):
         return rot_x(self.angle(t))
 
     def motion(self, t) -> FrameMotion:
-        def rate(t):
-            return jax.jvp(self.angle, (t,), (jnp.ones_like(t),))[1]
+        return self.phase_motion(t / self.period)
 
-        alpha_dot, alpha_ddot = jax.jvp(rate, (t,), (jnp.ones_like(t),))
+    def phase_motion(self, tau) -> FrameMotion:
+        def rate(p):
+            return jax.jvp(self.angle_of_phase, (p,), (jnp.ones_like(p),))[1]
+
+        d1, d2 = jax.jvp(rate, (tau,), (jnp.ones_like(tau),))
+        f = 1.0 / self.period
+        alpha_dot, alpha_ddot = f * d1, f * f * d2
         zero = jnp.zeros((), dtype=alpha_dot.dtype)
         return FrameMotion(
             omega=jnp.stack([alpha_dot, zero, zero]),
@@ -153,8 +172,8 @@ class Sinusoidal(AbstractSingleAxis):
         check_positive("kinematics.frequency", self.frequency)
         check_nonnegative("kinematics.amplitude", self.amplitude)
 
-    def angle(self, t):
-        return self.amplitude * jnp.sin(2 * jnp.pi * self.frequency * t)
+    def angle_of_phase(self, phase):
+        return self.amplitude * jnp.sin(2 * jnp.pi * phase)
 
     @property
     def period(self):

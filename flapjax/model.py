@@ -125,7 +125,9 @@ class ReducedSystem(eqx.Module):
         return self.kinematics.period
 
     def acceleration(self, t, q, qdot):
-        mo = self.kinematics.motion(t)
+        return self._acceleration(self.kinematics.motion(t), q, qdot)
+
+    def _acceleration(self, mo, q, qdot):
         w, wd = mo.omega, mo.omega_dot
         inertial = -(
             mo.acceleration[2] * self.mass_moment_0 + (wd[0] + w[2] * w[1]) * self.mass_moment_y
@@ -139,3 +141,10 @@ class ReducedSystem(eqx.Module):
         n = self.natural_frequency.shape[-1]
         q, qdot = z[:n], z[n:]
         return jnp.concatenate([qdot, self.acceleration(t, q, qdot)])
+
+    def phase_vector_field(self, tau, z, args=None):
+        """dz/dtau = T dz/dt at the phase tau = t/T."""
+        n = self.natural_frequency.shape[-1]
+        q, qdot = z[:n], z[n:]
+        acc = self._acceleration(self.kinematics.phase_motion(tau), q, qdot)
+        return self.period * jnp.concatenate([qdot, acc])

@@ -75,8 +75,7 @@ def _check_steps(model: FlappingWing, steps: int) -> int:
 
 def _phase_field(tau, z, system):
     # `system` is a `ReducedSystem` (integrals done once, outside the time loop).
-    T = system.period
-    return T * system.vector_field(T * tau, z)
+    return system.phase_vector_field(tau, z)
 
 
 def _augmented_field(tau, state, system):
@@ -392,7 +391,7 @@ def simulate(
     adjoint = diffrax.RecursiveCheckpointAdjoint() if adjoint is None else adjoint
     y0 = jnp.zeros(model.state_size) if z0 is None else jnp.asarray(z0, dtype=jnp.float64)
     ys = _integrate(
-        _phase_field, y0, model, steps=steps, periods=periods, solver=solver, adjoint=adjoint,
+        _phase_field, y0, model.reduced(), steps=steps, periods=periods, solver=solver, adjoint=adjoint,
         save_steps=True,
     )
     t = model.period * jnp.linspace(0.0, float(periods), periods * steps + 1)
