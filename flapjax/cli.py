@@ -34,6 +34,19 @@ def _parser() -> argparse.ArgumentParser:
     s.add_argument("--set", action="append", default=[], metavar="PATH=VALUE",
                    help="override a config key, e.g. aero.C=2.5 (repeatable)")
     s.add_argument("--json", action="store_true", help="print one JSON object")
+    w = sub.add_parser("sweep", help="steady state over a grid of parameter values")
+    w.add_argument("config", help="TOML file or preset name")
+    w.add_argument("--grid", action="append", default=[], metavar="PATH=START:STOP:NUM",
+                   help="swept key in the units it names, e.g. kinematics.frequency_hz=5:15:101 "
+                        "(repeatable; also PATH=V1,V2,...)")
+    w.add_argument("--set", action="append", default=[], metavar="PATH=VALUE")
+    w.add_argument("--zip", action="store_true", help="vary the grids together (equal lengths)")
+    w.add_argument("--orders", default="1,3", help="harmonic orders (default 1,3)")
+    w.add_argument("--chunk-size", type=int, default=4096)
+    w.add_argument("--out", help="write the Dataset to this netCDF file")
+    w.add_argument("--plot", help="write a PNG figure")
+    w.add_argument("--json", action="store_true", help="print one JSON summary object")
+    w.add_argument("--quiet", action="store_true", help="no progress bar")
     return p
 
 
@@ -42,6 +55,8 @@ def main(argv=None) -> int:
     try:
         if args.command == "demo":
             return _demo(Path(args.out))
+        if args.command == "sweep":
+            return _sweep(args)
         return _steady(args)
     except ConfigError as e:
         print(f"flapjax: error: {e}", file=sys.stderr)
@@ -92,6 +107,108 @@ def _steady(args) -> int:
               file=sys.stderr)
         return EXIT_SOLVE_FAILED
     return 0
+
+
+def parse_grid(text: str):
+    """`PATH=START:STOP:NUM` or `PATH=V1,V2,...` -> (path, numpy array)."""
+    import numpy as np
+
+    if "=" not in text:
+        raise ConfigError(f"--grid expects PATH=START:STOP:NUM, got {text!r}")
+    path, spec = (x.strip() for x in text.split("=", 1))
+    try:
+        if ":" in spec:
+            start, stop, num = spec.split(":")
+            n = int(num)
+            if n < 1:
+                raise ValueError
+            values = np.linspace(float(start), float(stop), n)
+        else:
+            values = np.array([float(v) for v in spec.split(",")])
+    except ValueError:
+        raise ConfigError(
+            f"--grid {text!r}: expected PATH=START:STOP:NUM (NUM a positive integer) or "
+            "PATH=V1,V2,..."
+        ) from None
+    if not np.all(np.isfinite(values)):
+        raise ConfigError(f"--grid {text!r}: values must be finite")
+    return path, values
+
+
+def _sweep(args) -> int:
+    from .config import apply_set, build_model, load_config, solver_options, validate
+    from .sweep import resolve
+
+    if not args.grid:
+        raise ConfigError("flapjax sweep needs at least one --grid PATH=START:STOP:NUM")
+    for name, flag in ((args.out, "--out"), (args.plot, "--plot")):
+        if name and Path(name).is_dir():
+            raise ConfigError(f"{flag} {name!r} is a folder")
+    try:
+        orders = tuple(int(k) for k in args.orders.split(","))
+    except ValueError:
+        raise ConfigError(f"--orders must be integers like 1,3, got {args.orders!r}") from None
+    cfg = load_config(args.config)
+    for assignment in args.set:
+        cfg = apply_set(cfg, assignment)
+    validate(cfg)
+    model = build_model(cfg)
+    grid = dict(parse_grid(g) for g in args.grid)
+    for name in grid:
+        resolve(model, name)  # unknown path: one-line error before any work
+
+    import numpy as np
+
+    from . import plot
+    from .sweep import save, sweep
+
+    t0 = time.perf_counter()
+    ds = sweep(model, grid, orders=orders, mode="zip" if args.zip else "product",
+               chunk_size=args.chunk_size, progress=False if args.quiet else None,
+               config=cfg, **solver_options(cfg))
+    elapsed = time.perf_counter() - t0
+    fig = None
+    if args.plot:
+        dims = list(ds["status"].dims)
+        if len(dims) == 1:
+            fig = _lines_all_orders(ds, dims[0])
+        else:
+            sub = ds.isel({d: 0 for d in dims[2:]})
+            fig = plot.sweep_map(sub, dims[0], dims[1], order=orders[-1], log=True,
+                                 title=f"log10 {orders[-1]}w strain p-p (hatched: unstable)")
+    if args.out:
+        save(ds, args.out)
+    if fig is not None:
+        plot.save(fig, args.plot)
+    counts = {k: int(np.sum(ds["status"].values == i)) for i, k in enumerate(("ok", "unstable",
+                                                                             "failed"))}
+    summary = {"points": int(ds["status"].size), "dims": dict(ds["status"].sizes),
+               "status": counts, "elapsed_s": elapsed, "out": args.out, "plot": args.plot}
+    if args.json:
+        print(json.dumps(summary))
+    else:
+        print(f"swept {summary['points']} points {summary['dims']} in {elapsed:.2f} s: "
+              f"{counts['ok']} ok, {counts['unstable']} unstable, {counts['failed']} failed")
+        if args.out:
+            print(f"wrote {args.out}")
+        if args.plot:
+            print(f"wrote {args.plot}")
+    return 0
+
+
+def _lines_all_orders(ds, x):
+    from . import plot
+
+    plt = plot._plt()
+    fig, ax = plt.subplots(figsize=(6.4, 4.2), layout="constrained")
+    for order in ds["order"].values:
+        ax.plot(ds[x].values, ds["strain_pp"].isel(gauge=0).sel(order=order).values,
+                label=f"{order}w")
+    ax.set_xlabel(plot._label(ds, x))
+    ax.set_ylabel(r"strain [$\mu\varepsilon$ peak-to-peak]")
+    ax.grid(alpha=0.3)
+    ax.legend()
+    return fig
 
 
 def _demo(out: Path) -> int:

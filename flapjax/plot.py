@@ -71,3 +71,82 @@ def save(fig, path) -> None:
     fig.savefig(tmp, dpi=120)
     os.replace(tmp, path)
     _plt().close(fig)
+
+
+def _label(ds, name):
+    units = ds[name].attrs.get("units", "")
+    return f"{name} [{units}]" if units else name
+
+
+def sweep_lines(ds, x: str, *, hue: str | None = None, var: str = "strain_pp", gauge=None,
+                order: int = 1, title: str | None = None):
+    """A sweep output against coordinate `x`, one line per value of coordinate `hue`
+    (the style of Figs. 7-8 of `000_...txt`). Unstable or failed points are drawn hollow."""
+    plt = _plt()
+    da = ds[var]
+    if "gauge" in da.dims:
+        da = da.sel(gauge=gauge) if gauge is not None else da.isel(gauge=0)
+    if "order" in da.dims:
+        da = da.sel(order=order)
+    other = [d for d in da.dims if d not in (x, hue)]
+    if other:
+        raise ValueError(f"select the other swept dimensions first: {other}")
+    fig, ax = plt.subplots(figsize=(6.4, 4.2), layout="constrained")
+    hues = ds[hue].values if hue else [None]
+    for h in hues:
+        line = da.sel({hue: h}) if hue else da
+        ok = (ds["status"].sel({hue: h}) if hue else ds["status"]).values == 0
+        label = f"{hue} = {h:g}" if hue else None
+        (ln,) = ax.plot(ds[x].values, np.where(ok, line.values, np.nan), lw=1.6, label=label)
+        if not ok.all():
+            ax.plot(ds[x].values[~ok], line.values[~ok], "o", mfc="none", color=ln.get_color())
+    ax.set_xlabel(_label(ds, x))
+    unit = da.attrs.get("units", "")
+    ax.set_ylabel(f"{var}" + (f" (order {order})" if "order" in ds[var].dims else "")
+                  + (f" [{unit}]" if unit else ""))
+    if title:
+        ax.set_title(title)
+    ax.grid(alpha=0.3)
+    if hue:
+        ax.legend(fontsize=8)
+    return fig
+
+
+def sweep_map(ds, x: str, y: str, *, var: str = "strain_pp", gauge=None, order: int = 1,
+              title: str | None = None, log: bool = False):
+    """A 2-D map of a sweep output over coordinates `x` and `y`; unstable points hatched in
+    black, failed points in red."""
+    plt = _plt()
+    da = ds[var]
+    if "gauge" in da.dims:
+        da = da.sel(gauge=gauge) if gauge is not None else da.isel(gauge=0)
+    if "order" in da.dims:
+        da = da.sel(order=order)
+    da = da.transpose(y, x)
+    status = ds["status"].transpose(y, x).values
+    fig, ax = plt.subplots(figsize=(6.4, 4.6), layout="constrained")
+    values = np.log10(np.maximum(da.values, 1e-300)) if log else da.values
+    mesh = ax.pcolormesh(ds[x].values, ds[y].values, values, shading="auto", cmap="viridis")
+    unit = da.attrs.get("units", "")
+    fig.colorbar(mesh, ax=ax, label=("log10 " if log else "") + var + (f" [{unit}]" if unit
+                                                                        else ""))
+    if np.any(status == 1):
+        ax.contourf(ds[x].values, ds[y].values, (status == 1).astype(float), levels=[0.5, 1.5],
+                    colors="none", hatches=["xx"])
+        ax.contour(ds[x].values, ds[y].values, (status == 1).astype(float), levels=[0.5],
+                   colors="k", linewidths=1.0)
+    if np.any(status == 2):
+        yy, xx = np.nonzero(status == 2)
+        ax.plot(ds[x].values[xx], ds[y].values[yy], "r.", ms=3, label="solver failure")
+        ax.legend(fontsize=8)
+    ax.set_xlabel(_label(ds, x))
+    ax.set_ylabel(_label(ds, y))
+    ax.set_title(title or (f"{var}; hatched: unstable" if np.any(status == 1) else var))
+    return fig
+
+
+def stability_map(ds, x: str, y: str, *, title: str | None = None):
+    """Largest Floquet multiplier modulus over two swept coordinates; |mu| = 1 contour in black
+    (inside it the periodic response is unstable)."""
+    return sweep_map(ds, x, y, var="floquet_max_abs", title=title or
+                     "max |Floquet multiplier| (hatched: unstable)")

@@ -1,0 +1,342 @@
+"""Batched parameter sweeps over any floating leaf of a model.
+
+`sweep(model, grid)` builds one model per grid point with `eqx.tree_at`, solves the periodic
+steady state of each chunk of points as one batched ODE (`steady_state_batch`), and returns an
+`xarray.Dataset` with one dimension per swept path (`mode="product"`) or one `point` dimension
+(`mode="zip"`). Chunks are padded to a fixed size, so every chunk reuses one compiled function
+and peak memory is set by `chunk_size`, not by the grid size.
+
+Paths are dotted attribute paths into the model (`aero.C`, `aero.density`,
+`kinematics.frequency`, `kinematics.amplitude`, `modes.damping_ratio`,
+`modes.natural_frequency`, optionally indexed: `modes.damping_ratio[1]`); values are in the
+model's SI units. Aliases in the config file's units are accepted and converted once:
+`kinematics.frequency_hz` (Hz), `kinematics.amplitude_deg` (deg),
+`modes.natural_frequency_hz` (Hz). A path to a vector leaf without an index sets every
+entry (e.g. the same damping ratio for all modes).
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import re
+import sys
+import time
+from dataclasses import dataclass
+
+import equinox as eqx
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+from ._checks import ConfigError
+from .solve import DEFAULT_STEPS, STATUS, steady_state_batch
+
+#: outputs a sweep can compute, by name.
+OUTPUTS = ("harmonics", "tip_deflection", "floquet")
+
+#: aliases: config-style name -> (model path, factor to SI, units of the alias)
+ALIASES = {
+    "kinematics.frequency_hz": ("kinematics.frequency", 1.0, "Hz"),
+    "kinematics.amplitude_deg": ("kinematics.amplitude", math.pi / 180.0, "deg"),
+    "modes.natural_frequency_hz": ("modes.natural_frequency", 2 * math.pi, "Hz"),
+}
+UNITS = {
+    "kinematics.frequency": "Hz",
+    "kinematics.amplitude": "rad",
+    "aero.C": "1",
+    "aero.density": "kg m-3",
+    "modes.damping_ratio": "1",
+    "modes.natural_frequency": "rad s-1",
+}
+
+_PATH = re.compile(r"^[A-Za-z_][A-Za-z0-9_]*(\.[A-Za-z_][A-Za-z0-9_]*)*(\[\d+\])?$")
+
+
+@dataclass(frozen=True)
+class Axis:
+    """One swept parameter: the name the user gave, the model path, SI factor and units."""
+
+    name: str
+    path: str
+    index: int | None
+    factor: float
+    units: str
+
+
+def resolve(model, name: str) -> Axis:
+    """Check that `name` addresses a floating array leaf of `model`; return its `Axis`."""
+    if not isinstance(name, str) or not _PATH.match(name):
+        raise ConfigError(f"sweep path {name!r} is not a dotted path like aero.C")
+    path, factor, units = ALIASES.get(name.split("[")[0], (name.split("[")[0], 1.0, None))
+    index = int(name[name.index("[") + 1 : -1]) if "[" in name else None
+    try:
+        leaf = _get(model, path)
+    except AttributeError:
+        raise ConfigError(f"unknown sweep path {name!r}: the model has no {path}") from None
+    if not (eqx.is_array(leaf) and jnp.issubdtype(leaf.dtype, jnp.floating)):
+        raise ConfigError(f"sweep path {name!r} is not a floating array leaf of the model")
+    if index is not None and (leaf.ndim != 1 or index >= leaf.shape[0]):
+        raise ConfigError(f"sweep path {name!r}: index out of range for shape {leaf.shape}")
+    if index is None and leaf.ndim > 1:
+        raise ConfigError(f"sweep path {name!r} addresses an array of shape {leaf.shape}")
+    return Axis(name, path, index, factor, units or UNITS.get(path, ""))
+
+
+def _get(model, path):
+    obj = model
+    for part in path.split("."):
+        obj = getattr(obj, part)
+    return obj
+
+
+def set_value(model, axis: Axis, value):
+    """`model` with the leaf of `axis` set to `value` (SI), keeping its shape."""
+    leaf = _get(model, axis.path)
+    value = jnp.asarray(value, dtype=leaf.dtype)
+    if axis.index is not None:
+        new = leaf.at[axis.index].set(value)
+    else:
+        new = jnp.broadcast_to(value, leaf.shape)
+    return eqx.tree_at(lambda m: _get(m, axis.path), model, new)
+
+
+def _grid_points(axes, values, mode):
+    if mode == "product":
+        mesh = np.meshgrid(*values, indexing="ij")
+        return [m.ravel() for m in mesh], tuple(len(v) for v in values)
+    if mode == "zip":
+        n = {len(v) for v in values}
+        if len(n) != 1:
+            raise ConfigError(
+                "mode='zip' needs arrays of equal length, got "
+                + ", ".join(f"{a.name}: {len(v)}" for a, v in zip(axes, values, strict=True))
+            )
+        return list(values), (n.pop(),)
+    raise ConfigError(f"mode must be 'product' or 'zip', got {mode!r}")
+
+
+@eqx.filter_jit
+def _solve_chunk(model, axes, columns, outputs, orders, steps):
+    """Outputs for one chunk of points: `columns` is a tuple of (chunk,) SI arrays."""
+
+    def build(*vals):
+        m = model
+        for axis, v in zip(axes, vals, strict=True):
+            m = set_value(m, axis, v)
+        return m
+
+    batch = eqx.filter_vmap(build)(*columns)
+    sol = steady_state_batch(batch, steps_per_period=steps)
+    out = {"status": sol.status.astype(jnp.int32)}
+    if "harmonics" in outputs:
+        names = model.modes.gauge_names
+        out["strain_pp"] = jnp.stack([sol.harmonics(g, orders) for g in names], axis=1)
+    if "tip_deflection" in outputs:
+        tip = sol.output("tip")
+        out["tip_deflection_pp"] = jnp.max(tip, axis=-1) - jnp.min(tip, axis=-1)
+    if "floquet" in outputs:
+        out["floquet_max_abs"] = sol.floquet_max_abs
+        out["stable"] = sol.stable.astype(jnp.int32)
+    return out
+
+
+def _chunk_numpy(model, axes, columns, outputs, orders, steps):
+    """Run one chunk and return numpy arrays (what an executor task returns)."""
+    out = _solve_chunk(model, axes, tuple(jnp.asarray(c) for c in columns), outputs, orders,
+                       steps)
+    return {k: np.asarray(v) for k, v in out.items()}
+
+
+class _Progress:
+    def __init__(self, total_chunks, points, enabled):
+        self.total, self.points, self.done = total_chunks, points, 0
+        self.enabled, self.shown = enabled, False
+        self.t0 = time.perf_counter()
+
+    def update(self):
+        self.done += 1
+        el = time.perf_counter() - self.t0
+        if not self.enabled or (el < 1.0 and not self.shown):
+            return  # quiet for sweeps that finish in about a second
+        self.shown = True
+        rate = self.points * self.done / self.total / max(el, 1e-9)
+        eta = el / self.done * (self.total - self.done)
+        width = 30
+        fill = int(width * self.done / self.total)
+        sys.stderr.write(f"\rsweep [{'#' * fill}{'.' * (width - fill)}] {self.done}/{self.total} "
+                         f"chunks, {rate:,.0f} points/s, ETA {eta:5.1f} s ")
+        if self.done == self.total and self.shown:
+            sys.stderr.write("\n")
+        sys.stderr.flush()
+
+
+def sweep(
+    model,
+    grid: dict,
+    *,
+    outputs=("harmonics", "floquet"),
+    orders=(1, 3),
+    mode: str = "product",
+    chunk_size: int = 4096,
+    progress: bool | None = None,
+    executor=None,
+    steps_per_period: int = DEFAULT_STEPS,
+    config: dict | None = None,
+):
+    """Steady-state outputs of `model` over a grid of parameter values.
+
+    **Arguments:**
+
+    - `model`: the base `FlappingWing`.
+    - `grid`: mapping of dotted paths (see module docstring) to 1-D arrays of values, in the
+      units the path names (SI for model paths, Hz/deg for the `_hz`/`_deg` aliases).
+    - `outputs`: names from `OUTPUTS`: `"harmonics"` (peak-to-peak strain per gauge and order,
+      microstrain), `"tip_deflection"` (peak-to-peak tip deflection, m), `"floquet"` (largest
+      Floquet multiplier modulus and a stability flag). `status` is always included.
+    - `orders`: harmonic orders for `"harmonics"`.
+    - `mode`: `"product"` (every combination, one dimension per path) or `"zip"` (paths
+      varied together, one `point` dimension).
+    - `chunk_size`: points per compiled batch; sets the peak memory.
+    - `progress`: progress bar on stderr; default on when stderr is a terminal.
+    - `executor`: optional `dask.distributed.Client`; chunks become tasks on its workers.
+    - `steps_per_period`: fixed steps per period of the periodic solve.
+    - `config`: optional config dict of the base model, stored as TOML in the attributes.
+
+    **Returns:** `xarray.Dataset` with variables per output, a `status` variable (0 ok,
+    1 unstable, 2 solver failure; `flag_meanings` in its attributes), coordinates with `units`
+    attributes, and the flapjax version and base model in the attributes.
+    """
+    import xarray as xr
+
+    from . import __version__
+
+    if not isinstance(grid, dict) or not grid:
+        raise ConfigError("grid must be a non-empty mapping of parameter path -> values")
+    bad = [o for o in outputs if o not in OUTPUTS]
+    if bad:
+        raise ConfigError(f"unknown sweep output {bad[0]!r} (known: {', '.join(OUTPUTS)})")
+    if not isinstance(chunk_size, int) or chunk_size < 1:
+        raise ConfigError(f"chunk_size must be a positive integer, got {chunk_size!r}")
+    axes = tuple(resolve(model, name) for name in grid)
+    values = []
+    for axis, v in zip(axes, grid.values(), strict=True):
+        arr = np.asarray(v, dtype=float)
+        if arr.ndim != 1 or arr.size == 0 or not np.all(np.isfinite(arr)):
+            raise ConfigError(f"grid values for {axis.name!r} must be a non-empty finite 1-D array")
+        values.append(arr)
+    columns, shape = _grid_points(axes, values, mode)
+    si = [c * a.factor for c, a in zip(columns, axes, strict=True)]
+    total = si[0].size
+    chunk = min(chunk_size, total)
+    n_chunks = -(-total // chunk)
+    orders = tuple(int(k) for k in orders)
+    outputs = tuple(outputs)
+
+    def chunk_columns(i):
+        lo, hi = i * chunk, min((i + 1) * chunk, total)
+        pad = chunk - (hi - lo)  # repeat the last point so every chunk has one shape
+        return tuple(np.concatenate([c[lo:hi], np.repeat(c[hi - 1], pad)]) for c in si), hi - lo
+
+    show = sys.stderr.isatty() if progress is None else bool(progress)
+    bar = _Progress(n_chunks, total, show)
+    results = [None] * n_chunks
+    if executor is None:
+        for i in range(n_chunks):
+            cols, n = chunk_columns(i)
+            out = _chunk_numpy(model, axes, cols, outputs, orders, steps_per_period)
+            results[i] = {k: v[:n] for k, v in out.items()}
+            bar.update()
+    else:
+        from distributed import as_completed
+
+        model_f = executor.scatter(model, broadcast=True)
+        futures = {}
+        for i in range(n_chunks):
+            cols, n = chunk_columns(i)
+            fut = executor.submit(_chunk_numpy, model_f, axes, cols, outputs, orders,
+                                  steps_per_period, pure=False)
+            futures[fut] = (i, n)
+        for fut in as_completed(futures):
+            i, n = futures[fut]
+            results[i] = {k: v[:n] for k, v in fut.result().items()}
+            bar.update()
+
+    merged = {k: np.concatenate([r[k] for r in results]) for k in results[0]}
+    if mode == "product":
+        dims = tuple(a.name for a in axes)
+        coords = {a.name: (a.name, v, {"units": a.units}) for a, v in zip(axes, values,
+                                                                           strict=True)}
+    else:
+        dims = ("point",)
+        coords = {a.name: ("point", v, {"units": a.units}) for a, v in zip(axes, values,
+                                                                           strict=True)}
+    data = {}
+    status = merged.pop("status").reshape(shape).astype(np.int8)
+    data["status"] = (dims, status, {
+        "flag_values": np.arange(len(STATUS), dtype=np.int8),
+        "flag_meanings": " ".join(STATUS),
+        "long_name": "steady-state solve status",
+    })
+    if "strain_pp" in merged:
+        arr = merged["strain_pp"].reshape(shape + merged["strain_pp"].shape[1:])
+        data["strain_pp"] = (dims + ("gauge", "order"), arr, {
+            "units": "microstrain",
+            "long_name": "peak-to-peak strain of harmonic (2|c_n|)",
+        })
+        coords["gauge"] = ("gauge", list(model.modes.gauge_names))
+        coords["order"] = ("order", np.asarray(orders, dtype=np.int32))
+    if "tip_deflection_pp" in merged:
+        data["tip_deflection_pp"] = (dims, merged["tip_deflection_pp"].reshape(shape),
+                                     {"units": "m", "long_name": "peak-to-peak tip deflection"})
+    if "floquet_max_abs" in merged:
+        data["floquet_max_abs"] = (dims, merged["floquet_max_abs"].reshape(shape),
+                                   {"units": "1", "long_name": "largest Floquet multiplier modulus"})
+        data["stable"] = (dims, merged["stable"].reshape(shape).astype(np.int8),
+                          {"long_name": "periodic orbit stable (1) or not (0)"})
+    attrs = {
+        "flapjax_version": __version__,
+        "sweep_mode": mode,
+        "steps_per_period": steps_per_period,
+        "base_model": json.dumps(model_leaves(model)),
+    }
+    if config is not None:
+        from .config import to_toml
+
+        attrs["config"] = to_toml(config)
+    return xr.Dataset(data, coords=coords, attrs=attrs)
+
+
+def model_leaves(model) -> dict:
+    """Every small array leaf of `model` by dotted path, as plain Python numbers (for records)."""
+    flat, _ = jax.tree_util.tree_flatten_with_path(model)
+    out = {}
+    for path, leaf in flat:
+        if eqx.is_array(leaf) and leaf.size <= 16:
+            key = ".".join(str(getattr(p, "name", getattr(p, "idx", p))) for p in path)
+            out[key] = np.asarray(leaf).tolist()
+    return out
+
+
+def save(ds, path) -> None:
+    """Write a sweep Dataset to netCDF atomically (netCDF4 if installed, else netCDF3/scipy)."""
+    import os
+    from pathlib import Path
+
+    try:
+        import netCDF4  # noqa: F401
+
+        engine = "netcdf4"
+    except ImportError:
+        engine = "scipy"
+    path = Path(path)
+    tmp = path.with_name(f".{path.name}.tmp")
+    ds.to_netcdf(tmp, engine=engine)
+    os.replace(tmp, path)
+
+
+def load(path):
+    """Read a sweep Dataset written by `save`."""
+    import xarray as xr
+
+    return xr.load_dataset(path)
