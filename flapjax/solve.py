@@ -109,25 +109,39 @@ def _integrate(field, y0, system, *, steps, periods, solver, adjoint, save_steps
 def _batched(field):
     """Lift a one-lane vector field to a batch of lanes sharing the phase grid.
 
-    A batch of models is integrated as *one* ODE whose state has a leading batch axis, rather
-    than by vmapping `diffeqsolve`: all lanes share the step grid, so the solver's control flow
-    stays scalar and only the vector field is vectorised (several times faster on CPU than a
-    vmapped while loop, which carries per-lane selects at every step).
+    A batch of models is integrated as *one* ODE rather than by vmapping `diffeqsolve`: all
+    lanes share the step grid, so the solver's control flow stays scalar and only the vector
+    field is vectorised (several times faster on CPU than a vmapped while loop, which carries
+    per-lane selects at every step). The batch is the *last* axis of the state, so that every
+    elementwise operation runs over contiguous lanes (about 2x faster than batch-first, where
+    the minor axis is the tiny state dimension).
     """
 
     def f(tau, y, systems):
-        return jax.vmap(lambda s, yy: field(tau, yy, s))(systems, y)
+        return jax.vmap(lambda s, yy: field(tau, yy, s), in_axes=(0, -1), out_axes=-1)(
+            systems, y
+        )
 
     return f
 
 
 def _augmented_period(systems, z_base, *, steps, solver, adjoint, save_steps, batched):
-    eye = jnp.broadcast_to(jnp.eye(z_base.shape[-1]), z_base.shape + z_base.shape[-1:])
-    field = _batched(_augmented_field) if batched else _augmented_field
-    return _integrate(
-        field, (z_base, eye), systems, steps=steps, periods=1, solver=solver, adjoint=adjoint,
+    """One period of (z, Z) from (z_base, I). Returns arrays with time first; for a batch the
+    batch axis is second: z (T, B, 2n), Z (T, B, 2n, 2n)."""
+    n2 = z_base.shape[-1]
+    if batched:
+        y0 = (z_base.T, jnp.broadcast_to(jnp.eye(n2)[:, :, None], (n2, n2, z_base.shape[0])))
+        field = _batched(_augmented_field)
+    else:
+        y0 = (z_base, jnp.eye(n2))
+        field = _augmented_field
+    ys = _integrate(
+        field, y0, systems, steps=steps, periods=1, solver=solver, adjoint=adjoint,
         save_steps=save_steps,
     )
+    if batched:
+        ys = jax.tree.map(lambda a: jnp.moveaxis(a, -1, 1), ys)
+    return ys
 
 
 class SteadyState(eqx.Module):
