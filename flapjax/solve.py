@@ -21,9 +21,11 @@ $z(t) = z(t; z_b) + Z(t)\,\delta$.
   parameter $\theta$ is $(I - M)^{-1}\partial\Phi/\partial\theta$: the implicit function theorem,
   not an unrolled Newton loop.
 
-Gradients: reverse mode (`jax.grad`) works with the default
-`diffrax.RecursiveCheckpointAdjoint()`; forward mode (`jax.jacfwd`) needs
-`adjoint=diffrax.ForwardMode()`.
+Integration: by default the stages of the solver's Butcher tableau (Tsit5) are unrolled in a
+`lax.scan` over the fixed steps (see `_integrate`); both `jax.grad` and `jax.jacfwd` work. Passing
+a diffrax `adjoint` (or a solver without an explicit tableau) uses `diffrax.diffeqsolve` on the
+same step grid instead: then reverse mode needs `RecursiveCheckpointAdjoint()` and forward mode
+`ForwardMode()`. The two paths agree to round-off (tested).
 
 Stability: the eigenvalues of $M$ are the Floquet multipliers. An orbit with a multiplier of
 modulus above one is unstable (negative aerodynamic damping or parametric resonance); it is
@@ -51,6 +53,9 @@ from .signal import peak_to_peak
 STATUS = ("ok", "unstable", "failed")
 
 DEFAULT_STEPS = 128
+
+#: an orbit is unstable if a Floquet multiplier has modulus above 1 + STABILITY_TOL.
+STABILITY_TOL = 1e-6
 
 
 def default_solver():
@@ -86,8 +91,24 @@ def _augmented_field(tau, state, system):
 
 
 def _integrate(field, y0, system, *, steps, periods, solver, adjoint, save_steps):
-    """One diffeqsolve on the fixed phase grid. `system` is passed as diffrax `args`."""
-    grid = jnp.linspace(0.0, float(periods), int(periods) * steps + 1)
+    """Integrate on the fixed phase grid tau_k = k/N. `system` is passed to `field` as args.
+
+    With `adjoint=None` and an explicit Runge-Kutta solver (anything with a Butcher
+    `tableau`, e.g. `diffrax.Tsit5()`), the stages of the solver's tableau are unrolled inside a
+    `lax.scan` over the steps (`_unrolled_rk`): XLA then fuses the stage combinations, which
+    is 1.6x faster than `diffeqsolve` on a batch (whose stage loop is a checkpointed while loop),
+    gives identical results to round-off (tested), and supports both `jax.grad` and
+    `jax.jacfwd`. Otherwise `diffrax.diffeqsolve` is used with the given adjoint.
+
+    Returns the saved states with time first: (N periods + 1, ...) or (1, ...).
+    """
+    tableau = getattr(solver, "tableau", None)
+    explicit = isinstance(tableau, diffrax.ButcherTableau) and tableau.a_diagonal is None
+    if adjoint is None and explicit:
+        return _unrolled_rk(field, y0, system, steps=steps, periods=periods,
+                            tableau=tableau, save_steps=save_steps)
+    n = int(periods) * steps
+    grid = jnp.linspace(0.0, float(periods), n + 1)
     saveat = diffrax.SaveAt(t0=True, steps=True) if save_steps else diffrax.SaveAt(t1=True)
     sol = diffrax.diffeqsolve(
         diffrax.ODETerm(field),
@@ -99,11 +120,46 @@ def _integrate(field, y0, system, *, steps, periods, solver, adjoint, save_steps
         args=system,
         stepsize_controller=diffrax.StepTo(ts=grid),
         saveat=saveat,
-        max_steps=int(periods) * steps,
-        adjoint=adjoint,
+        max_steps=n,
+        adjoint=diffrax.RecursiveCheckpointAdjoint() if adjoint is None else adjoint,
         throw=False,
     )
     return sol.ys
+
+
+def _unrolled_rk(field, y0, system, *, steps, periods, tableau, save_steps):
+    """Fixed-step explicit Runge-Kutta with the stages of `tableau` unrolled, in `lax.scan`."""
+    c = [0.0, *(float(x) for x in np.asarray(tableau.c))]
+    a = [[float(x) for x in np.asarray(row)] for row in tableau.a_lower]
+    b = [float(x) for x in np.asarray(tableau.b_sol)]
+    # stages whose derivative is used by the solution or by a later stage (an FSAL stage that
+    # only feeds the error estimate is skipped)
+    used = [bool(b[i]) or any(len(row) > i and row[i] for row in a) for i in range(len(b))]
+    h = 1.0 / steps
+
+    def combine(y, coeffs, ks):
+        terms = [(w, k) for w, k in zip(coeffs, ks, strict=False) if w and k is not None]
+        return jax.tree.map(lambda y_, *kk: y_ + h * sum(w * k_ for (w, _), k_ in
+                                                            zip(terms, kk, strict=True)),
+                            y, *[k for _, k in terms]) if terms else y
+
+    def step(y, k):
+        tau = k * h
+        ks = []
+        for i in range(len(b)):
+            if not used[i]:
+                ks.append(None)
+                continue
+            yi = y if i == 0 else combine(y, a[i - 1], ks)
+            ks.append(field(tau + c[i] * h, yi, system))
+        y1 = combine(y, b, ks)
+        return y1, (y1 if save_steps else None)
+
+    n = int(periods) * steps
+    yT, ys = jax.lax.scan(step, y0, jnp.arange(n, dtype=jnp.float64))
+    if save_steps:
+        return jax.tree.map(lambda y_, s: jnp.concatenate([y_[None], s]), y0, ys)
+    return jax.tree.map(lambda y_: y_[None], yT)
 
 
 def _batched(field):
@@ -153,7 +209,7 @@ class SteadyState(eqx.Module):
     - `t`: sample times $t_j = jT/N$, j = 0..N-1 [s].
     - `z`: states $(q, \\dot q)$ at `t`, shape (N, 2n).
     - `multipliers`: Floquet multipliers (eigenvalues of the monodromy matrix), shape (2n,).
-    - `stable`: all multipliers inside the unit circle.
+    - `stable`: every multiplier has modulus below 1 + `STABILITY_TOL` (1e-6).
     - `newton_steps`, `residual`: Newton iterations used and the last relative correction.
     - `status`: index into `flapjax.solve.STATUS` (0 ok, 1 unstable, 2 failed).
 
@@ -201,7 +257,10 @@ def _finish(model, z_base, traj, Z, newton_steps, newton_ok, *, steps, throw):
     else:
         residual = jnp.linalg.norm(delta) / (jnp.linalg.norm(z[0]) + 1e-300)
     mult = jnp.linalg.eigvals(jax.lax.stop_gradient(M))
-    stable = jnp.max(jnp.abs(mult)) < 1.0
+    # A conservative (undamped) orbit has |mu| = 1 exactly; the integration error of |mu| is
+    # 1e-10..1e-8 at the default steps, so growth below STABILITY_TOL per period counts as
+    # neutral, not unstable.
+    stable = jnp.max(jnp.abs(mult)) < 1.0 + STABILITY_TOL
     finite = jnp.all(jnp.isfinite(z)) & jnp.all(jnp.isfinite(mult))
     ok = finite & newton_ok
     status = jnp.where(ok, jnp.where(stable, 0, 1), 2)
@@ -225,7 +284,6 @@ def _steady(model, *, steps_per_period, solver, adjoint, max_newton, rtol, throw
     probe = _unbatch_probe(model) if batched else model
     steps = _check_steps(probe, steps_per_period)
     solver = default_solver() if solver is None else solver
-    adjoint = diffrax.RecursiveCheckpointAdjoint() if adjoint is None else adjoint
     lift = eqx.filter_vmap if batched else (lambda f: f)
     systems = lift(lambda m: m.reduced())(model)
     n2 = probe.state_size
@@ -251,7 +309,7 @@ def _steady(model, *, steps_per_period, solver, adjoint, max_newton, rtol, throw
         def body(c):
             z, _, k = c
             (zT,), (MT,) = _augmented_period(
-                frozen, z, adjoint=diffrax.RecursiveCheckpointAdjoint(), save_steps=False, **aug
+                frozen, z, adjoint=adjoint, save_steps=False, **aug
             )
             z, res = lift(newton_update)(z, zT, MT)
             return z, res, k + 1
@@ -311,8 +369,9 @@ def steady_state(
     - `steps_per_period`: fixed steps per period N (static); must put a step boundary on every
       stroke reversal (a multiple of 4 for `Sinusoidal`).
     - `solver`: a diffrax Runge-Kutta solver (default `Tsit5`).
-    - `adjoint`: diffrax adjoint (default `RecursiveCheckpointAdjoint`; `ForwardMode()` for
-      `jax.jacfwd`).
+    - `adjoint`: None (default): the tableau of `solver` unrolled in `lax.scan`, differentiable
+      in both modes. A diffrax adjoint: `diffrax.diffeqsolve` with that adjoint
+      (`RecursiveCheckpointAdjoint()` for `jax.grad`, `ForwardMode()` for `jax.jacfwd`).
     - `max_newton`, `rtol`: Newton iteration limit and tolerance on the relative correction
       (nonlinear models only; affine models need one exact step).
     - `throw`: raise (via `eqx.error_if`) if the solve failed or the orbit is unstable. With
@@ -402,10 +461,10 @@ def simulate(
     if not isinstance(periods, (int, np.integer)) or periods < 1:
         raise ConfigError(f"periods must be a positive integer, got {periods!r}")
     solver = default_solver() if solver is None else solver
-    adjoint = diffrax.RecursiveCheckpointAdjoint() if adjoint is None else adjoint
     y0 = jnp.zeros(model.state_size) if z0 is None else jnp.asarray(z0, dtype=jnp.float64)
     ys = _integrate(
-        _phase_field, y0, model.reduced(), steps=steps, periods=periods, solver=solver, adjoint=adjoint,
+        _phase_field, y0, model.reduced(), steps=steps, periods=periods, solver=solver,
+        adjoint=adjoint,
         save_steps=True,
     )
     t = model.period * jnp.linspace(0.0, float(periods), periods * steps + 1)

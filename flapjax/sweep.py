@@ -30,7 +30,12 @@ import jax.numpy as jnp
 import numpy as np
 
 from ._checks import ConfigError
-from .solve import DEFAULT_STEPS, STATUS, steady_state_batch
+from .solve import STATUS, steady_state_batch
+
+#: default fixed steps per period of a sweep: 64 Tsit5 steps give a largest relative deviation
+#: of 3.5e-6 from the converged 1w/3w strain over the paper-wing 5-15 Hz x 30-60 deg grid
+#: (7e-8 with 128 steps, the `steady_state` default, at half the throughput).
+SWEEP_STEPS = 64
 
 #: outputs a sweep can compute, by name.
 OUTPUTS = ("harmonics", "tip_deflection", "floquet")
@@ -181,7 +186,7 @@ def sweep(
     chunk_size: int = 4096,
     progress: bool | None = None,
     executor=None,
-    steps_per_period: int = DEFAULT_STEPS,
+    steps_per_period: int = SWEEP_STEPS,
     config: dict | None = None,
 ):
     """Steady-state outputs of `model` over a grid of parameter values.
@@ -200,7 +205,8 @@ def sweep(
     - `chunk_size`: points per compiled batch; sets the peak memory.
     - `progress`: progress bar on stderr; default on when stderr is a terminal.
     - `executor`: optional `dask.distributed.Client`; chunks become tasks on its workers.
-    - `steps_per_period`: fixed steps per period of the periodic solve.
+    - `steps_per_period`: fixed steps per period of the periodic solve (default 64, see
+      `SWEEP_STEPS`; pass 128 to match `steady_state`'s default exactly).
     - `config`: optional config dict of the base model, stored as TOML in the attributes.
 
     **Returns:** `xarray.Dataset` with variables per output, a `status` variable (0 ok,

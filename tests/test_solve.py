@@ -130,9 +130,23 @@ def test_forward_mode_matches_reverse(air2):
         m = with_(air2, C=C)
         return fj.steady_state(m, adjoint=adjoint).harmonics("gauge", (1, 3))
 
-    jf = jax.jacfwd(lambda c: f(c, diffrax.ForwardMode()))(jnp.asarray(3.0))
-    jr = jax.jacrev(lambda c: f(c, None))(jnp.asarray(3.0))
-    np.testing.assert_allclose(jf, jr, rtol=1e-10)
+    c = jnp.asarray(3.0)
+    jr = jax.jacrev(lambda c: f(c, None))(c)
+    np.testing.assert_allclose(jax.jacfwd(lambda c: f(c, None))(c), jr, rtol=1e-10)
+    # through diffrax.diffeqsolve: ForwardMode for jacfwd, RecursiveCheckpointAdjoint for jacrev
+    np.testing.assert_allclose(jax.jacfwd(lambda c: f(c, diffrax.ForwardMode()))(c), jr,
+                               rtol=1e-10)
+    np.testing.assert_allclose(
+        jax.jacrev(lambda c: f(c, diffrax.RecursiveCheckpointAdjoint()))(c), jr, rtol=1e-10)
+
+
+def test_unrolled_rk_equals_diffeqsolve(air2):
+    a = fj.steady_state(air2)
+    b = fj.steady_state(air2, adjoint=diffrax.RecursiveCheckpointAdjoint())
+    np.testing.assert_allclose(a.z, b.z, rtol=1e-12, atol=1e-18)
+    ta = fj.simulate(air2, 3)
+    tb = fj.simulate(air2, 3, adjoint=diffrax.RecursiveCheckpointAdjoint())
+    np.testing.assert_allclose(ta.z, tb.z, rtol=1e-12, atol=1e-18)
 
 
 def test_grad_through_nonlinear_newton_by_ift(air2):

@@ -20,7 +20,7 @@ def single(model, **leaves):
         get, factor = paths[k]
         old = get(model)
         model = eqx.tree_at(get, model, jnp.broadcast_to(jnp.asarray(v * factor), old.shape))
-    sol = fj.steady_state(model, throw=False)
+    sol = fj.steady_state(model, throw=False, steps_per_period=64)  # the sweep default
     return np.asarray(sol.harmonics("gauge", (1, 3))), float(sol.floquet_max_abs)
 
 
