@@ -246,17 +246,39 @@ class SteadyState(eqx.Module):
         return peak_to_peak(self.output(sensor), orders)
 
 
+def _solve(A, b):
+    """A x = b; closed form (Cramer) for the 2x2 systems of a single mode, LAPACK otherwise.
+
+    Batched LAPACK calls on tiny matrices cost more than the whole periodic solve of a lane.
+    """
+    if A.shape == (2, 2):
+        det = A[0, 0] * A[1, 1] - A[0, 1] * A[1, 0]
+        return jnp.stack([A[1, 1] * b[0] - A[0, 1] * b[1], A[0, 0] * b[1] - A[1, 0] * b[0]]) / det
+    return jnp.linalg.solve(A, b)
+
+
+def _eigvals(M):
+    """Eigenvalues; closed form for 2x2 (roots of l^2 - tr l + det), LAPACK otherwise."""
+    if M.shape == (2, 2):
+        half_tr = 0.5 * (M[0, 0] + M[1, 1])
+        det = M[0, 0] * M[1, 1] - M[0, 1] * M[1, 0]
+        root = jnp.sqrt((half_tr * half_tr - det).astype(jnp.complex128))
+        half_tr = half_tr.astype(jnp.complex128)
+        return jnp.stack([half_tr - root, half_tr + root])
+    return jnp.linalg.eigvals(M)
+
+
 def _finish(model, z_base, traj, Z, newton_steps, newton_ok, *, steps, throw):
     """Orbit, multipliers and status of one lane from an augmented pass (see module doc)."""
     eye = jnp.eye(z_base.shape[-1])
     Phi, M = traj[-1], Z[-1]
-    delta = jnp.linalg.solve(eye - M, Phi - z_base)
+    delta = _solve(eye - M, Phi - z_base)
     z = traj[:-1] + Z[:-1] @ delta
     if model.aero.linear_in_state:
         residual = jnp.zeros(())  # the affine step is exact; delta is the whole answer
     else:
         residual = jnp.linalg.norm(delta) / (jnp.linalg.norm(z[0]) + 1e-300)
-    mult = jnp.linalg.eigvals(jax.lax.stop_gradient(M))
+    mult = _eigvals(jax.lax.stop_gradient(M))
     # A conservative (undamped) orbit has |mu| = 1 exactly; the integration error of |mu| is
     # 1e-10..1e-8 at the default steps, so growth below STABILITY_TOL per period counts as
     # neutral, not unstable.
@@ -299,7 +321,7 @@ def _steady(model, *, steps_per_period, solver, adjoint, max_newton, rtol, throw
         frozen = jax.tree.map(jax.lax.stop_gradient, systems)
 
         def newton_update(z, zT, MT):
-            dz = jnp.linalg.solve(jnp.eye(n2) - MT, zT - z)
+            dz = _solve(jnp.eye(n2) - MT, zT - z)
             return z + dz, jnp.linalg.norm(dz) / (jnp.linalg.norm(z + dz) + 1e-300)
 
         def cond(c):

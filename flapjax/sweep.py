@@ -202,7 +202,8 @@ def sweep(
     - `orders`: harmonic orders for `"harmonics"`.
     - `mode`: `"product"` (every combination, one dimension per path) or `"zip"` (paths
       varied together, one `point` dimension).
-    - `chunk_size`: points per compiled batch; sets the peak memory.
+    - `chunk_size`: most points per compiled batch; sets the peak memory (about 0.4 kB per
+      point in flight for one mode at 64 steps). Chunks are balanced to equal sizes.
     - `progress`: progress bar on stderr; default on when stderr is a terminal.
     - `executor`: optional `dask.distributed.Client`; chunks become tasks on its workers.
     - `steps_per_period`: fixed steps per period of the periodic solve (default 64, see
@@ -234,8 +235,10 @@ def sweep(
     columns, shape = _grid_points(axes, values, mode)
     si = [c * a.factor for c, a in zip(columns, axes, strict=True)]
     total = si[0].size
-    chunk = min(chunk_size, total)
-    n_chunks = -(-total // chunk)
+    # balanced chunks: the fewest chunks of at most chunk_size points, all of one shape (one
+    # compilation), padded by at most n_chunks - 1 repeated points in the last one
+    n_chunks = -(-total // chunk_size)
+    chunk = -(-total // n_chunks)
     orders = tuple(int(k) for k in orders)
     outputs = tuple(outputs)
 
@@ -248,10 +251,21 @@ def sweep(
     bar = _Progress(n_chunks, total, show)
     results = [None] * n_chunks
     if executor is None:
+        # Keep two chunks in flight: JAX dispatches asynchronously, so the host-side work of one
+        # chunk overlaps the computation of the next. Only the small per-point outputs of
+        # pending chunks are held, so memory stays bounded.
+        pending = []
         for i in range(n_chunks):
             cols, n = chunk_columns(i)
-            out = _chunk_numpy(model, axes, cols, outputs, orders, steps_per_period)
-            results[i] = {k: v[:n] for k, v in out.items()}
+            out = _solve_chunk(model, axes, tuple(jnp.asarray(c) for c in cols), outputs,
+                               orders, steps_per_period)
+            pending.append((i, n, out))
+            if len(pending) > 2:
+                j, m, o = pending.pop(0)
+                results[j] = {k: np.asarray(v)[:m] for k, v in o.items()}
+                bar.update()
+        for j, m, o in pending:
+            results[j] = {k: np.asarray(v)[:m] for k, v in o.items()}
             bar.update()
     else:
         from distributed import as_completed

@@ -246,3 +246,15 @@ def test_stack_models_equals_filter_vmap(air2):
     ms = [with_(air2, C=c) for c in (1.0, 2.0)]
     a = fj.steady_state_batch(fj.stack_models(ms)).harmonics("gauge", (1, 3))
     np.testing.assert_allclose(a, np.stack([h13(m) for m in ms]), rtol=1e-12)
+
+
+def test_small_closed_forms_match_lapack():
+    from flapjax.solve import _eigvals, _solve
+
+    rng = np.random.default_rng(1)
+    for _ in range(20):
+        A = jnp.asarray(rng.normal(size=(2, 2)))
+        b = jnp.asarray(rng.normal(size=2))
+        np.testing.assert_allclose(_solve(A, b), np.linalg.solve(A, b), rtol=1e-10)
+        np.testing.assert_allclose(np.sort_complex(_eigvals(A)),
+                                   np.sort_complex(np.linalg.eigvals(A)), rtol=1e-10, atol=1e-14)

@@ -1,0 +1,84 @@
+"""Sweep throughput: points per second of `flapjax.sweep` (single-mode schwab2019 air two-way,
+1w and 3w strain) for 10^3, 10^4 and 10^5-point frequency x amplitude grids, and the speedup over
+the scipy baseline of `benchmarks/steady_sweep.py`, measured in the same run.
+
+    python benchmarks/sweep_throughput.py --json
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+import flapjax as fj
+from flapjax.sweep import SWEEP_STEPS, sweep
+
+sys.path.insert(0, str(Path(__file__).parent))
+from steady_sweep import baseline_point  # noqa: E402
+
+SHAPES = {1_000: (40, 25), 10_000: (100, 100), 100_000: (400, 250)}
+
+
+def grid(n):
+    nf, na = SHAPES[n]
+    return {"kinematics.frequency_hz": np.linspace(5.0, 15.0, nf),
+            "kinematics.amplitude_deg": np.linspace(30.0, 60.0, na)}
+
+
+def main(argv=None):
+    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p.add_argument("--json", action="store_true")
+    p.add_argument("--steps", type=int, nargs="+", default=[SWEEP_STEPS, 128])
+    p.add_argument("--baseline-points", type=int, default=10)
+    args = p.parse_args(argv)
+
+    model = fj.presets.schwab2019("air", "two-way")
+    rows = []
+    ref = None
+    for steps in args.steps:
+        for n in SHAPES:
+            g = grid(n)
+            sweep(model, g, outputs=("harmonics",), steps_per_period=steps, progress=False)
+            t0 = time.perf_counter()
+            ds = sweep(model, g, outputs=("harmonics",), steps_per_period=steps, progress=False)
+            dt = time.perf_counter() - t0
+            rows.append({"points": n, "steps_per_period": steps, "seconds": dt,
+                         "points_per_s": n / dt, "all_ok": bool((ds["status"] == 0).all())})
+        if steps == max(args.steps):
+            ref = ds
+    # accuracy of the cheaper step counts against the finest, on the 10^5 grid
+    for steps in args.steps:
+        ds = sweep(model, grid(100_000), outputs=("harmonics",), steps_per_period=steps,
+                   progress=False)
+        err = float(np.max(np.abs(ds["strain_pp"].values / ref["strain_pp"].values - 1)))
+        for r in rows:
+            if r["steps_per_period"] == steps:
+                r["max_rel_diff_vs_%d_steps" % max(args.steps)] = err
+
+    rng = np.random.default_rng(0)
+    f = rng.uniform(5, 15, args.baseline_points)
+    a = rng.uniform(30, 60, args.baseline_points)
+    t0 = time.perf_counter()
+    for fi, ai in zip(f, a, strict=True):
+        baseline_point(model, fi, np.deg2rad(ai))
+    base = (time.perf_counter() - t0) / args.baseline_points
+    for r in rows:
+        r["speedup_vs_scipy"] = r["points_per_s"] * base
+    result = {"baseline_s_per_point": base, "runs": rows}
+    if args.json:
+        print(json.dumps(result))
+    else:
+        print(f"scipy baseline: {base:.3f} s per point")
+        for r in rows:
+            print(f"{r['points']:>8d} points, {r['steps_per_period']:>4d} steps: "
+                  f"{r['points_per_s']:>10,.0f} points/s, speedup {r['speedup_vs_scipy']:,.0f}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
