@@ -7,7 +7,7 @@ import jax as _jax
 
 _jax.config.update("jax_enable_x64", True)
 
-from . import presets  # noqa: E402
+from . import plot, presets  # noqa: E402
 from ._checks import ConfigError  # noqa: E402
 from .aero import AbstractAero, NormalDrag, Vacuum  # noqa: E402
 from .kinematics import (  # noqa: E402
@@ -28,6 +28,9 @@ from .solve import (  # noqa: E402
     steady_state_batch,
 )  # noqa: E402
 from .structure import Modes, cantilever_modes  # noqa: E402
+from .sweep import load as sweep_load  # noqa: E402
+from .sweep import save as sweep_save  # noqa: E402
+from .sweep import sweep  # noqa: E402
 from .wing import StrainGauge, Wing  # noqa: E402
 
 __version__ = "0.1.0"
@@ -52,9 +55,13 @@ __all__ = [
     "harmonic_coefficients",
     "motion_from_rotation",
     "peak_to_peak",
+    "plot",
     "presets",
     "simulate",
     "stack_models",
     "steady_state",
     "steady_state_batch",
+    "sweep",
+    "sweep_load",
+    "sweep_save",
 ]
