@@ -58,7 +58,7 @@ def main(argv=None):
         err = float(np.max(np.abs(ds["strain_pp"].values / ref["strain_pp"].values - 1)))
         for r in rows:
             if r["steps_per_period"] == steps:
-                r["max_rel_diff_vs_%d_steps" % max(args.steps)] = err
+                r[f"max_rel_diff_vs_{max(args.steps)}_steps"] = err
 
     rng = np.random.default_rng(0)
     f = rng.uniform(5, 15, args.baseline_points)

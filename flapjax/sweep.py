@@ -310,8 +310,8 @@ def sweep(
         data["tip_deflection_pp"] = (dims, merged["tip_deflection_pp"].reshape(shape),
                                      {"units": "m", "long_name": "peak-to-peak tip deflection"})
     if "floquet_max_abs" in merged:
-        data["floquet_max_abs"] = (dims, merged["floquet_max_abs"].reshape(shape),
-                                   {"units": "1", "long_name": "largest Floquet multiplier modulus"})
+        data["floquet_max_abs"] = (dims, merged["floquet_max_abs"].reshape(shape), {
+            "units": "1", "long_name": "largest Floquet multiplier modulus"})
         data["stable"] = (dims, merged["stable"].reshape(shape).astype(np.int8),
                           {"long_name": "periodic orbit stable (1) or not (0)"})
     attrs = {
