@@ -1,0 +1,225 @@
+r"""Measured strain records: CSV logger files, ADC counts to strain, resampling.
+
+Conversion chain (derived here; `004_d85614fd45cd03be.txt` ch. 4.2, eqs. 4.5-4.23):
+
+1. counts -> ADC input voltage: $V_{in} = N\,V_{ref}/(2^{b} - 1)$ (eq. 4.6: $N = A_{in}\,1023/5$
+   for the 10-bit, 5 V Arduino ADC).
+2. ADC voltage -> bridge voltage: $V_G = (V_{in} - V_{offset})/G$ (eqs. 4.5, 4.7: gain
+   $G = 1000$, offset 2.5 V).
+3. bridge voltage -> strain, with $r = V_G/V_{ex}$ and gauge factor K, $R_G = R(1 + K\varepsilon)$:
+   - quarter bridge (eq. 4.8-4.10): $r = \frac{1+K\varepsilon}{2+K\varepsilon} - \frac12
+     = \frac{K\varepsilon}{2(2+K\varepsilon)}$, so exactly
+     $\varepsilon = \frac{4r}{K(1-2r)}$. (Eq. 4.11 as printed, $\varepsilon = \frac{2r}{K/2 - r}$,
+     does not follow from eq. 4.10; the two agree to first order in r and differ by the relative
+     amount $2r(1 - 1/K)$, at most 5e-4 on the rig of `004_...txt` where |r| <= 5e-4.)
+   - half bridge, two active gauges in adjacent arms with opposite strain (twist,
+     $\varepsilon_{top} = -\varepsilon_{bottom}$, eqs. 4.14-4.23): $r = K\varepsilon_{bottom}/2$,
+     and the measured difference $\Delta\varepsilon = \varepsilon_{bottom} - \varepsilon_{top}
+     = 4r/K$ (eq. 4.23).
+   - full bridge, four active arms with strains $\pm\varepsilon$: $r = K\varepsilon$, so
+     $\varepsilon = r/K$.
+
+Records whose channel is already strain in microstrain skip the chain (`units="microstrain"`).
+"""
+
+from __future__ import annotations
+
+import csv
+import math
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from ._checks import ConfigError
+
+TIME_UNITS = {"s": 1.0, "ms": 1e-3, "us": 1e-6, "ns": 1e-9}
+BRIDGES = ("quarter", "half", "full")
+
+
+@dataclass(frozen=True)
+class Bridge:
+    """ADC and Wheatstone-bridge settings of one channel (defaults: the rig of `004_...txt`).
+
+    **Arguments:** `bridge` ("quarter", "half", "full"), `gauge_factor` K, `excitation` [V],
+    `adc_bits`, `vref` [V], `gain`, `offset` [V] (ADC voltage at zero bridge voltage).
+    """
+
+    bridge: str = "quarter"
+    gauge_factor: float = 2.0
+    excitation: float = 5.0
+    adc_bits: int = 10
+    vref: float = 5.0
+    gain: float = 1000.0
+    offset: float = 2.5
+
+    def __post_init__(self):
+        if self.bridge not in BRIDGES:
+            raise ConfigError(f"bridge must be one of {', '.join(BRIDGES)}, got {self.bridge!r}")
+        for name in ("gauge_factor", "excitation", "vref", "gain"):
+            v = getattr(self, name)
+            if not (isinstance(v, (int, float)) and math.isfinite(v) and v > 0):
+                raise ConfigError(f"{name} must be positive, got {v!r}")
+        if not (isinstance(self.adc_bits, int) and 1 <= self.adc_bits <= 32):
+            raise ConfigError(f"adc_bits must be an integer in 1..32, got {self.adc_bits!r}")
+
+    @property
+    def full_scale(self) -> int:
+        return 2**self.adc_bits - 1
+
+    def counts_to_strain(self, counts):
+        """ADC counts -> strain [-] (for the half bridge: the difference strain)."""
+        v_in = np.asarray(counts, dtype=float) * self.vref / self.full_scale
+        r = (v_in - self.offset) / self.gain / self.excitation
+        K = self.gauge_factor
+        if self.bridge == "quarter":
+            return 4 * r / (K * (1 - 2 * r))
+        if self.bridge == "half":
+            return 4 * r / K
+        return r / K
+
+    def strain_to_counts(self, strain):
+        """Strain [-] -> ADC counts (real-valued, not rounded): the inverse of the chain."""
+        e = np.asarray(strain, dtype=float)
+        K = self.gauge_factor
+        if self.bridge == "quarter":
+            r = K * e / (2 * (2 + K * e))
+        elif self.bridge == "half":
+            r = K * e / 4
+        else:
+            r = K * e
+        v_in = r * self.excitation * self.gain + self.offset
+        return v_in * self.full_scale / self.vref
+
+
+@dataclass
+class Record:
+    """A measured record: time [s] (increasing, possibly irregular) and named channels.
+
+    `units` maps channel -> "counts" or "microstrain"; `notes` lists what the reader found
+    (gaps, constant channels).
+    """
+
+    t: np.ndarray
+    channels: dict
+    units: dict
+    path: str = ""
+    notes: list = field(default_factory=list)
+
+    def channel(self, name: str) -> np.ndarray:
+        if name not in self.channels:
+            raise ConfigError(f"unknown channel {name!r} in {self.path or 'record'} "
+                              f"(columns: {', '.join(self.channels)})")
+        x = self.channels[name]
+        if np.ptp(x) == 0:
+            raise ConfigError(f"channel {name!r} is constant ({x[0]:g}): not connected?")
+        return x
+
+    def strain(self, name: str, bridge: Bridge | None = None) -> np.ndarray:
+        """Channel `name` as strain [-], through `bridge` if it holds ADC counts."""
+        x = self.channel(name)
+        if self.units.get(name) == "microstrain":
+            return x * 1e-6
+        return (bridge or Bridge()).counts_to_strain(x)
+
+    def gaps(self, threshold_s: float) -> list[tuple[float, float]]:
+        """(start time [s], length [s]) of every sampling interval longer than `threshold_s`."""
+        dt = np.diff(self.t)
+        idx = np.nonzero(dt > threshold_s)[0]
+        return [(float(self.t[i]), float(dt[i])) for i in idx]
+
+
+def read_csv(path, *, time_column: str = "micros", time_unit: str = "us",
+             units: str = "counts", wrap: float | None = None) -> Record:
+    """Read a logger CSV: a header line, a time column and one or more numeric channels.
+
+    **Arguments:**
+
+    - `path`: the file.
+    - `time_column`: name of the time column; `time_unit`: one of s, ms, us, ns.
+    - `units`: "counts" (ADC) or "microstrain" for every channel.
+    - `wrap`: the counter modulus of the time stamps if known (Arduino `micros()`: 2**32);
+      a time stamp that goes backwards is an error unless it is a wrap of this modulus, which
+      is then unwrapped and noted.
+
+    Rows that cannot be parsed and time stamps that go backwards raise `ConfigError` naming the
+    row (1-based line number in the file). Constant channels are noted.
+    """
+    path = Path(path)
+    if time_unit not in TIME_UNITS:
+        raise ConfigError(f"time unit must be one of {', '.join(TIME_UNITS)}, got {time_unit!r}")
+    if units not in ("counts", "microstrain"):
+        raise ConfigError(f"units must be counts or microstrain, got {units!r}")
+    try:
+        fh = open(path, newline="")
+    except OSError as e:
+        raise ConfigError(f"{path}: cannot read: {e.strerror}") from None
+    with fh:
+        reader = csv.reader(fh)
+        header = next(reader, None)
+        if not header:
+            raise ConfigError(f"{path}: empty file")
+        header = [h.strip() for h in header]
+        if time_column not in header:
+            raise ConfigError(f"{path}: no time column {time_column!r} (columns: "
+                              f"{', '.join(header)})")
+        rows = []
+        for line, row in enumerate(reader, start=2):
+            if not row or all(not c.strip() for c in row):
+                continue
+            if len(row) != len(header):
+                raise ConfigError(f"{path}:{line}: {len(row)} fields, expected {len(header)}")
+            try:
+                rows.append([float(c) for c in row])
+            except ValueError:
+                raise ConfigError(f"{path}:{line}: non-numeric value in {row!r}") from None
+    if len(rows) < 2:
+        raise ConfigError(f"{path}: fewer than two data rows")
+    data = np.asarray(rows)
+    if not np.all(np.isfinite(data)):
+        line = int(np.nonzero(~np.all(np.isfinite(data), axis=1))[0][0]) + 2
+        raise ConfigError(f"{path}:{line}: non-finite value")
+    ti = header.index(time_column)
+    raw = data[:, ti]
+    notes = []
+    steps = np.diff(raw)
+    back = np.nonzero(steps <= 0)[0]
+    if back.size:
+        i = int(back[0])
+        if wrap is not None and steps[i] < -0.5 * wrap:
+            raw = raw + wrap * np.concatenate([[0], np.cumsum(steps < -0.5 * wrap)])
+            notes.append(f"time stamps wrapped around {wrap:g} at line {i + 3}; unwrapped")
+            back = np.nonzero(np.diff(raw) <= 0)[0]
+        if back.size:
+            i = int(back[0])
+            kind = "wraps around" if steps[i] < -0.5 * np.max(raw) else "goes backwards"
+            raise ConfigError(f"{path}:{i + 3}: time stamp {data[i + 1, ti]:g} {kind} "
+                              f"(previous {data[i, ti]:g})")
+    t = raw * TIME_UNITS[time_unit]
+    channels = {h: data[:, k] for k, h in enumerate(header) if k != ti}
+    for name, x in channels.items():
+        if np.ptp(x) == 0:
+            notes.append(f"channel {name} is constant ({x[0]:g}): not connected?")
+    return Record(t=t - t[0], channels=channels, units={h: units for h in channels},
+                  path=str(path), notes=notes)
+
+
+def resample(t, x, rate_hz: float, *, max_gap_s: float | None = None):
+    """Linear interpolation of (t, x) onto a uniform grid at `rate_hz` [Hz].
+
+    **Returns:** (t_uniform [s], x_uniform, gaps) where `gaps` lists (start [s], length [s]) of
+    the sampling intervals longer than `max_gap_s` (default: 5 median intervals): there the
+    resampled values are a straight line and should not be trusted.
+    """
+    t = np.asarray(t, dtype=float)
+    x = np.asarray(x, dtype=float)
+    if not (rate_hz > 0 and math.isfinite(rate_hz)):
+        raise ConfigError(f"resampling rate must be positive, got {rate_hz!r}")
+    dt = np.diff(t)
+    if max_gap_s is None:
+        max_gap_s = 5 * float(np.median(dt))
+    idx = np.nonzero(dt > max_gap_s)[0]
+    gaps = [(float(t[i]), float(dt[i])) for i in idx]
+    n = int(np.floor((t[-1] - t[0]) * rate_hz)) + 1
+    tu = t[0] + np.arange(n) / rate_hz
+    return tu, np.interp(tu, t, x), gaps
