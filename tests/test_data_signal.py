@@ -110,7 +110,8 @@ def synthetic(seed=0, f0=11.0, drift=0.05, noise=5.0, duration=40.0):
     t = t[t < duration]
     phase = 2 * np.pi * (f0 * t + 0.5 * drift * t**2 / duration)  # f = f0 + drift t / T
     amps, phis = [500.0, 90.0, 12.0], [0.3, -1.1, 2.0]
-    x = 20.0 + sum(a * np.cos(k * phase + p) for k, (a, p) in enumerate(zip(amps, phis, strict=True), 1))
+    terms = enumerate(zip(amps, phis, strict=True), 1)
+    x = 20.0 + sum(a * np.cos(k * phase + p) for k, (a, p) in terms)
     return t, x + rng.normal(0, noise, t.size), amps, phis
 
 
