@@ -47,6 +47,29 @@ def _parser() -> argparse.ArgumentParser:
     w.add_argument("--plot", help="write a PNG figure")
     w.add_argument("--json", action="store_true", help="print one JSON summary object")
     w.add_argument("--quiet", action="store_true", help="no progress bar")
+    h = sub.add_parser("harmonics", help="fundamental and harmonic strain of a measured record")
+    h.add_argument("file", help="logger CSV file")
+    h.add_argument("--channel", required=True, help="channel (column) name")
+    h.add_argument("--time-column", default="micros")
+    h.add_argument("--time-unit", default="us", help="s, ms, us or ns (default us)")
+    h.add_argument("--units", default="counts", help="counts (ADC, default) or microstrain")
+    h.add_argument("--adc-bits", type=int, default=10)
+    h.add_argument("--vref", type=float, default=5.0, help="ADC reference voltage [V]")
+    h.add_argument("--gain", type=float, default=1000.0, help="bridge amplifier gain")
+    h.add_argument("--offset", type=float, default=2.5, help="ADC voltage at zero strain [V]")
+    h.add_argument("--excitation", type=float, default=5.0, help="bridge excitation [V]")
+    h.add_argument("--bridge", default="quarter", help="quarter, half or full")
+    h.add_argument("--gauge-factor", type=float, default=2.0)
+    h.add_argument("--window", type=float, default=5.0, help="window length [s]")
+    h.add_argument("--start", type=float, help="analysis start [s from the first sample]")
+    h.add_argument("--stop", type=float, help="analysis stop [s]")
+    h.add_argument("--nominal-hz", type=float, help="nominal flapping frequency [Hz]")
+    h.add_argument("--orders", default="1,2,3")
+    h.add_argument("--sidebands", type=float, metavar="F_R",
+                   help="also fit f_f - F_R and f_f + F_R (rig rotation frequency [Hz])")
+    h.add_argument("--append", metavar="TABLE.csv",
+                   help="append rows frequency_hz,order,pp_microstrain,std_microstrain,gauge")
+    h.add_argument("--json", action="store_true")
     return p
 
 
@@ -57,6 +80,8 @@ def main(argv=None) -> int:
             return _demo(Path(args.out))
         if args.command == "sweep":
             return _sweep(args)
+        if args.command == "harmonics":
+            return _harmonics(args)
         return _steady(args)
     except ConfigError as e:
         print(f"flapjax: error: {e}", file=sys.stderr)
@@ -193,6 +218,76 @@ def _sweep(args) -> int:
             print(f"wrote {args.out}")
         if args.plot:
             print(f"wrote {args.plot}")
+    return 0
+
+
+def _harmonics(args) -> int:
+    import numpy as np
+
+    from .data import Bridge, read_csv
+    from .signal import sidebands, windowed_harmonics
+
+    try:
+        orders = tuple(int(k) for k in args.orders.split(","))
+        if any(k < 1 for k in orders):
+            raise ValueError
+    except ValueError:
+        raise ConfigError(f"--orders must be positive integers like 1,2,3, got {args.orders!r}")\
+            from None
+    bridge = Bridge(bridge=args.bridge, gauge_factor=args.gauge_factor, excitation=args.excitation,
+                    adc_bits=args.adc_bits, vref=args.vref, gain=args.gain, offset=args.offset)
+    if args.window <= 0:
+        raise ConfigError(f"--window must be positive, got {args.window!r}")
+    rec = read_csv(args.file, time_column=args.time_column, time_unit=args.time_unit,
+                   units=args.units)
+    micro = rec.strain(args.channel, bridge) * 1e6
+    try:
+        table = windowed_harmonics(rec.t, micro, orders=orders, window_s=args.window,
+                                   start_s=args.start, stop_s=args.stop,
+                                   nominal_hz=args.nominal_hz)
+        sb = None
+        if args.sidebands is not None:
+            sb = sidebands(rec.t, micro, table.mean_frequency, args.sidebands,
+                           window_s=args.window, start_s=args.start, stop_s=args.stop)
+    except ValueError as e:
+        raise ConfigError(str(e)) from None
+    dt = np.diff(rec.t)
+    gaps = rec.gaps(5 * float(np.median(dt)))
+    result = table.as_dict()
+    result.update({"channel": args.channel, "units": "microstrain peak-to-peak (2|c_n|)",
+                   "samples": int(rec.t.size), "median_rate_hz": float(1 / np.median(dt)),
+                   "gaps": len(gaps), "longest_gap_s": max((g[1] for g in gaps), default=0.0),
+                   "notes": rec.notes})
+    if sb is not None:
+        result["sidebands"] = {
+            "frequencies_hz": sb["frequencies"].tolist(),
+            "pp": (2 * sb["amplitude_mean"]).tolist(),
+            "std": (2 * sb["amplitude_std"]).tolist(),
+        }
+    if args.append:
+        path = Path(args.append)
+        new = not path.exists() or path.stat().st_size == 0
+        lines = ["frequency_hz,order,pp_microstrain,std_microstrain,gauge\n"] if new else []
+        for k, m, sd in zip(orders, table.mean_pp, table.std_pp, strict=True):
+            lines.append(f"{table.mean_frequency:.6f},{k},{m:.6f},{sd:.6f},{args.channel}\n")
+        with open(path, "a") as fh:
+            fh.write("".join(lines))
+    if args.json:
+        print(json.dumps(result))
+    else:
+        print(f"{args.file}: channel {args.channel}, {result['samples']} samples at "
+              f"{result['median_rate_hz']:.0f} Hz (median), {result['gaps']} gaps "
+              f"(longest {result['longest_gap_s'] * 1e3:.1f} ms)")
+        print(f"fundamental {table.mean_frequency:.4f} +- {table.std_frequency:.4f} Hz over "
+              f"{len(table.frequency)} windows of {args.window:g} s")
+        for k, m, sd in zip(orders, table.mean_pp, table.std_pp, strict=True):
+            print(f"  {k}w: {m:10.3f} +- {sd:.3f} microstrain p-p")
+        if sb is not None:
+            for f, p, sd in zip(sb["frequencies"], 2 * sb["amplitude_mean"],
+                                2 * sb["amplitude_std"], strict=True):
+                print(f"  {f:7.3f} Hz: {p:10.3f} +- {sd:.3f} microstrain p-p")
+        for n in rec.notes:
+            print(f"note: {n}")
     return 0
 
 

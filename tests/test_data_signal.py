@@ -193,3 +193,43 @@ def test_mohren_record():
     floor = [sidebands(r.t, e, h.mean_frequency, fm, start_s=14.0)["amplitude_mean"][[0, 2]]
              for fm in (2.0, 2.5, 3.5, 4.0)]
     assert np.all(sb["amplitude_mean"][[0, 2]] < 2 * np.max(floor))
+
+
+# --- command line -----------------------------------------------------------------------------
+
+
+def test_cli_harmonics_synthetic(tmp_path, capsys):
+    import json
+
+    from flapjax import cli
+
+    t, x, amps, _ = synthetic(drift=0.0, noise=2.0)
+    counts = Bridge().strain_to_counts(x * 1e-6)
+    p = tmp_path / "rec.csv"
+    p.write_text("micros,A0\n" + "".join(f"{int(round(ti * 1e6))},{c:.4f}\n"
+                                        for ti, c in zip(t, counts, strict=True)))
+    table = tmp_path / "table.csv"
+    assert cli.main(["harmonics", str(p), "--channel", "A0", "--nominal-hz", "10", "--json",
+                     "--append", str(table)]) == 0
+    out = json.loads(capsys.readouterr().out)
+    assert abs(out["frequency_hz"] - 11.0) < 2e-3
+    np.testing.assert_allclose(out["harmonics"]["1"]["pp"], 2 * amps[0], rtol=0.01)
+    rows = table.read_text().splitlines()
+    assert rows[0] == "frequency_hz,order,pp_microstrain,std_microstrain,gauge" and len(rows) == 4
+
+
+@pytest.mark.parametrize("extra, match", [
+    (["--channel", "B"], "unknown channel"),
+    (["--channel", "A0", "--bridge", "diagonal"], "bridge"),
+    (["--channel", "A0", "--window", "100"], "no complete"),
+    (["--channel", "A0", "--orders", "1,x"], "--orders"),
+    (["--channel", "A0", "--time-column", "t"], "no time column"),
+])
+def test_cli_harmonics_bad_input(tmp_path, capsys, extra, match):
+    from flapjax import cli
+
+    p = tmp_path / "rec.csv"
+    p.write_text("micros,A0\n" + "".join(f"{1000 * i},{500 + (i % 7)}\n" for i in range(3000)))
+    assert cli.main(["harmonics", str(p), *extra]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and match in err[0]
