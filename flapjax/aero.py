@@ -136,10 +136,8 @@ class ProjectedNormalDrag(AbstractAero):
     r"""`NormalDrag` (linearised or one-way) projected on the modes, for rotation-only motion.
 
     $Q_k = a_k\,\Omega_x|\Omega_x| + |\Omega_x|\sum_r B_{kr}\dot q_r$ with
-    $a_k = -	frac12
-ho C\int y^2 c\,\phi_k\,dy$ ($Q_{A,k}$ of eq. 13 of `000_...txt`) and
-    $B_{kr} = -
-ho C\int y\,c\,\phi_k\phi_r\,dy$ ($Q_{\zeta,k}$, the aerodynamic damping).
+    $a_k = -\tfrac12\rho C\int y^2 c\,\phi_k\,dy$ ($Q_{A,k}$ of eq. 13 of `000_...txt`) and
+    $B_{kr} = -\rho C\int y\,c\,\phi_k\phi_r\,dy$ ($Q_{\zeta,k}$, the aerodynamic damping).
     Built by `NormalDrag.prepare`; not meant to be constructed by hand.
     """
 

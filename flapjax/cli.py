@@ -92,6 +92,7 @@ def _steady(args) -> int:
     from .config import apply_set, build_model, load_config, solver_options, validate
 
     cfg = load_config(args.config)
+    validate(cfg)
     for assignment in args.set:
         cfg = apply_set(cfg, assignment)
     validate(cfg)
@@ -119,7 +120,7 @@ def _steady(args) -> int:
         "status": status,
     }
     if args.json:
-        print(json.dumps(result))
+        print(json.dumps(_finite(result)))
     else:
         print(f"flapping {result['frequency_hz']:g} Hz, {result['amplitude_deg']:g} deg; "
               f"max |Floquet multiplier| {result['floquet_max_abs']:.4f} ({status})")
@@ -132,6 +133,19 @@ def _steady(args) -> int:
               file=sys.stderr)
         return EXIT_SOLVE_FAILED
     return 0
+
+
+def _finite(obj):
+    """Replace non-finite floats by None, so that --json output is valid JSON."""
+    import math
+
+    if isinstance(obj, float):
+        return obj if math.isfinite(obj) else None
+    if isinstance(obj, dict):
+        return {k: _finite(v) for k, v in obj.items()}
+    if isinstance(obj, list | tuple):
+        return [_finite(v) for v in obj]
+    return obj
 
 
 def parse_grid(text: str):
@@ -166,25 +180,33 @@ def _sweep(args) -> int:
 
     if not args.grid:
         raise ConfigError("flapjax sweep needs at least one --grid PATH=START:STOP:NUM")
-    for name, flag in ((args.out, "--out"), (args.plot, "--plot")):
-        if name and Path(name).is_dir():
-            raise ConfigError(f"{flag} {name!r} is a folder")
+    from . import plot
+
+    if args.out:
+        plot.check_writable(args.out)
+    if args.plot:
+        plot.check_writable(args.plot, image=True)
     try:
         orders = tuple(int(k) for k in args.orders.split(","))
     except ValueError:
         raise ConfigError(f"--orders must be integers like 1,3, got {args.orders!r}") from None
     cfg = load_config(args.config)
+    validate(cfg)
     for assignment in args.set:
         cfg = apply_set(cfg, assignment)
     validate(cfg)
     model = build_model(cfg)
-    grid = dict(parse_grid(g) for g in args.grid)
+    grid = {}
+    for g in args.grid:
+        path, values = parse_grid(g)
+        if path in grid:
+            raise ConfigError(f"--grid {path} is given twice")
+        grid[path] = values
     for name in grid:
         resolve(model, name)  # unknown path: one-line error before any work
 
     import numpy as np
 
-    from . import plot
     from .sweep import save, sweep
 
     t0 = time.perf_counter()
@@ -273,7 +295,7 @@ def _harmonics(args) -> int:
         with open(path, "a") as fh:
             fh.write("".join(lines))
     if args.json:
-        print(json.dumps(result))
+        print(json.dumps(_finite(result)))
     else:
         print(f"{args.file}: channel {args.channel}, {result['samples']} samples at "
               f"{result['median_rate_hz']:.0f} Hz (median), {result['gaps']} gaps "

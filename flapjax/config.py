@@ -154,8 +154,13 @@ def validate(cfg: dict) -> dict:
     for key in ("C", "density"):
         if key in aero and aero[key] < 0:
             raise ConfigError(f"aero.{key} must be non-negative, got {aero[key]!r}")
+    qp = m.get("quadrature_points")
+    if qp is not None and qp < 2:
+        raise ConfigError(f"modes.quadrature_points must be at least 2, got {qp!r}")
     names = []
     for i, g in enumerate(cfg.get("gauges", [])):
+        if g["name"] in ("tip", "tip_deflection"):
+            raise ConfigError(f"gauges[{i}].name {g['name']!r} is reserved for the tip output")
         if g["length"] <= 0:
             raise ConfigError(f"gauges[{i}].length must be positive, got {g['length']!r}")
         lo, hi = g["y"] - g["length"] / 2, g["y"] + g["length"] / 2
@@ -168,9 +173,9 @@ def validate(cfg: dict) -> dict:
             raise ConfigError(f"gauges[{i}].name {g['name']!r} is used twice")
         names.append(g["name"])
     steps = cfg.get("solver", {}).get("steps_per_period")
-    if steps is not None and (steps < 4 or steps % 4):
+    if steps is not None and (steps < 16 or steps % 4):
         raise ConfigError(
-            f"solver.steps_per_period must be a positive multiple of 4, got {steps!r}"
+            f"solver.steps_per_period must be a multiple of 4 and at least 16, got {steps!r}"
         )
     return cfg
 
@@ -235,6 +240,8 @@ def load_config(source: str | Path) -> dict:
             return tomllib.load(fh)
     except tomllib.TOMLDecodeError as e:
         raise ConfigError(f"{path}: invalid TOML: {e}") from None
+    except UnicodeDecodeError:
+        raise ConfigError(f"{path}: not a UTF-8 text file") from None
     except OSError as e:
         raise ConfigError(f"{path}: cannot read: {e.strerror}") from None
 
@@ -254,7 +261,11 @@ def apply_set(cfg: dict, assignment: str) -> dict:
     parts = path.strip().split(".")
     cfg = copy.deepcopy(cfg)
     value = _parse_value(text.strip())
+    if parts[0] in cfg and not isinstance(cfg[parts[0]], (dict, list)):
+        raise ConfigError(f"config section {parts[0]!r} must be a table, got {cfg[parts[0]]!r}")
     if parts[0] == "gauges":
+        if not isinstance(cfg.get("gauges", []), list):
+            raise ConfigError("gauges must be an array of tables ([[gauges]])")
         if len(parts) != 3:
             raise ConfigError(f"--set gauges path must be gauges.INDEX_OR_NAME.KEY, got {path!r}")
         gauges = cfg.get("gauges", [])

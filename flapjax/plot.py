@@ -68,9 +68,34 @@ def save(fig, path) -> None:
 
     path = Path(path)
     tmp = path.with_name(f".{path.stem}.tmp{path.suffix}")
-    fig.savefig(tmp, dpi=120)
-    os.replace(tmp, path)
-    _plt().close(fig)
+    try:
+        fig.savefig(tmp, dpi=120)
+        os.replace(tmp, path)
+    finally:
+        tmp.unlink(missing_ok=True)
+        _plt().close(fig)
+
+
+def check_writable(path, *, image: bool = False) -> None:
+    """Raise `ConfigError` now if `path` cannot be written (missing folder, unknown image type),
+    so that a long computation does not end in a failed write."""
+    from pathlib import Path
+
+    from ._checks import ConfigError
+
+    path = Path(path)
+    if path.is_dir():
+        raise ConfigError(f"{path} is a folder")
+    if not path.parent.is_dir():
+        raise ConfigError(f"{path}: folder {str(path.parent)!r} does not exist")
+    if image:
+        plt = _plt()
+        fig = plt.figure()
+        kinds = fig.canvas.get_supported_filetypes()
+        plt.close(fig)
+        if path.suffix.lstrip(".").lower() not in kinds:
+            raise ConfigError(f"{path}: unsupported image type {path.suffix!r} "
+                              f"(use one of {', '.join(sorted(kinds))})")
 
 
 def _label(ds, name):
@@ -125,7 +150,12 @@ def sweep_map(ds, x: str, y: str, *, var: str = "strain_pp", gauge=None, order: 
     da = da.transpose(y, x)
     status = ds["status"].transpose(y, x).values
     fig, ax = plt.subplots(figsize=(6.4, 4.6), layout="constrained")
-    values = np.log10(np.maximum(da.values, 1e-300)) if log else da.values
+    if log:
+        with np.errstate(divide="ignore", invalid="ignore"):
+            values = np.where(da.values > 0, np.log10(np.where(da.values > 0, da.values, 1.0)),
+                              np.nan)
+    else:
+        values = da.values
     mesh = ax.pcolormesh(ds[x].values, ds[y].values, values, shading="auto", cmap="viridis")
     unit = da.attrs.get("units", "")
     fig.colorbar(mesh, ax=ax, label=("log10 " if log else "") + var + (f" [{unit}]" if unit

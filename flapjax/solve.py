@@ -63,6 +63,26 @@ def default_solver():
     return diffrax.Tsit5()
 
 
+#: largest w_max h that the automatic step count of `steady_state` and `simulate` accepts.
+MAX_OMEGA_STEP = 0.3
+
+
+def auto_steps(model, base: int = DEFAULT_STEPS, max_omega_step: float = MAX_OMEGA_STEP
+               ) -> int:
+    """`base` steps per period, raised to the multiple of 4 that keeps w_max T / N at most
+    `max_omega_step` when the model's values are concrete (not traced). At low flapping
+    frequency the wing vibrates many times per flapping period and needs more steps."""
+    from ._checks import concrete
+
+    w = concrete(model.modes.natural_frequency)
+    T = concrete(model.period)
+    if w is None or T is None:
+        return base
+    need = float(np.max(w * np.reshape(T, np.shape(T) + (1,) * (np.ndim(w) - np.ndim(T))))
+                 ) / max_omega_step
+    return max(base, 4 * int(np.ceil(need / 4)))
+
+
 def _check_steps(model: FlappingWing, steps: int) -> int:
     if not isinstance(steps, (int, np.integer)) or isinstance(steps, bool) or steps < 4:
         raise ConfigError(f"steps_per_period must be an integer >= 4, got {steps!r}")
@@ -304,6 +324,8 @@ def _finish(model, z_base, traj, Z, newton_steps, newton_ok, *, steps, throw):
 
 def _steady(model, *, steps_per_period, solver, adjoint, max_newton, rtol, throw, batched):
     probe = _unbatch_probe(model) if batched else model
+    if steps_per_period is None:
+        steps_per_period = auto_steps(model)
     steps = _check_steps(probe, steps_per_period)
     solver = default_solver() if solver is None else solver
     lift = eqx.filter_vmap if batched else (lambda f: f)
@@ -376,7 +398,7 @@ def stack_models(models) -> FlappingWing:
 def steady_state(
     model: FlappingWing,
     *,
-    steps_per_period: int = DEFAULT_STEPS,
+    steps_per_period: int | None = None,
     solver=None,
     adjoint=None,
     max_newton: int = 20,
@@ -389,7 +411,8 @@ def steady_state(
 
     - `model`: the `FlappingWing`.
     - `steps_per_period`: fixed steps per period N (static); must put a step boundary on every
-      stroke reversal (a multiple of 4 for `Sinusoidal`).
+      stroke reversal (a multiple of 4 for `Sinusoidal`). Default (None): 128, raised for
+      concrete models so that w_max T / N <= 0.3 (`auto_steps`; 128 under tracing).
     - `solver`: a diffrax Runge-Kutta solver (default `Tsit5`).
     - `adjoint`: None (default): the tableau of `solver` unrolled in `lax.scan`, differentiable
       in both modes. A diffrax adjoint: `diffrax.diffeqsolve` with that adjoint
@@ -410,7 +433,7 @@ def steady_state(
 def steady_state_batch(
     models: FlappingWing,
     *,
-    steps_per_period: int = DEFAULT_STEPS,
+    steps_per_period: int | None = None,
     solver=None,
     adjoint=None,
     max_newton: int = 20,
@@ -463,7 +486,7 @@ def simulate(
     model: FlappingWing,
     periods: int = 50,
     *,
-    steps_per_period: int = DEFAULT_STEPS,
+    steps_per_period: int | None = None,
     z0=None,
     solver=None,
     adjoint=None,
@@ -479,8 +502,10 @@ def simulate(
 
     **Returns:** `Transient` with every step saved.
     """
+    if steps_per_period is None:
+        steps_per_period = auto_steps(model)
     steps = _check_steps(model, steps_per_period)
-    if not isinstance(periods, (int, np.integer)) or periods < 1:
+    if isinstance(periods, bool) or not isinstance(periods, (int, np.integer)) or periods < 1:
         raise ConfigError(f"periods must be a positive integer, got {periods!r}")
     solver = default_solver() if solver is None else solver
     y0 = jnp.zeros(model.state_size) if z0 is None else jnp.asarray(z0, dtype=jnp.float64)

@@ -155,7 +155,13 @@ def cantilever_modes(
     if not isinstance(count, (int, np.integer)) or isinstance(count, bool) or count < 1:
         raise ConfigError(f"modes.count must be a positive integer, got {count!r}")
     count = int(count)
-    nq = quadrature_points or max(24, 6 * count)
+    if quadrature_points is not None and (
+        not isinstance(quadrature_points, (int, np.integer)) or quadrature_points < 2
+    ):
+        raise ConfigError(
+            f"modes.quadrature_points must be an integer >= 2, got {quadrature_points!r}"
+        )
+    nq = int(quadrature_points) if quadrature_points is not None else max(24, 6 * count)
     betas = cantilever_betas(count)[:, None]
     L, m = wing.span, wing.mass
     xi_gl, w_gl = np.polynomial.legendre.leggauss(nq)

@@ -37,6 +37,13 @@ from .solve import STATUS, steady_state_batch
 #: (7e-8 with 128 steps, the `steady_state` default, at half the throughput).
 SWEEP_STEPS = 64
 
+#: largest w_max h (fastest natural frequency times the phase step) a sweep accepts before it
+#: raises its step count: Tsit5 at w h = 0.6 keeps the strain harmonics to ~1e-5.
+MAX_OMEGA_STEP = 0.6
+#: points whose largest Floquet modulus is within this of 1 are re-solved with twice the
+#: steps, and called unstable only if |mu| - 1 exceeds the change between the two solves.
+MARGIN = 1e-3
+
 #: outputs a sweep can compute, by name.
 OUTPUTS = ("harmonics", "tip_deflection", "floquet")
 
@@ -54,6 +61,20 @@ UNITS = {
     "modes.damping_ratio": "1",
     "modes.natural_frequency": "rad s-1",
 }
+
+#: physical range of the values of known paths (SI): "positive" or "non-negative".
+CONSTRAINTS = {
+    "kinematics.frequency": "positive",
+    "kinematics.amplitude": "non-negative",
+    "aero.C": "non-negative",
+    "aero.density": "non-negative",
+    "modes.damping_ratio": "non-negative",
+    "modes.natural_frequency": "positive",
+}
+#: leaves computed from the wing when the modes are built: sweeping them alone would break the
+#: mass normalisation and the projected integrals.
+DERIVED = ("modes.y", "modes.weight", "modes.chord", "modes.mass_per_length", "modes.shape",
+           "modes.tip_shape", "modes.gauge_strain")
 
 _PATH = re.compile(r"^[A-Za-z_][A-Za-z0-9_]*(\.[A-Za-z_][A-Za-z0-9_]*)*(\[\d+\])?$")
 
@@ -74,6 +95,9 @@ def resolve(model, name: str) -> Axis:
     if not isinstance(name, str) or not _PATH.match(name):
         raise ConfigError(f"sweep path {name!r} is not a dotted path like aero.C")
     path, factor, units = ALIASES.get(name.split("[")[0], (name.split("[")[0], 1.0, None))
+    if path in DERIVED:
+        raise ConfigError(f"sweep path {name!r} is derived from the wing when the modes are "
+                          "built; change the wing and rebuild the model instead")
     index = int(name[name.index("[") + 1 : -1]) if "[" in name else None
     try:
         leaf = _get(model, path)
@@ -140,10 +164,41 @@ def _solve_chunk(model, axes, columns, outputs, orders, steps):
     if "tip_deflection" in outputs:
         tip = sol.output("tip")
         out["tip_deflection_pp"] = jnp.max(tip, axis=-1) - jnp.min(tip, axis=-1)
-    if "floquet" in outputs:
-        out["floquet_max_abs"] = sol.floquet_max_abs
-        out["stable"] = sol.stable.astype(jnp.int32)
+    out["floquet_max_abs"] = sol.floquet_max_abs  # always: the margin check needs it
     return out
+
+
+def auto_steps(model, axes, si) -> int:
+    """Steps per period for a grid: `SWEEP_STEPS`, raised so that the fastest natural
+    frequency is resolved (w_max T / N <= MAX_OMEGA_STEP) at every grid point."""
+    f = np.full(si[0].shape, float(1.0 / model.period))
+    w = np.full(si[0].shape, float(np.max(np.asarray(model.modes.natural_frequency))))
+    for axis, v in zip(axes, si, strict=True):
+        if axis.path == "kinematics.frequency":
+            f = v
+        elif axis.path == "modes.natural_frequency":
+            w = np.maximum(w, v) if axis.index is not None else v
+    need = float(np.max(w / f)) / MAX_OMEGA_STEP
+    return max(SWEEP_STEPS, 4 * int(np.ceil(need / 4)))
+
+
+def _refine_marginal(merged, model, axes, si, chunk, outputs, orders, steps):
+    """Re-solve points with max|mu| within MARGIN of 1 at 2N steps (see `sweep`)."""
+    from .solve import STABILITY_TOL
+
+    mu = merged["floquet_max_abs"]
+    idx = np.nonzero((np.abs(mu - 1.0) < MARGIN) & (merged["status"] != 2))[0]
+    for lo in range(0, idx.size, chunk):
+        sel = idx[lo : lo + chunk]
+        pad = chunk - sel.size
+        cols = tuple(np.concatenate([c[sel], np.repeat(c[sel[-1]], pad)]) for c in si)
+        fine = _chunk_numpy(model, axes, cols, outputs, orders, 2 * steps)
+        fine = {k: v[: sel.size] for k, v in fine.items()}
+        change = np.abs(fine["floquet_max_abs"] - mu[sel])
+        unstable = fine["floquet_max_abs"] - 1.0 > np.maximum(STABILITY_TOL, change)
+        for k, v in fine.items():
+            merged[k][sel] = v
+        merged["status"][sel] = np.where(fine["status"] == 2, 2, np.where(unstable, 1, 0))
 
 
 def _chunk_numpy(model, axes, columns, outputs, orders, steps):
@@ -186,7 +241,7 @@ def sweep(
     chunk_size: int = 4096,
     progress: bool | None = None,
     executor=None,
-    steps_per_period: int = SWEEP_STEPS,
+    steps_per_period: int | None = None,
     config: dict | None = None,
 ):
     """Steady-state outputs of `model` over a grid of parameter values.
@@ -206,8 +261,15 @@ def sweep(
       point in flight for one mode at 64 steps). Chunks are balanced to equal sizes.
     - `progress`: progress bar on stderr; default on when stderr is a terminal.
     - `executor`: optional `dask.distributed.Client`; chunks become tasks on its workers.
-    - `steps_per_period`: fixed steps per period of the periodic solve (default 64, see
-      `SWEEP_STEPS`; pass 128 to match `steady_state`'s default exactly).
+    - `steps_per_period`: fixed steps per period of the periodic solve. Default: 64
+      (`SWEEP_STEPS`), raised to a multiple of 4 that keeps $\\omega_{max} T / N$ at most
+      `MAX_OMEGA_STEP` over the whole grid (low flapping frequencies need more steps per
+      flapping period to resolve the wing's own vibration). Pass 128 to match `steady_state`.
+
+    Stability: points whose largest Floquet modulus is within `MARGIN` of 1 are solved again
+    with twice the steps; they count as unstable only if $|\\mu| - 1$ exceeds both
+    `STABILITY_TOL` and the change of $|\\mu|$ between the two step counts (an error
+    estimate), so a conservative (undamped) orbit is not flagged by integration error.
     - `config`: optional config dict of the base model, stored as TOML in the attributes.
 
     **Returns:** `xarray.Dataset` with variables per output, a `status` variable (0 ok,
@@ -220,27 +282,52 @@ def sweep(
 
     if not isinstance(grid, dict) or not grid:
         raise ConfigError("grid must be a non-empty mapping of parameter path -> values")
+    if isinstance(outputs, str):
+        outputs = (outputs,)
     bad = [o for o in outputs if o not in OUTPUTS]
     if bad:
         raise ConfigError(f"unknown sweep output {bad[0]!r} (known: {', '.join(OUTPUTS)})")
-    if not isinstance(chunk_size, int) or chunk_size < 1:
+    if isinstance(chunk_size, bool) or not isinstance(chunk_size, (int, np.integer)) or (
+            chunk_size < 1):
         raise ConfigError(f"chunk_size must be a positive integer, got {chunk_size!r}")
+    chunk_size = int(chunk_size)
+    if "harmonics" in outputs and not model.modes.gauge_names:
+        raise ConfigError("the harmonics output needs at least one gauge ([[gauges]])")
     axes = tuple(resolve(model, name) for name in grid)
+    seen = {}
+    for a in axes:
+        for b in seen.get(a.path, []):
+            if a.index is None or b.index is None or a.index == b.index:
+                raise ConfigError(f"sweep paths {b.name!r} and {a.name!r} set the same value")
+        seen.setdefault(a.path, []).append(a)
     values = []
     for axis, v in zip(axes, grid.values(), strict=True):
         arr = np.asarray(v, dtype=float)
         if arr.ndim != 1 or arr.size == 0 or not np.all(np.isfinite(arr)):
             raise ConfigError(f"grid values for {axis.name!r} must be a non-empty finite 1-D array")
+        rule = CONSTRAINTS.get(axis.path)
+        if (rule == "positive" and np.any(arr <= 0)) or (rule == "non-negative" and np.any(arr < 0)):
+            raise ConfigError(f"grid values for {axis.name!r} must be {rule}, got min {arr.min():g}")
         values.append(arr)
     columns, shape = _grid_points(axes, values, mode)
     si = [c * a.factor for c, a in zip(columns, axes, strict=True)]
+    if steps_per_period is None:
+        steps_per_period = auto_steps(model, axes, si)
+    try:
+        orders = tuple(int(k) for k in np.atleast_1d(orders))
+    except (TypeError, ValueError):
+        raise ConfigError(f"orders must be integers, got {orders!r}") from None
+    if not orders or len(set(orders)) != len(orders) or min(orders) < 1 or (
+            max(orders) >= steps_per_period // 2):
+        raise ConfigError(f"orders must be distinct integers in 1..{steps_per_period // 2 - 1}"
+                          f" (steps_per_period {steps_per_period}), got {orders}")
+
     total = si[0].size
+    outputs = tuple(outputs)
     # balanced chunks: the fewest chunks of at most chunk_size points, all of one shape (one
     # compilation), padded by at most n_chunks - 1 repeated points in the last one
     n_chunks = -(-total // chunk_size)
     chunk = -(-total // n_chunks)
-    orders = tuple(int(k) for k in orders)
-    outputs = tuple(outputs)
 
     def chunk_columns(i):
         lo, hi = i * chunk, min((i + 1) * chunk, total)
@@ -283,6 +370,11 @@ def sweep(
             bar.update()
 
     merged = {k: np.concatenate([r[k] for r in results]) for k in results[0]}
+    _refine_marginal(merged, model, axes, si, chunk, outputs, orders, steps_per_period)
+    if "floquet" in outputs:
+        merged["stable"] = (merged["status"] != 1).astype(np.int32)
+    else:
+        merged.pop("floquet_max_abs")
     if mode == "product":
         dims = tuple(a.name for a in axes)
         coords = {a.name: (a.name, v, {"units": a.units}) for a, v in zip(axes, values,
@@ -351,8 +443,11 @@ def save(ds, path) -> None:
         engine = "scipy"
     path = Path(path)
     tmp = path.with_name(f".{path.name}.tmp")
-    ds.to_netcdf(tmp, engine=engine)
-    os.replace(tmp, path)
+    try:
+        ds.to_netcdf(tmp, engine=engine)
+        os.replace(tmp, path)
+    finally:
+        tmp.unlink(missing_ok=True)
 
 
 def load(path):

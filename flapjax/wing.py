@@ -14,6 +14,10 @@ from jaxtyping import Array, Float
 from ._checks import ConfigError, check_nonnegative, check_positive, concrete
 
 
+#: output names that a gauge may not take.
+RESERVED_NAMES = ("tip", "tip_deflection")
+
+
 def _f(x) -> Array:
     return jnp.asarray(x, dtype=jnp.float64)
 
@@ -37,6 +41,8 @@ class StrainGauge(eqx.Module):
     def __check_init__(self):
         if not isinstance(self.name, str) or not self.name:
             raise ConfigError(f"gauges.name must be a non-empty string, got {self.name!r}")
+        if self.name in RESERVED_NAMES:
+            raise ConfigError(f"gauges.name {self.name!r} is reserved for the tip deflection output")
         check_nonnegative(f"gauges[{self.name}].y", self.y)
         check_positive(f"gauges[{self.name}].length", self.length)
 

@@ -119,3 +119,19 @@ def test_demo_out_is_a_file(tmp_path, capsys):
     f.write_text("keep")
     assert cli.main(["demo", "--out", str(f)]) == 2
     assert f.read_text() == "keep"
+
+
+def test_more_bad_inputs(tmp_path, capsys):
+    for extra, key in [(["--set", "gauges.gauge.name=tip"], "reserved"),
+                       (["--set", "solver.steps_per_period=8"], "steps_per_period"),
+                       (["--set", "modes.quadrature_points=-1"], "quadrature_points")]:
+        assert cli.main(["steady", "schwab2019-air", *extra]) == 2
+        assert key in capsys.readouterr().err
+    p = tmp_path / "latin1.toml"
+    p.write_bytes(b"[wing]\nspan = 0.05 # \xe9\n")
+    assert cli.main(["steady", str(p)]) == 2
+    assert "UTF-8" in capsys.readouterr().err
+    p = tmp_path / "flat.toml"
+    p.write_text(EXAMPLE.read_text().replace("[kinematics]\n", "kinematics = 5\n[k2]\n", 1))
+    assert cli.main(["steady", str(p), "--set", "kinematics.frequency_hz=3"]) == 2
+    assert capsys.readouterr().err.startswith("flapjax: error:")

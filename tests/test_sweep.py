@@ -8,7 +8,7 @@ from flapjax import cli
 from flapjax.sweep import load, save, sweep
 
 
-def single(model, **leaves):
+def single(model, steps=64, **leaves):
     paths = {
         "kinematics.frequency_hz": (lambda m: m.kinematics.frequency, 1.0),
         "kinematics.amplitude_deg": (lambda m: m.kinematics.amplitude, np.pi / 180),
@@ -20,7 +20,7 @@ def single(model, **leaves):
         get, factor = paths[k]
         old = get(model)
         model = eqx.tree_at(get, model, jnp.broadcast_to(jnp.asarray(v * factor), old.shape))
-    sol = fj.steady_state(model, throw=False, steps_per_period=64)  # the sweep default
+    sol = fj.steady_state(model, throw=False, steps_per_period=steps)  # 64: the sweep default
     return np.asarray(sol.harmonics("gauge", (1, 3))), float(sol.floquet_max_abs)
 
 
@@ -172,3 +172,58 @@ def test_cli_sweep_bad_grid(tmp_path, capsys, grid):
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and err[0].startswith("flapjax: error:")
     assert not out.exists()
+
+
+def test_neutral_orbits_are_not_flagged_at_low_frequency(vac):
+    # zero damping, zero amplitude: exactly neutral (|mu| = 1); at 5-6 Hz the wing vibrates
+    # 5-6 times per flapping period, where 64 steps alone gave |mu| - 1 = +6e-5 (integration
+    # error). The margin re-solve at 2N must call these points stable.
+    undamped = eqx.tree_at(lambda m: m.modes.damping_ratio, vac, jnp.zeros(1))
+    grid = {"kinematics.frequency_hz": np.linspace(5.0, 45.0, 41),
+            "kinematics.amplitude_deg": np.array([0.0, 30.0, 60.0])}
+    ds = sweep(undamped, grid, outputs=("floquet",))
+    assert np.all(ds["status"].values[:, 0] == 0)  # A = 0: neutral everywhere
+    # the principal tongue is still found at 30 deg (27.5-29.2 Hz, see mathieu_tongue)
+    f = ds["kinematics.frequency_hz"].values
+    unstable30 = f[ds["status"].values[:, 1] == 1]
+    assert np.any((unstable30 > 27.0) & (unstable30 < 29.5))
+
+
+def test_auto_steps_low_frequency(air2):
+    ds = sweep(air2, {"kinematics.frequency_hz": [1.0, 10.0]}, outputs=("harmonics",))
+    # w1 T = 182.6 rad at 1 Hz: at most 0.6 rad per step -> 308 steps
+    assert ds.attrs["steps_per_period"] == 308
+    h, _ = single(air2, steps=308, **{"kinematics.frequency_hz": 1.0})
+    np.testing.assert_allclose(ds["strain_pp"].values[0, 0], h, rtol=1e-10)
+    # and close to steady_state's own automatic choice (612 steps at 0.3 rad per step)
+    fine = eqx.tree_at(lambda m: m.kinematics.frequency, air2, jnp.asarray(1.0))
+    ref = fj.steady_state(fine).harmonics("gauge", (1, 3))
+    np.testing.assert_allclose(ds["strain_pp"].values[0, 0], ref, rtol=1e-5)
+
+
+@pytest.mark.parametrize("kwargs, match", [
+    (dict(grid={"kinematics.frequency_hz": [-10.0, 10.0]}), "must be positive"),
+    (dict(grid={"modes.damping_ratio": [-0.5, 0.0]}), "must be non-negative"),
+    (dict(grid={"aero.C": [-3.0]}), "must be non-negative"),
+    (dict(grid={"kinematics.frequency": [5.0], "kinematics.frequency_hz": [6.0]}),
+     "set the same value"),
+    (dict(grid={"modes.mass_per_length": [1.0]}), "derived from the wing"),
+    (dict(grid={"aero.C": [1.0]}, orders=(0, 1)), "orders"),
+    (dict(grid={"aero.C": [1.0]}, orders=(1, 40)), "orders"),
+    (dict(grid={"aero.C": [1.0]}, chunk_size=True), "chunk_size"),
+])
+def test_sweep_rejects(air2, kwargs, match):
+    grid = kwargs.pop("grid")
+    with pytest.raises(fj.ConfigError, match=match):
+        sweep(air2, grid, **kwargs)
+
+
+def test_cli_sweep_bad_plot_type_writes_nothing(tmp_path, capsys):
+    out, png = tmp_path / "r.nc", tmp_path / "r.xyz"
+    assert cli.main(["sweep", "schwab2019-air", "--grid", "aero.C=1:3:3", "--out", str(out),
+                     "--plot", str(png)]) == 2
+    assert "unsupported image type" in capsys.readouterr().err
+    assert not out.exists() and not png.exists()
+    assert cli.main(["sweep", "schwab2019-air", "--grid", "aero.C=1:3:3", "--grid",
+                     "aero.C=1,2"]) == 2
+    assert "twice" in capsys.readouterr().err
