@@ -304,10 +304,13 @@ def sweep(
     for axis, v in zip(axes, grid.values(), strict=True):
         arr = np.asarray(v, dtype=float)
         if arr.ndim != 1 or arr.size == 0 or not np.all(np.isfinite(arr)):
-            raise ConfigError(f"grid values for {axis.name!r} must be a non-empty finite 1-D array")
+            raise ConfigError(
+                f"grid values for {axis.name!r} must be a non-empty finite 1-D array")
         rule = CONSTRAINTS.get(axis.path)
-        if (rule == "positive" and np.any(arr <= 0)) or (rule == "non-negative" and np.any(arr < 0)):
-            raise ConfigError(f"grid values for {axis.name!r} must be {rule}, got min {arr.min():g}")
+        if (rule == "positive" and np.any(arr <= 0)) or (
+                rule == "non-negative" and np.any(arr < 0)):
+            raise ConfigError(
+                f"grid values for {axis.name!r} must be {rule}, got min {arr.min():g}")
         values.append(arr)
     columns, shape = _grid_points(axes, values, mode)
     si = [c * a.factor for c, a in zip(columns, axes, strict=True)]

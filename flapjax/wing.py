@@ -13,7 +13,6 @@ from jaxtyping import Array, Float
 
 from ._checks import ConfigError, check_nonnegative, check_positive, concrete
 
-
 #: output names that a gauge may not take.
 RESERVED_NAMES = ("tip", "tip_deflection")
 
@@ -42,7 +41,7 @@ class StrainGauge(eqx.Module):
         if not isinstance(self.name, str) or not self.name:
             raise ConfigError(f"gauges.name must be a non-empty string, got {self.name!r}")
         if self.name in RESERVED_NAMES:
-            raise ConfigError(f"gauges.name {self.name!r} is reserved for the tip deflection output")
+            raise ConfigError(f"gauges.name {self.name!r} is reserved for the tip output")
         check_nonnegative(f"gauges[{self.name}].y", self.y)
         check_positive(f"gauges[{self.name}].length", self.length)
 
