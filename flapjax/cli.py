@@ -48,18 +48,7 @@ def _parser() -> argparse.ArgumentParser:
     w.add_argument("--json", action="store_true", help="print one JSON summary object")
     w.add_argument("--quiet", action="store_true", help="no progress bar")
     h = sub.add_parser("harmonics", help="fundamental and harmonic strain of a measured record")
-    h.add_argument("file", help="logger CSV file")
-    h.add_argument("--channel", required=True, help="channel (column) name")
-    h.add_argument("--time-column", default="micros")
-    h.add_argument("--time-unit", default="us", help="s, ms, us or ns (default us)")
-    h.add_argument("--units", default="counts", help="counts (ADC, default) or microstrain")
-    h.add_argument("--adc-bits", type=int, default=10)
-    h.add_argument("--vref", type=float, default=5.0, help="ADC reference voltage [V]")
-    h.add_argument("--gain", type=float, default=1000.0, help="bridge amplifier gain")
-    h.add_argument("--offset", type=float, default=2.5, help="ADC voltage at zero strain [V]")
-    h.add_argument("--excitation", type=float, default=5.0, help="bridge excitation [V]")
-    h.add_argument("--bridge", default="quarter", help="quarter, half or full")
-    h.add_argument("--gauge-factor", type=float, default=2.0)
+    _record_flags(h)
     h.add_argument("--window", type=float, default=5.0, help="window length [s]")
     h.add_argument("--start", type=float, help="analysis start [s from the first sample]")
     h.add_argument("--stop", type=float, help="analysis stop [s]")
@@ -70,7 +59,39 @@ def _parser() -> argparse.ArgumentParser:
     h.add_argument("--append", metavar="TABLE.csv",
                    help="append rows frequency_hz,order,pp_microstrain,std_microstrain,gauge")
     h.add_argument("--json", action="store_true")
+    r = sub.add_parser("ringdown", help="natural frequency and damping of free decays")
+    _record_flags(r)
+    r.add_argument("--start", type=float, help="segment start [s]; default: find the decays")
+    r.add_argument("--stop", type=float, help="segment stop [s]")
+    r.add_argument("--quadratic", action="store_true",
+                   help="also fit an amplitude-dependent (quadratic) damping term")
+    r.add_argument("--json", action="store_true")
     return p
+
+
+def _record_flags(p) -> None:
+    p.add_argument("file", help="logger CSV file")
+    p.add_argument("--channel", required=True, help="channel (column) name")
+    p.add_argument("--time-column", default="micros")
+    p.add_argument("--time-unit", default="us", help="s, ms, us or ns (default us)")
+    p.add_argument("--units", default="counts", help="counts (ADC, default) or microstrain")
+    p.add_argument("--adc-bits", type=int, default=10)
+    p.add_argument("--vref", type=float, default=5.0, help="ADC reference voltage [V]")
+    p.add_argument("--gain", type=float, default=1000.0, help="bridge amplifier gain")
+    p.add_argument("--offset", type=float, default=2.5, help="ADC voltage at zero strain [V]")
+    p.add_argument("--excitation", type=float, default=5.0, help="bridge excitation [V]")
+    p.add_argument("--bridge", default="quarter", help="quarter, half or full")
+    p.add_argument("--gauge-factor", type=float, default=2.0)
+
+
+def _read_microstrain(args):
+    from .data import Bridge, read_csv
+
+    bridge = Bridge(bridge=args.bridge, gauge_factor=args.gauge_factor, excitation=args.excitation,
+                    adc_bits=args.adc_bits, vref=args.vref, gain=args.gain, offset=args.offset)
+    rec = read_csv(args.file, time_column=args.time_column, time_unit=args.time_unit,
+                   units=args.units)
+    return rec, rec.strain(args.channel, bridge) * 1e6
 
 
 def main(argv=None) -> int:
@@ -82,6 +103,8 @@ def main(argv=None) -> int:
             return _sweep(args)
         if args.command == "harmonics":
             return _harmonics(args)
+        if args.command == "ringdown":
+            return _ringdown(args)
         return _steady(args)
     except ConfigError as e:
         print(f"flapjax: error: {e}", file=sys.stderr)
@@ -246,7 +269,6 @@ def _sweep(args) -> int:
 def _harmonics(args) -> int:
     import numpy as np
 
-    from .data import Bridge, read_csv
     from .signal import sidebands, windowed_harmonics
 
     try:
@@ -256,13 +278,9 @@ def _harmonics(args) -> int:
     except ValueError:
         raise ConfigError(f"--orders must be positive integers like 1,2,3, got {args.orders!r}")\
             from None
-    bridge = Bridge(bridge=args.bridge, gauge_factor=args.gauge_factor, excitation=args.excitation,
-                    adc_bits=args.adc_bits, vref=args.vref, gain=args.gain, offset=args.offset)
     if args.window <= 0:
         raise ConfigError(f"--window must be positive, got {args.window!r}")
-    rec = read_csv(args.file, time_column=args.time_column, time_unit=args.time_unit,
-                   units=args.units)
-    micro = rec.strain(args.channel, bridge) * 1e6
+    rec, micro = _read_microstrain(args)
     try:
         table = windowed_harmonics(rec.t, micro, orders=orders, window_s=args.window,
                                    start_s=args.start, stop_s=args.stop,
@@ -310,6 +328,38 @@ def _harmonics(args) -> int:
                 print(f"  {f:7.3f} Hz: {p:10.3f} +- {sd:.3f} microstrain p-p")
         for n in rec.notes:
             print(f"note: {n}")
+    return 0
+
+
+def _ringdown(args) -> int:
+    from .ringdown import find_decays, fit_ringdown
+
+    rec, micro = _read_microstrain(args)
+    if args.start is not None or args.stop is not None:
+        segments = [(args.start, args.stop)]
+    else:
+        try:
+            segments = find_decays(rec.t, micro)
+        except ValueError as e:
+            raise ConfigError(str(e)) from None
+        if not segments:
+            raise ConfigError(f"no free decay found in channel {args.channel!r}; "
+                              "give --start and --stop")
+    fits = [fit_ringdown(rec.t, micro, start=a, stop=b, quadratic=args.quadratic).as_dict()
+            for a, b in segments]
+    result = dict(fits[0])
+    result.update({"channel": args.channel, "amplitude_units": "microstrain",
+                   "decays": fits})
+    if args.json:
+        print(json.dumps(_finite(result)))
+    else:
+        for k, f in enumerate(fits):
+            se = f["stderr"]
+            print(f"decay {k + 1} [{f['start_s']:.3f}, {f['stop_s']:.3f}] s: "
+                  f"f_n = {f['natural_frequency_hz']:.4f} +- {se['natural_frequency_hz']:.4f} Hz, "
+                  f"zeta = {f['damping_ratio']:.5f} +- {se['damping_ratio']:.5f}, "
+                  f"amplitude {f['amplitude']:.2f} microstrain"
+                  + (f", beta = {f['beta']:.3g} +- {se['beta']:.2g}" if args.quadratic else ""))
     return 0
 
 
