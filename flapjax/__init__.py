@@ -10,6 +10,7 @@ _jax.config.update("jax_enable_x64", True)
 from . import plot, presets  # noqa: E402
 from ._checks import ConfigError  # noqa: E402
 from .aero import AbstractAero, NormalDrag, Vacuum  # noqa: E402
+from .calibrate import calibrate  # noqa: E402
 from .kinematics import (  # noqa: E402
     AbstractKinematics,
     AbstractSingleAxis,
@@ -50,6 +51,7 @@ __all__ = [
     "Vacuum",
     "Wing",
     "__version__",
+    "calibrate",
     "cantilever_modes",
     "floquet",
     "harmonic_coefficients",

@@ -59,6 +59,15 @@ def _parser() -> argparse.ArgumentParser:
     h.add_argument("--append", metavar="TABLE.csv",
                    help="append rows frequency_hz,order,pp_microstrain,std_microstrain,gauge")
     h.add_argument("--json", action="store_true")
+    fp = sub.add_parser("fit", help="fit model parameters to a harmonic table")
+    fp.add_argument("config", help="TOML file or preset name")
+    fp.add_argument("--data", required=True, help="CSV: frequency_hz,order,pp_microstrain[,...]")
+    fp.add_argument("--params", default="aero.C,modes.damping_ratio",
+                    help="comma-separated paths to fit (default aero.C,modes.damping_ratio)")
+    fp.add_argument("--set", action="append", default=[], metavar="PATH=VALUE")
+    fp.add_argument("--steps", type=int, default=100, help="optax (Adam) iterations")
+    fp.add_argument("--plot", help="write data against the fitted model (PNG)")
+    fp.add_argument("--json", action="store_true")
     r = sub.add_parser("ringdown", help="natural frequency and damping of free decays")
     _record_flags(r)
     r.add_argument("--start", type=float, help="segment start [s]; default: find the decays")
@@ -105,6 +114,8 @@ def main(argv=None) -> int:
             return _harmonics(args)
         if args.command == "ringdown":
             return _ringdown(args)
+        if args.command == "fit":
+            return _fit(args)
         return _steady(args)
     except ConfigError as e:
         print(f"flapjax: error: {e}", file=sys.stderr)
@@ -328,6 +339,62 @@ def _harmonics(args) -> int:
                 print(f"  {f:7.3f} Hz: {p:10.3f} +- {sd:.3f} microstrain p-p")
         for n in rec.notes:
             print(f"note: {n}")
+    return 0
+
+
+def _fit(args) -> int:
+    from . import plot
+    from .calibrate import calibrate, read_table
+    from .config import apply_set, build_model, load_config, validate
+    from .sweep import resolve
+
+    if args.plot:
+        plot.check_writable(args.plot, image=True)
+    if args.steps < 0:
+        raise ConfigError(f"--steps must be non-negative, got {args.steps}")
+    cfg = load_config(args.config)
+    validate(cfg)
+    for assignment in args.set:
+        cfg = apply_set(cfg, assignment)
+    validate(cfg)
+    model = build_model(cfg)
+    names = [p.strip() for p in args.params.split(",") if p.strip()]
+    if not names:
+        raise ConfigError("--params names no parameter")
+    for n in names:
+        resolve(model, n)
+    data = read_table(args.data)
+    res = calibrate(model, data, names, steps=args.steps)
+    out = res.as_dict()
+    if args.plot:
+        import numpy as np
+
+        plt = plot._plt()
+        fig, ax = plt.subplots(figsize=(6.4, 4.2), layout="constrained")
+        for k in sorted(set(data.order)):
+            sel = data.order == k
+            yerr = None if data.std is None else data.std[sel]
+            ax.errorbar(data.frequency_hz[sel], data.pp[sel], yerr=yerr, fmt="o",
+                        label=f"{k}w measured")
+            order = np.argsort(data.frequency_hz[sel])
+            ax.plot(data.frequency_hz[sel][order], res.predicted[sel][order], "-",
+                    label=f"{k}w fitted model")
+        ax.set_xlabel("flapping frequency [Hz]")
+        ax.set_ylabel("strain [microstrain p-p]")
+        ax.set_title(", ".join(f"{k} = {v:.4g} +- {res.stderr[k]:.2g}"
+                               for k, v in res.params.items()), fontsize=9)
+        ax.grid(alpha=0.3)
+        ax.legend(fontsize=8)
+        plot.save(fig, args.plot)
+    if args.json:
+        print(json.dumps(_finite(out)))
+    else:
+        for k, v in res.params.items():
+            print(f"{k} = {v:.6g} +- {res.stderr[k]:.3g}")
+        print(f"loss {res.loss:.6g} ({len(data)} rows); {res.message}")
+    if not res.converged:
+        print("flapjax: warning: the fit did not converge", file=sys.stderr)
+        return EXIT_SOLVE_FAILED
     return 0
 
 

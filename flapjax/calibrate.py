@@ -1,0 +1,355 @@
+r"""Calibrating model parameters (C, zeta, ...) against measured harmonic strain.
+
+`calibrate(model, data, params=["aero.C", "modes.damping_ratio"])` minimises
+
+$$L(\theta) = \tfrac12\sum_r \left(\frac{\hat p_r(\theta) - p_r}{\sigma_r}\right)^2$$
+
+over the named leaves, where $p_r$ is a measured peak-to-peak harmonic (row r of a harmonic
+table: frequency, order, gauge and optional per-row conditions), $\hat p_r$ the steady-state
+prediction, and $\sigma_r$ the row's standard deviation (1 microstrain if the table has none).
+Positive parameters are optimised in log space, bounded ones through a scaled logistic map;
+the gradient goes through the periodic solve (implicit function theorem, `flapjax.solve`).
+
+Procedure: `optax` (Adam by default) in the unconstrained coordinates, then Gauss-Newton
+(Levenberg-Marquardt) steps with the exact residual Jacobian (`jax.jacfwd`). Standard errors from
+the Gauss-Newton covariance $(J^\top J)^{-1}$ in the physical parameters, scaled by the reduced
+chi-square $s^2 = 2L/(R - P)$ when the table has no standard deviations.
+"""
+
+from __future__ import annotations
+
+import csv
+import math
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import equinox as eqx
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+from ._checks import ConfigError
+from .solve import steady_state_batch
+from .sweep import ALIASES, CONSTRAINTS, resolve, set_value
+
+REQUIRED_COLUMNS = ("frequency_hz", "order", "pp_microstrain")
+
+
+@dataclass
+class HarmonicData:
+    """Measured harmonics, one row each: `frequency_hz`, `order`, `pp` [microstrain p-p],
+    `std` (or None), `gauge` (names or None: the model's first gauge), `conditions` (path ->
+    per-row values in the units the path names, e.g. `kinematics.amplitude_deg`)."""
+
+    frequency_hz: np.ndarray
+    order: np.ndarray
+    pp: np.ndarray
+    std: np.ndarray | None = None
+    gauge: list | None = None
+    conditions: dict = field(default_factory=dict)
+
+    def __len__(self):
+        return len(self.pp)
+
+
+def read_table(path) -> HarmonicData:
+    """Read a harmonic table CSV: columns `frequency_hz, order, pp_microstrain` and optionally
+    `std_microstrain`, `gauge`, `amplitude_deg` and any sweep path (e.g. `aero.density`) as
+    per-row conditions."""
+    path = Path(path)
+    try:
+        with open(path, newline="") as fh:
+            rows = list(csv.DictReader(fh))
+    except OSError as e:
+        raise ConfigError(f"{path}: cannot read: {e.strerror}") from None
+    if not rows:
+        raise ConfigError(f"{path}: no data rows")
+    cols = list(rows[0])
+    for c in REQUIRED_COLUMNS:
+        if c not in cols:
+            raise ConfigError(f"{path}: missing column {c!r} (have: {', '.join(cols)})")
+
+    def num(line, key, value):
+        try:
+            v = float(value)
+        except (TypeError, ValueError):
+            raise ConfigError(f"{path}:{line}: {key} is not a number: {value!r}") from None
+        if not math.isfinite(v):
+            raise ConfigError(f"{path}:{line}: {key} is not finite: {value!r}")
+        return v
+
+    data = {c: [] for c in cols}
+    for line, row in enumerate(rows, start=2):
+        for c in cols:
+            data[c].append(row[c] if c == "gauge" else num(line, c, row[c]))
+    order = np.asarray(data["order"])
+    if np.any(order != np.round(order)) or np.any(order < 1):
+        raise ConfigError(f"{path}: order must be positive integers")
+    conditions = {}
+    for c in cols:
+        if c in REQUIRED_COLUMNS or c in ("std_microstrain", "gauge"):
+            continue
+        key = "kinematics.amplitude_deg" if c == "amplitude_deg" else c
+        conditions[key] = np.asarray(data[c])
+    return HarmonicData(
+        frequency_hz=np.asarray(data["frequency_hz"]), order=order.astype(int),
+        pp=np.asarray(data["pp_microstrain"]),
+        std=np.asarray(data["std_microstrain"]) if "std_microstrain" in cols else None,
+        gauge=data.get("gauge"), conditions=conditions,
+    )
+
+
+@dataclass(frozen=True)
+class _Param:
+    name: str
+    axis: object
+    kind: str  # "log", "linear", "logistic", "log-logistic"
+    lo: float | None
+    hi: float | None
+
+    def to_unconstrained(self, v):
+        if self.kind == "log":
+            return np.log(v)
+        if self.kind == "linear":
+            return v
+        lo, hi = (np.log(self.lo), np.log(self.hi)) if self.kind == "log-logistic" else (
+            self.lo, self.hi)
+        x = np.log(v) if self.kind == "log-logistic" else v
+        s = (x - lo) / (hi - lo)
+        return np.log(s / (1 - s))
+
+    def to_physical(self, u):
+        if self.kind == "log":
+            return jnp.exp(u)
+        if self.kind == "linear":
+            return u
+        lo, hi = (np.log(self.lo), np.log(self.hi)) if self.kind == "log-logistic" else (
+            self.lo, self.hi)
+        x = lo + (hi - lo) * jax.nn.sigmoid(u)
+        return jnp.exp(x) if self.kind == "log-logistic" else x
+
+
+@dataclass
+class CalibrationResult:
+    """Fitted values (physical units of the paths), standard errors, loss history,
+    convergence, per-row predictions and residuals."""
+
+    params: dict
+    stderr: dict
+    loss: float
+    converged: bool
+    history: list
+    predicted: np.ndarray
+    residuals: np.ndarray
+    model: object
+    message: str = ""
+
+    def as_dict(self) -> dict:
+        return {"params": self.params, "stderr": self.stderr, "loss": self.loss,
+                "converged": self.converged, "message": self.message,
+                "iterations": len(self.history),
+                "residuals": [float(r) for r in self.residuals]}
+
+
+def _params(model, names, bounds):
+    out = []
+    for name in names:
+        axis = resolve(model, name)
+        rule = CONSTRAINTS.get(axis.path)
+        lo, hi = (bounds or {}).get(name, (None, None))
+        lo = None if lo is None else lo * axis.factor
+        hi = None if hi is None else hi * axis.factor
+        if (lo is None) != (hi is None):
+            raise ConfigError(f"bounds for {name!r} need both a lower and an upper value")
+        if lo is not None and not lo < hi:
+            raise ConfigError(f"bounds for {name!r} must have lower < upper, got {lo}, {hi}")
+        if rule in ("positive", "non-negative"):
+            if lo is not None and lo <= 0:
+                raise ConfigError(f"lower bound for {name!r} must be positive (log space)")
+            kind = "log" if lo is None else "log-logistic"
+        else:
+            kind = "linear" if lo is None else "logistic"
+        out.append(_Param(name, axis, kind, lo, hi))
+    return tuple(out)
+
+
+def calibrate(model, data: HarmonicData, params=("aero.C", "modes.damping_ratio"), *,
+              bounds: dict | None = None, starts=None, optimizer=None, steps: int = 100,
+              gauss_newton: int = 20, tol: float = 1e-10, steps_per_period: int = 128):
+    """Fit `params` (dotted paths of floating leaves) of `model` to `data` (see module doc).
+
+    **Arguments:**
+
+    - `model`: the `FlappingWing` giving every fixed value and the starting point.
+    - `data`: a `HarmonicData` (or a path to a harmonic table CSV).
+    - `params`: paths as for `flapjax.sweep` (`aero.C`, `modes.damping_ratio`, ...).
+    - `bounds`: optional name -> (lower, upper) in the units of the path.
+    - `starts`: optional list of dicts name -> starting value; the best fit is kept.
+    - `optimizer`: an `optax` optimizer in the unconstrained coordinates (default
+      `optax.adam(0.05)`), run for `steps` iterations, then `gauss_newton` Levenberg-Marquardt
+      iterations to the tolerance `tol` on the relative loss change.
+
+    **Returns:** `CalibrationResult`.
+    """
+    import optax
+
+    if not isinstance(data, HarmonicData):
+        data = read_table(data)
+    if len(data) == 0:
+        raise ConfigError("no data rows to fit")
+    names = (params,) if isinstance(params, str) else tuple(params)
+    spec = _params(model, names, bounds)
+    gauges = model.modes.gauge_names
+    if not gauges:
+        raise ConfigError("the model has no gauge to compare with")
+    gidx = np.zeros(len(data), dtype=int)
+    if data.gauge is not None:
+        for r, g in enumerate(data.gauge):
+            if g not in gauges:
+                raise ConfigError(f"data row {r + 2}: unknown gauge {g!r} (model: {gauges})")
+            gidx[r] = gauges.index(g)
+    orders = tuple(sorted(set(int(k) for k in data.order)))
+    if max(orders) >= steps_per_period // 2:
+        raise ConfigError(f"order {max(orders)} needs more than {steps_per_period} steps")
+    oidx = np.array([orders.index(int(k)) for k in data.order])
+    # rows with the same conditions share one periodic solve
+    cond_axes = [resolve(model, "kinematics.frequency_hz")]
+    cond_vals = [data.frequency_hz * cond_axes[0].factor]
+    for key, v in data.conditions.items():
+        axis = resolve(model, key)
+        if axis.path in {p.axis.path for p in spec}:
+            raise ConfigError(f"{key!r} is both fitted and a per-row condition")
+        cond_axes.append(axis)
+        cond_vals.append(np.asarray(v) * axis.factor)
+    table = np.stack(cond_vals, axis=1)
+    unique, row_to_case = np.unique(table, axis=0, return_inverse=True)
+    row_to_case = row_to_case.ravel()
+    sigma = np.ones(len(data)) if data.std is None else np.asarray(data.std, dtype=float)
+    if np.any(sigma <= 0):
+        raise ConfigError("std_microstrain must be positive in every row")
+    meas = jnp.asarray(data.pp)
+    sig = jnp.asarray(sigma)
+    cases = tuple(jnp.asarray(unique[:, k]) for k in range(unique.shape[1]))
+
+    def build(u):
+        m = model
+        for p, uk in zip(spec, u, strict=True):
+            m = set_value(m, p.axis, p.to_physical(uk))
+        return m
+
+    def predict(u):
+        base = build(u)
+
+        def one(*vals):
+            m = base
+            for axis, v in zip(cond_axes, vals, strict=True):
+                m = set_value(m, axis, v)
+            return m
+
+        sol = steady_state_batch(eqx.filter_vmap(one)(*cases), steps_per_period=steps_per_period)
+        h = jnp.stack([sol.harmonics(g, orders) for g in gauges], axis=1)  # (cases, g, k)
+        return h[row_to_case, gidx, oidx]
+
+    residual = jax.jit(lambda u: (predict(u) - meas) / sig)
+    jac = jax.jit(jax.jacfwd(lambda u: (predict(u) - meas) / sig))
+
+    def loss_fn(u):
+        r = residual(u)
+        return 0.5 * jnp.sum(r * r)
+
+    loss_grad = jax.jit(jax.value_and_grad(loss_fn))
+    opt = optimizer if optimizer is not None else optax.adam(0.05)
+
+    def physical(u):
+        return {p.name: float(p.to_physical(uk)) / p.axis.factor for p, uk in zip(spec, u,
+                                                                                   strict=True)}
+
+    def start_vector(values):
+        u = []
+        for p in spec:
+            v = values.get(p.name) if values else None
+            if v is None:
+                leaf = np.asarray(_leaf(model, p.axis))
+                v = float(leaf if leaf.ndim == 0 else leaf[p.axis.index or 0])
+            else:
+                v = float(v) * p.axis.factor
+            if p.kind.startswith("log") and v <= 0:
+                v = 1e-3 if p.lo is None else math.sqrt(p.lo * p.hi)
+            if p.lo is not None:
+                v = min(max(v, p.lo + 1e-9 * (p.hi - p.lo)), p.hi - 1e-9 * (p.hi - p.lo))
+            u.append(p.to_unconstrained(v))
+        return jnp.asarray(u, dtype=jnp.float64)
+
+    best = None
+    for st in (starts or [None]):
+        u = start_vector(st)
+        history = []
+        # optax mixes Python scalars with int32 step counts: run it under standard promotion
+        # so that it also works when a caller turned strict dtype promotion on
+        with jax.numpy_dtype_promotion("standard"):
+            state = opt.init(u)
+            for _ in range(steps):
+                val, g = loss_grad(u)
+                history.append(float(val))
+                upd, state = opt.update(g, state, u)
+                u = optax.apply_updates(u, upd)
+        lam = 1e-3
+        converged = False
+        val = float(loss_fn(u))
+        for _ in range(gauss_newton):
+            r = np.asarray(residual(u))
+            J = np.asarray(jac(u))
+            A = J.T @ J
+            g = J.T @ r
+            damp = lam * np.diag(np.diag(A) + 1e-12 * (np.trace(A) + 1e-300))
+            step = -np.linalg.lstsq(A + damp, g, rcond=None)[0]
+            new = float(loss_fn(u + step))
+            history.append(val)
+            if new <= val:
+                rel = (val - new) / max(val, 1e-300)
+                u, val, lam = u + step, new, lam / 10
+                if rel < tol or np.linalg.norm(step) < 1e-10:
+                    converged = True
+                    break
+            else:
+                lam *= 10
+                if lam > 1e8:
+                    break
+        if best is None or val < best[1]:
+            best = (u, val, converged, history)
+    u, val, converged, history = best
+    r = np.asarray(residual(u))
+    pred = np.asarray(predict(u))
+    # standard errors in physical units: J_phys = J_u (du/dtheta)
+    J = np.asarray(jac(u))
+    dtheta = np.asarray(jax.jacfwd(lambda uu: jnp.stack([p.to_physical(x) for p, x in
+                                                          zip(spec, uu, strict=True)]))(u))
+    dof = len(data) - len(spec)
+    s2 = 2 * val / dof if (data.std is None and dof > 0) else 1.0
+    try:
+        with np.errstate(divide="raise", invalid="raise"):
+            Jp = J / np.diag(dtheta)[None, :]
+        cov = s2 * np.linalg.inv(Jp.T @ Jp)
+        se = np.sqrt(np.maximum(np.diag(cov), 0))
+    except (np.linalg.LinAlgError, FloatingPointError):  # at a bound, or not identifiable
+        se = np.full(len(spec), np.inf)
+    if dof <= 0:
+        se = np.full(len(spec), np.nan)
+    message = "converged" if converged else (
+        "did not converge: the loss was still changing after the Gauss-Newton iterations")
+    return CalibrationResult(
+        params=physical(u),
+        stderr={p.name: float(s) / p.axis.factor for p, s in zip(spec, se, strict=True)},
+        loss=float(val), converged=bool(converged), history=history, predicted=pred,
+        residuals=r, model=build(u), message=message,
+    )
+
+
+def _leaf(model, axis):
+    obj = model
+    for part in axis.path.split("."):
+        obj = getattr(obj, part)
+    return obj
+
+
+__all__ = ["ALIASES", "CalibrationResult", "HarmonicData", "calibrate", "read_table"]
