@@ -52,6 +52,21 @@ class HarmonicData:
         return len(self.pp)
 
 
+@dataclass
+class WaveformData:
+    """A measured periodic waveform: times `t` [s] and `strain` [microstrain] of any number of
+    periods at flapping frequency `frequency_hz`, optional per-sample `std`, `gauge` name and
+    `conditions` (path -> value, units as the path names). The time origin is arbitrary: a time
+    shift and a strain offset per waveform are fitted with the parameters (phase alignment)."""
+
+    t: np.ndarray
+    strain: np.ndarray
+    frequency_hz: float
+    std: float | np.ndarray | None = None
+    gauge: str | None = None
+    conditions: dict = field(default_factory=dict)
+
+
 def read_table(path) -> HarmonicData:
     """Read a harmonic table CSV: columns `frequency_hz, order, pp_microstrain` and optionally
     `std_microstrain`, `gauge`, `amplitude_deg` and any sweep path (e.g. `aero.density`) as
@@ -143,6 +158,11 @@ class CalibrationResult:
     residuals: np.ndarray
     model: object
     message: str = ""
+    #: the fit's own residual function and its Jacobian (jax.jacfwd) of the unconstrained
+    #: coordinates `u` (parameters, then any alignment parameters), and the optimum `u`
+    residual_fn: object = None
+    jacobian_fn: object = None
+    u: np.ndarray | None = None
 
     def as_dict(self) -> dict:
         return {"params": self.params, "stderr": self.stderr, "loss": self.loss,
@@ -193,51 +213,39 @@ def calibrate(model, data: HarmonicData, params=("aero.C", "modes.damping_ratio"
     """
     import optax
 
-    if not isinstance(data, HarmonicData):
+    waveforms = None
+    if isinstance(data, WaveformData):
+        waveforms = [data]
+    elif isinstance(data, (list, tuple)) and data and all(isinstance(w, WaveformData)
+                                                         for w in data):
+        waveforms = list(data)
+    elif not isinstance(data, HarmonicData):
         data = read_table(data)
-    if len(data) == 0:
+    if waveforms is None and len(data) == 0:
         raise ConfigError("no data rows to fit")
     names = (params,) if isinstance(params, str) else tuple(params)
     spec = _params(model, names, bounds)
+    P = len(spec)
     gauges = model.modes.gauge_names
     if not gauges:
         raise ConfigError("the model has no gauge to compare with")
-    gidx = np.zeros(len(data), dtype=int)
-    if data.gauge is not None:
-        for r, g in enumerate(data.gauge):
-            if g not in gauges:
-                raise ConfigError(f"data row {r + 2}: unknown gauge {g!r} (model: {gauges})")
-            gidx[r] = gauges.index(g)
-    orders = tuple(sorted(set(int(k) for k in data.order)))
-    if max(orders) >= steps_per_period // 2:
-        raise ConfigError(f"order {max(orders)} needs more than {steps_per_period} steps")
-    oidx = np.array([orders.index(int(k)) for k in data.order])
-    # rows with the same conditions share one periodic solve
-    cond_axes = [resolve(model, "kinematics.frequency_hz")]
-    cond_vals = [data.frequency_hz * cond_axes[0].factor]
-    for key, v in data.conditions.items():
-        axis = resolve(model, key)
-        if axis.path in {p.axis.path for p in spec}:
-            raise ConfigError(f"{key!r} is both fitted and a per-row condition")
-        cond_axes.append(axis)
-        cond_vals.append(np.asarray(v) * axis.factor)
-    table = np.stack(cond_vals, axis=1)
-    unique, row_to_case = np.unique(table, axis=0, return_inverse=True)
-    row_to_case = row_to_case.ravel()
-    sigma = np.ones(len(data)) if data.std is None else np.asarray(data.std, dtype=float)
-    if np.any(sigma <= 0):
-        raise ConfigError("std_microstrain must be positive in every row")
-    meas = jnp.asarray(data.pp)
-    sig = jnp.asarray(sigma)
-    cases = tuple(jnp.asarray(unique[:, k]) for k in range(unique.shape[1]))
 
     def build(u):
         m = model
-        for p, uk in zip(spec, u, strict=True):
+        for p, uk in zip(spec, u[:P], strict=True):
             m = set_value(m, p.axis, p.to_physical(uk))
         return m
 
-    def predict(u):
+    def condition_axes(conditions):
+        axes = [resolve(model, "kinematics.frequency_hz")]
+        for key in conditions:
+            axis = resolve(model, key)
+            if axis.path in {p.axis.path for p in spec}:
+                raise ConfigError(f"{key!r} is both fitted and a per-row condition")
+            axes.append(axis)
+        return axes
+
+    def solve_cases(u, cond_axes, cases):
         base = build(u)
 
         def one(*vals):
@@ -246,9 +254,15 @@ def calibrate(model, data: HarmonicData, params=("aero.C", "modes.damping_ratio"
                 m = set_value(m, axis, v)
             return m
 
-        sol = steady_state_batch(eqx.filter_vmap(one)(*cases), steps_per_period=steps_per_period)
-        h = jnp.stack([sol.harmonics(g, orders) for g in gauges], axis=1)  # (cases, g, k)
-        return h[row_to_case, gidx, oidx]
+        return steady_state_batch(eqx.filter_vmap(one)(*cases), steps_per_period=steps_per_period)
+
+    if waveforms is None:
+        predict, meas, sig, extra0 = _table_problem(data, gauges, steps_per_period,
+                                                    condition_axes, solve_cases)
+    else:
+        predict, meas, sig, extra0 = _waveform_problem(model, waveforms, gauges, steps_per_period,
+                                                       condition_axes, solve_cases)
+    n_rows = int(meas.shape[0])
 
     residual = jax.jit(lambda u: (predict(u) - meas) / sig)
     jac = jax.jit(jax.jacfwd(lambda u: (predict(u) - meas) / sig))
@@ -261,7 +275,7 @@ def calibrate(model, data: HarmonicData, params=("aero.C", "modes.damping_ratio"
     opt = optimizer if optimizer is not None else optax.adam(0.05)
 
     def physical(u):
-        return {p.name: float(p.to_physical(uk)) / p.axis.factor for p, uk in zip(spec, u,
+        return {p.name: float(p.to_physical(uk)) / p.axis.factor for p, uk in zip(spec, u[:P],
                                                                                    strict=True)}
 
     def start_vector(values):
@@ -278,7 +292,7 @@ def calibrate(model, data: HarmonicData, params=("aero.C", "modes.damping_ratio"
             if p.lo is not None:
                 v = min(max(v, p.lo + 1e-9 * (p.hi - p.lo)), p.hi - 1e-9 * (p.hi - p.lo))
             u.append(p.to_unconstrained(v))
-        return jnp.asarray(u, dtype=jnp.float64)
+        return jnp.asarray(list(u) + list(extra0), dtype=jnp.float64)
 
     best = None
     for st in (starts or [None]):
@@ -322,27 +336,113 @@ def calibrate(model, data: HarmonicData, params=("aero.C", "modes.damping_ratio"
     pred = np.asarray(predict(u))
     # standard errors in physical units: J_phys = J_u (du/dtheta)
     J = np.asarray(jac(u))
-    dtheta = np.asarray(jax.jacfwd(lambda uu: jnp.stack([p.to_physical(x) for p, x in
-                                                          zip(spec, uu, strict=True)]))(u))
-    dof = len(data) - len(spec)
-    s2 = 2 * val / dof if (data.std is None and dof > 0) else 1.0
+    dtheta = np.asarray(jax.jacfwd(lambda uu: jnp.stack(
+        [p.to_physical(x) for p, x in zip(spec, uu[:P], strict=True)] + list(uu[P:])))(u))
+    dof = n_rows - len(u)
+    has_std = (waveforms is None and data.std is not None) or (
+        waveforms is not None and all(w.std is not None for w in waveforms))
+    s2 = 2 * val / dof if (not has_std and dof > 0) else 1.0
     try:
         with np.errstate(divide="raise", invalid="raise"):
             Jp = J / np.diag(dtheta)[None, :]
         cov = s2 * np.linalg.inv(Jp.T @ Jp)
-        se = np.sqrt(np.maximum(np.diag(cov), 0))
+        se = np.sqrt(np.maximum(np.diag(cov), 0))[:P]
     except (np.linalg.LinAlgError, FloatingPointError):  # at a bound, or not identifiable
-        se = np.full(len(spec), np.inf)
+        se = np.full(P, np.inf)
     if dof <= 0:
-        se = np.full(len(spec), np.nan)
+        se = np.full(P, np.nan)
     message = "converged" if converged else (
         "did not converge: the loss was still changing after the Gauss-Newton iterations")
     return CalibrationResult(
         params=physical(u),
         stderr={p.name: float(s) / p.axis.factor for p, s in zip(spec, se, strict=True)},
         loss=float(val), converged=bool(converged), history=history, predicted=pred,
-        residuals=r, model=build(u), message=message,
+        residuals=r, model=build(u), message=message, residual_fn=residual,
+        jacobian_fn=jac, u=np.asarray(u),
     )
+
+
+def _table_problem(data, gauges, steps_per_period, condition_axes, solve_cases):
+    gidx = np.zeros(len(data), dtype=int)
+    if data.gauge is not None:
+        for r, g in enumerate(data.gauge):
+            if g not in gauges:
+                raise ConfigError(f"data row {r + 2}: unknown gauge {g!r} (model: {gauges})")
+            gidx[r] = gauges.index(g)
+    orders = tuple(sorted(set(int(k) for k in data.order)))
+    if max(orders) >= steps_per_period // 2:
+        raise ConfigError(f"order {max(orders)} needs more than {steps_per_period} steps")
+    oidx = np.array([orders.index(int(k)) for k in data.order])
+    # rows with the same conditions share one periodic solve
+    cond_axes = condition_axes(data.conditions)
+    cond_vals = [data.frequency_hz * cond_axes[0].factor] + [
+        np.asarray(v) * a.factor for a, v in zip(cond_axes[1:], data.conditions.values(),
+                                                 strict=True)]
+    unique, row_to_case = np.unique(np.stack(cond_vals, axis=1), axis=0, return_inverse=True)
+    row_to_case = row_to_case.ravel()
+    sigma = np.ones(len(data)) if data.std is None else np.asarray(data.std, dtype=float)
+    if np.any(sigma <= 0):
+        raise ConfigError("std_microstrain must be positive in every row")
+    cases = tuple(jnp.asarray(unique[:, k]) for k in range(unique.shape[1]))
+
+    def predict(u):
+        sol = solve_cases(u, cond_axes, cases)
+        h = jnp.stack([sol.harmonics(g, orders) for g in gauges], axis=1)  # (cases, g, k)
+        return h[row_to_case, gidx, oidx]
+
+    return predict, jnp.asarray(data.pp), jnp.asarray(sigma), []
+
+
+def _waveform_problem(model, waveforms, gauges, steps_per_period, condition_axes,
+                      solve_cases):
+    """Waveforms: the model's periodic strain, as a Fourier series of its first harmonics,
+    evaluated at the measured times shifted by a fitted delay, plus a fitted offset."""
+    from .signal import fit_sinusoids
+
+    K = steps_per_period // 2 - 1
+    keys = list(waveforms[0].conditions)
+    for w in waveforms:
+        if list(w.conditions) != keys:
+            raise ConfigError("every waveform must name the same conditions")
+        if w.gauge is not None and w.gauge not in gauges:
+            raise ConfigError(f"unknown gauge {w.gauge!r} (model: {gauges})")
+        if len(w.t) < 8 or len(w.t) != len(w.strain):
+            raise ConfigError("a waveform needs at least 8 samples and equal t/strain lengths")
+    cond_axes = condition_axes(keys)
+    cases = (jnp.asarray([w.frequency_hz * cond_axes[0].factor for w in waveforms]),) + tuple(
+        jnp.asarray([w.conditions[k] * a.factor for w in waveforms])
+        for k, a in zip(keys, cond_axes[1:], strict=True))
+    gsel = [gauges.index(w.gauge) if w.gauge else 0 for w in waveforms]
+    t_all = [np.asarray(w.t, float) for w in waveforms]
+    meas = np.concatenate([np.asarray(w.strain, float) for w in waveforms])
+    sig = np.concatenate([np.broadcast_to(1.0 if w.std is None else w.std, len(w.t))
+                          for w in waveforms]).astype(float)
+    n_w = len(waveforms)
+    # alignment parameters: the 1w phase of each prediction on the measured time axis, started
+    # at the measured 1w phase; then one strain offset per waveform
+    extra0 = []
+    for w, t in zip(waveforms, t_all, strict=True):
+        c, _, _ = fit_sinusoids(t, w.strain, [w.frequency_hz])
+        extra0.append(float(np.angle(c[0])))
+    extra0 = extra0 + [0.0] * n_w
+    k = jnp.arange(1, K + 1, dtype=jnp.float64)
+
+    def predict(u):
+        P = u.shape[0] - 2 * n_w
+        sol = solve_cases(u, cond_axes, cases)
+        series = {g: sol.output(g) for g in set(gauges[i] for i in gsel)}  # (W, N) each
+        out = []
+        for i, (w, t) in enumerate(zip(waveforms, t_all, strict=True)):
+            x = series[gauges[gsel[i]]][i]
+            X = jnp.fft.rfft(x) / x.shape[0]
+            c = 2 * X[1 : K + 1]
+            delay = (u[P + i] - jnp.angle(c[0])) / (2 * jnp.pi * w.frequency_hz)
+            arg = 2 * jnp.pi * w.frequency_hz * (jnp.asarray(t)[:, None] + delay) * k[None, :]
+            out.append(jnp.real(X[0]) + u[P + n_w + i] + jnp.sum(
+                jnp.real(c)[None, :] * jnp.cos(arg) - jnp.imag(c)[None, :] * jnp.sin(arg), axis=1))
+        return jnp.concatenate(out)
+
+    return predict, jnp.asarray(meas), jnp.asarray(sig), extra0
 
 
 def _leaf(model, axis):
@@ -352,4 +452,5 @@ def _leaf(model, axis):
     return obj
 
 
-__all__ = ["ALIASES", "CalibrationResult", "HarmonicData", "calibrate", "read_table"]
+__all__ = ["ALIASES", "CalibrationResult", "HarmonicData", "WaveformData", "calibrate",
+           "read_table"]

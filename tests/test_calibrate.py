@@ -56,6 +56,17 @@ def test_fit_gradients_match_finite_differences(air2, synthetic):
     np.testing.assert_allclose(g, fd, rtol=1e-5)
 
 
+def test_the_fits_own_jacobian_matches_finite_differences(air2, synthetic):
+    res = calibrate(air2, synthetic, ["aero.C", "modes.damping_ratio"], steps=0,
+                    gauss_newton=1)
+    u = jnp.asarray(res.u)
+    J = np.asarray(res.jacobian_fn(u))
+    for k in range(u.size):
+        e = jnp.zeros_like(u).at[k].set(1e-5)
+        fd = (np.asarray(res.residual_fn(u + e)) - np.asarray(res.residual_fn(u - e))) / 2e-5
+        np.testing.assert_allclose(J[:, k], fd, rtol=1e-5, atol=1e-7 * np.abs(fd).max())
+
+
 def test_bounds_respected(air2, synthetic):
     res = calibrate(air2, synthetic, ["aero.C"], bounds={"aero.C": (2.5, 4.0)}, steps=30)
     assert 2.5 <= res.params["aero.C"] <= 4.0
@@ -92,3 +103,32 @@ def test_cli_fit_bad_input(tmp_path, capsys, text, params, match):
     assert cli.main(["fit", "schwab2019-air", "--data", str(p), "--params", params]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and match in err[0]
+
+
+def test_waveform_fit_with_unknown_phase_and_offset(air2):
+    """Measured waveforms start at an arbitrary phase and carry a gauge offset: both are fitted
+    with C and zeta (phase alignment is part of the fit)."""
+    from flapjax.calibrate import WaveformData
+
+    truth = eqx.tree_at(lambda m: (m.aero.C, m.modes.damping_ratio), air2,
+                        (jnp.asarray(TRUE_C), jnp.array([TRUE_ZETA])))
+    rng = np.random.default_rng(2)
+    waves = []
+    for f in (8.0, 10.0, 12.0):
+        sol = fj.steady_state(eqx.tree_at(lambda m: m.kinematics.frequency, truth,
+                                          jnp.asarray(f)))
+        x = np.asarray(sol.output("gauge"))
+        n = x.size
+        shift = rng.uniform(0, 1 / f)  # unknown start of the record
+        t = np.sort(rng.uniform(0, 3 / f, 400))
+        tau = ((t + shift) * f * n) % n  # periodic interpolation of the orbit
+        xs = np.interp(tau, np.arange(n + 1), np.append(x, x[0]))
+        waves.append(WaveformData(t=t, strain=xs + 40.0 + rng.normal(0, 10.0, t.size),
+                                  frequency_hz=f, std=10.0))
+    res = calibrate(air2, waves, ["aero.C", "modes.damping_ratio"], steps=30)
+    assert res.converged
+    assert abs(res.params["aero.C"] / TRUE_C - 1) < 0.10
+    assert abs(res.params["modes.damping_ratio"] / TRUE_ZETA - 1) < 0.10
+    assert abs(res.params["aero.C"] - TRUE_C) < 3 * res.stderr["aero.C"]
+    assert abs(res.params["modes.damping_ratio"] - TRUE_ZETA) < 3 * res.stderr[
+        "modes.damping_ratio"]

@@ -233,3 +233,33 @@ def test_cli_harmonics_bad_input(tmp_path, capsys, extra, match):
     assert cli.main(["harmonics", str(p), *extra]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and match in err[0]
+
+
+def test_windowed_phases_with_drift_noise_and_gaps():
+    t, x, amps, phis = synthetic(drift=0.05, noise=5.0)
+    h = windowed_harmonics(t, x, orders=(1, 2), window_s=5.0, nominal_hz=10.0)
+    for w, a in enumerate(h.window_start):
+        m = a + 2.5  # window centre: phase(m) = 2 pi (f0 m + drift m^2 / (2 T))
+        phase_m = 2 * np.pi * (11.0 * m + 0.5 * 0.05 * m**2 / 40.0)
+        for j, k in enumerate((1, 2)):
+            expected = k * phase_m + phis[j] - 2 * np.pi * k * h.frequency[w] * (m - a)
+            err = np.angle(np.exp(1j * (h.phase[w, j] - expected)))
+            # a constant-frequency fit to the chirp: the phase of harmonic k departs from a
+            # straight line by at most pi k (drift/T) 2.5^2 = 0.0245 k rad within the window,
+            # which bounds the error of the fitted centre phase (measured: up to 0.011 k)
+            assert abs(err) < 0.0245 * k, (w, k, err)
+
+
+@pytest.mark.skipif(not MOHREN.exists(), reason="../shared/data/mohren2015 not present")
+def test_cli_harmonics_on_the_real_record(capsys):
+    import json
+
+    from flapjax import cli
+
+    assert cli.main(["harmonics", str(MOHREN), "--channel", "A0", "--start", "14",
+                     "--nominal-hz", "10", "--sidebands", "3", "--json"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    assert 10.9 < out["frequency_hz"] < 11.3 and out["windows"] == 11
+    sb = out["sidebands"]
+    assert abs(sb["frequencies_hz"][0] - (out["frequency_hz"] - 3)) < 1e-9
+    assert max(sb["pp"][0], sb["pp"][2]) < 0.01 * sb["pp"][1]
