@@ -194,8 +194,9 @@ def _params(model, names, bounds):
 
 
 def calibrate(model, data: HarmonicData, params=("aero.C", "modes.damping_ratio"), *,
-              bounds: dict | None = None, starts=None, optimizer=None, steps: int = 100,
-              gauss_newton: int = 20, tol: float = 1e-10, steps_per_period: int = 128):
+              loss="squared", bounds: dict | None = None, starts=None, optimizer=None,
+              steps: int = 100, gauss_newton: int = 20, tol: float = 1e-10,
+              steps_per_period: int = 128):
     """Fit `params` (dotted paths of floating leaves) of `model` to `data` (see module doc).
 
     **Arguments:**
@@ -203,6 +204,11 @@ def calibrate(model, data: HarmonicData, params=("aero.C", "modes.damping_ratio"
     - `model`: the `FlappingWing` giving every fixed value and the starting point.
     - `data`: a `HarmonicData` (or a path to a harmonic table CSV).
     - `params`: paths as for `flapjax.sweep` (`aero.C`, `modes.damping_ratio`, ...).
+    - `loss`: `"squared"` (default: residuals (prediction - data)/std), `"relative"`
+      (residuals (prediction - data)/data: every row weighs the same in relative terms, useful
+      when harmonics span decades and no std is given), or a callable mapping the residual
+      vector to a scalar (then only the optax stage runs; standard errors still come from the
+      Gauss-Newton covariance of the squared residuals).
     - `bounds`: optional name -> (lower, upper) in the units of the path.
     - `starts`: optional list of dicts name -> starting value; the best fit is kept.
     - `optimizer`: an `optax` optimizer in the unconstrained coordinates (default
@@ -263,13 +269,22 @@ def calibrate(model, data: HarmonicData, params=("aero.C", "modes.damping_ratio"
         predict, meas, sig, extra0 = _waveform_problem(model, waveforms, gauges, steps_per_period,
                                                        condition_axes, solve_cases)
     n_rows = int(meas.shape[0])
+    custom_loss = None
+    if callable(loss):
+        custom_loss, gauss_newton = loss, 0
+    elif loss == "relative":
+        sig = jnp.abs(meas)
+        if not bool(jnp.all(sig > 0)):
+            raise ConfigError("loss='relative' needs non-zero data in every row")
+    elif loss != "squared":
+        raise ConfigError(f"loss must be 'squared', 'relative' or a callable, got {loss!r}")
 
     residual = jax.jit(lambda u: (predict(u) - meas) / sig)
     jac = jax.jit(jax.jacfwd(lambda u: (predict(u) - meas) / sig))
 
     def loss_fn(u):
         r = residual(u)
-        return 0.5 * jnp.sum(r * r)
+        return custom_loss(r) if custom_loss is not None else 0.5 * jnp.sum(r * r)
 
     loss_grad = jax.jit(jax.value_and_grad(loss_fn))
     opt = optimizer if optimizer is not None else optax.adam(0.05)
@@ -308,8 +323,10 @@ def calibrate(model, data: HarmonicData, params=("aero.C", "modes.damping_ratio"
                 upd, state = opt.update(g, state, u)
                 u = optax.apply_updates(u, upd)
         lam = 1e-3
-        converged = False
         val = float(loss_fn(u))
+        # with a custom loss, converged means the loss settled over the last 10 optax steps
+        converged = custom_loss is not None and len(history) > 10 and abs(
+            history[-10] - val) <= 1e-6 * max(abs(val), 1e-300)
         for _ in range(gauss_newton):
             r = np.asarray(residual(u))
             J = np.asarray(jac(u))

@@ -107,7 +107,9 @@ class HarmonicTable:
     **Attributes:** `window_start` [s] (W,), `frequency` [Hz] (W,) the fundamental per window,
     `orders` (K,), `amplitude` (W, K) real amplitudes, `phase` (W, K) [rad], `pp` (W, K)
     peak-to-peak $2|c_n|$ in the units of the signal; `mean_pp`, `std_pp` (K,) over windows
-    (sample standard deviation, ddof=1); `mean_frequency`, `std_frequency`.
+    (sample standard deviation, ddof=1); `mean_frequency`, `std_frequency`;
+    `relative_phase` (W, K) $= \\varphi_k - k\\varphi_1$ (needs order 1), with its circular mean
+    and standard deviation `mean_relative_phase`, `std_relative_phase` [rad].
     """
 
     def __init__(self, window_start, frequency, orders, coeffs):
@@ -123,15 +125,26 @@ class HarmonicTable:
         self.std_pp = self.pp.std(axis=0, ddof=ddof)
         self.mean_frequency = float(self.frequency.mean())
         self.std_frequency = float(self.frequency.std(ddof=ddof))
+        # phase of harmonic k relative to k times the fundamental's: independent of where a
+        # window starts, so it can be averaged (circular mean and standard deviation)
+        k = np.asarray(self.orders, dtype=float)
+        rel = self.phase - k[None, :] * self.phase[:, :1] if 1 in self.orders else self.phase
+        z = np.exp(1j * rel)
+        self.relative_phase = np.angle(z)
+        zm = z.mean(axis=0)
+        self.mean_relative_phase = np.angle(zm)
+        self.std_relative_phase = np.sqrt(np.maximum(-2 * np.log(np.abs(zm) + 1e-300), 0))
 
     def as_dict(self) -> dict:
         return {
             "frequency_hz": self.mean_frequency,
             "frequency_std_hz": self.std_frequency,
             "windows": int(len(self.frequency)),
-            "harmonics": {str(k): {"pp": float(m), "std": float(s)}
-                          for k, m, s in zip(self.orders, self.mean_pp, self.std_pp,
-                                             strict=True)},
+            "harmonics": {str(k): {"pp": float(m), "std": float(s), "relative_phase": float(p),
+                                   "relative_phase_std": float(q)}
+                          for k, m, s, p, q in zip(self.orders, self.mean_pp, self.std_pp,
+                                                   self.mean_relative_phase,
+                                                   self.std_relative_phase, strict=True)},
         }
 
 

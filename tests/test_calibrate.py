@@ -132,3 +132,15 @@ def test_waveform_fit_with_unknown_phase_and_offset(air2):
     assert abs(res.params["aero.C"] - TRUE_C) < 3 * res.stderr["aero.C"]
     assert abs(res.params["modes.damping_ratio"] - TRUE_ZETA) < 3 * res.stderr[
         "modes.damping_ratio"]
+
+
+def test_relative_and_custom_loss(air2, synthetic):
+    data = HarmonicData(frequency_hz=synthetic.frequency_hz, order=synthetic.order,
+                        pp=synthetic.pp)
+    rel = calibrate(air2, data, ["aero.C", "modes.damping_ratio"], loss="relative", steps=20)
+    assert rel.converged and abs(rel.params["aero.C"] / TRUE_C - 1) < 0.1
+    huber = calibrate(air2, synthetic, ["aero.C"], steps=150,
+                      loss=lambda r: jnp.sum(jnp.sqrt(1 + r * r) - 1))
+    assert abs(huber.params["aero.C"] / TRUE_C - 1) < 0.15
+    with pytest.raises(fj.ConfigError, match="loss"):
+        calibrate(air2, synthetic, ["aero.C"], loss="cubic")
