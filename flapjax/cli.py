@@ -122,15 +122,22 @@ def main(argv=None) -> int:
         return EXIT_BAD_INPUT
 
 
-def _steady(args) -> int:
-    from .config import apply_set, build_model, load_config, solver_options, validate
+def _load_model(args):
+    """(config dict, model) from CONFIG and the --set overrides, validated before and after."""
+    from .config import apply_set, build_model, load_config, validate
 
     cfg = load_config(args.config)
     validate(cfg)
     for assignment in args.set:
         cfg = apply_set(cfg, assignment)
     validate(cfg)
-    model = build_model(cfg)
+    return cfg, build_model(cfg)
+
+
+def _steady(args) -> int:
+    from .config import solver_options
+
+    cfg, model = _load_model(args)
 
     import numpy as np
 
@@ -209,7 +216,7 @@ def parse_grid(text: str):
 
 
 def _sweep(args) -> int:
-    from .config import apply_set, build_model, load_config, solver_options, validate
+    from .config import solver_options
     from .sweep import resolve
 
     if not args.grid:
@@ -224,12 +231,7 @@ def _sweep(args) -> int:
         orders = tuple(int(k) for k in args.orders.split(","))
     except ValueError:
         raise ConfigError(f"--orders must be integers like 1,3, got {args.orders!r}") from None
-    cfg = load_config(args.config)
-    validate(cfg)
-    for assignment in args.set:
-        cfg = apply_set(cfg, assignment)
-    validate(cfg)
-    model = build_model(cfg)
+    cfg, model = _load_model(args)
     grid = {}
     for g in args.grid:
         path, values = parse_grid(g)
@@ -345,19 +347,13 @@ def _harmonics(args) -> int:
 def _fit(args) -> int:
     from . import plot
     from .calibrate import calibrate, read_table
-    from .config import apply_set, build_model, load_config, validate
     from .sweep import resolve
 
     if args.plot:
         plot.check_writable(args.plot, image=True)
     if args.steps < 0:
         raise ConfigError(f"--steps must be non-negative, got {args.steps}")
-    cfg = load_config(args.config)
-    validate(cfg)
-    for assignment in args.set:
-        cfg = apply_set(cfg, assignment)
-    validate(cfg)
-    model = build_model(cfg)
+    cfg, model = _load_model(args)
     names = [p.strip() for p in args.params.split(",") if p.strip()]
     if not names:
         raise ConfigError("--params names no parameter")
