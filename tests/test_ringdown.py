@@ -82,3 +82,24 @@ def test_too_short_segment():
     t, x = decay_record(6)
     with pytest.raises(fj.ConfigError, match="samples"):
         fit_ringdown(t, x, start=0.0, stop=0.01)
+
+
+def test_cli_ringdown_finds_the_decays(tmp_path, capsys):
+    rng = np.random.default_rng(7)
+    t = np.arange(0, 8, 1.5e-3)
+    x = rng.normal(0, 2, t.size)
+    wn = 2 * np.pi * FN
+    for t0 in (1.0, 5.0):
+        s = t >= t0
+        x[s] += 200 * np.exp(-ZETA * wn * (t[s] - t0)) * np.cos(wn * np.sqrt(1 - ZETA**2)
+                                                               * (t[s] - t0))
+    p = tmp_path / "two.csv"
+    p.write_text("micros,S\n" + "".join(f"{int(round(ti * 1e6))},{v:.4f}\n"
+                                       for ti, v in zip(t, x, strict=True)))
+    assert cli.main(["ringdown", str(p), "--channel", "S", "--units", "microstrain",
+                     "--json"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    assert len(out["decays"]) == 2
+    for d in out["decays"]:
+        assert abs(d["natural_frequency_hz"] / FN - 1) < 0.005
+        assert abs(d["damping_ratio"] / ZETA - 1) < 0.05
