@@ -30,7 +30,7 @@ import numpy as np
 
 from ._checks import ConfigError
 from .solve import steady_state_batch
-from .sweep import ALIASES, CONSTRAINTS, resolve, set_value
+from .sweep import CONSTRAINTS, resolve, set_value
 
 REQUIRED_COLUMNS = ("frequency_hz", "order", "pp_microstrain")
 
@@ -469,5 +469,4 @@ def _leaf(model, axis):
     return obj
 
 
-__all__ = ["ALIASES", "CalibrationResult", "HarmonicData", "WaveformData", "calibrate",
-           "read_table"]
+__all__ = ["CalibrationResult", "HarmonicData", "WaveformData", "calibrate", "read_table"]
