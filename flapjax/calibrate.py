@@ -122,13 +122,17 @@ class _Param:
     lo: float | None
     hi: float | None
 
+    def _interval(self):
+        if self.kind == "log-logistic":
+            return np.log(self.lo), np.log(self.hi)
+        return self.lo, self.hi
+
     def to_unconstrained(self, v):
         if self.kind == "log":
             return np.log(v)
         if self.kind == "linear":
             return v
-        lo, hi = (np.log(self.lo), np.log(self.hi)) if self.kind == "log-logistic" else (
-            self.lo, self.hi)
+        lo, hi = self._interval()
         x = np.log(v) if self.kind == "log-logistic" else v
         s = (x - lo) / (hi - lo)
         return np.log(s / (1 - s))
@@ -138,8 +142,7 @@ class _Param:
             return jnp.exp(u)
         if self.kind == "linear":
             return u
-        lo, hi = (np.log(self.lo), np.log(self.hi)) if self.kind == "log-logistic" else (
-            self.lo, self.hi)
+        lo, hi = self._interval()
         x = lo + (hi - lo) * jax.nn.sigmoid(u)
         return jnp.exp(x) if self.kind == "log-logistic" else x
 

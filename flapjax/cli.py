@@ -365,8 +365,7 @@ def _fit(args) -> int:
     if args.plot:
         import numpy as np
 
-        plt = plot._plt()
-        fig, ax = plt.subplots(figsize=(6.4, 4.2), layout="constrained")
+        fig, ax = plot._figure()
         for k in sorted(set(data.order)):
             sel = data.order == k
             yerr = None if data.std is None else data.std[sel]
@@ -375,12 +374,8 @@ def _fit(args) -> int:
             order = np.argsort(data.frequency_hz[sel])
             ax.plot(data.frequency_hz[sel][order], res.predicted[sel][order], "-",
                     label=f"{k}w fitted model")
-        ax.set_xlabel("flapping frequency [Hz]")
-        ax.set_ylabel("strain [microstrain p-p]")
-        ax.set_title(", ".join(f"{k} = {v:.4g} +- {res.stderr[k]:.2g}"
-                               for k, v in res.params.items()), fontsize=9)
-        ax.grid(alpha=0.3)
-        ax.legend(fontsize=8)
+        title = ", ".join(f"{k} = {v:.4g} +- {res.stderr[k]:.2g}" for k, v in res.params.items())
+        plot._finish(ax, "flapping frequency [Hz]", "strain [microstrain p-p]", title)
         plot.save(fig, args.plot)
     if args.json:
         print(json.dumps(_finite(out)))
@@ -429,15 +424,11 @@ def _ringdown(args) -> int:
 def _lines_all_orders(ds, x):
     from . import plot
 
-    plt = plot._plt()
-    fig, ax = plt.subplots(figsize=(6.4, 4.2), layout="constrained")
+    fig, ax = plot._figure()
     for order in ds["order"].values:
-        ax.plot(ds[x].values, ds["strain_pp"].isel(gauge=0).sel(order=order).values,
+        ax.plot(ds[x].values, plot._select(ds, "strain_pp", None, order).values,
                 label=f"{order}w")
-    ax.set_xlabel(plot._label(ds, x))
-    ax.set_ylabel(r"strain [$\mu\varepsilon$ peak-to-peak]")
-    ax.grid(alpha=0.3)
-    ax.legend()
+    plot._finish(ax, plot._label(ds, x), r"strain [$\mu\varepsilon$ peak-to-peak]")
     return fig
 
 

@@ -14,6 +14,31 @@ def _plt():
     return plt
 
 
+def _figure():
+    fig, ax = _plt().subplots(figsize=(6.4, 4.2), layout="constrained")
+    return fig, ax
+
+
+def _finish(ax, xlabel, ylabel, title=None, legend=True):
+    ax.set_xlabel(xlabel)
+    ax.set_ylabel(ylabel)
+    if title:
+        ax.set_title(title)
+    ax.grid(alpha=0.3)
+    if legend:
+        ax.legend(fontsize=8)
+
+
+def _select(ds, var, gauge, order):
+    """`ds[var]` at one gauge (default the first) and one harmonic order, where it has them."""
+    da = ds[var]
+    if "gauge" in da.dims:
+        da = da.sel(gauge=gauge) if gauge is not None else da.isel(gauge=0)
+    if "order" in da.dims:
+        da = da.sel(order=order)
+    return da
+
+
 def harmonics_vs_frequency(freq_hz, curves: dict, *, title: str, markers: dict | None = None,
                            styles: dict | None = None):
     """Peak-to-peak strain of harmonics against flapping frequency (style of Figs. 7-8 of
@@ -27,19 +52,15 @@ def harmonics_vs_frequency(freq_hz, curves: dict, *, title: str, markers: dict |
     - `markers`: optional label -> (x [Hz], y [microstrain]) points drawn as symbols.
     - `styles`: optional label -> matplotlib format string (e.g. "C0--").
     """
-    plt = _plt()
-    fig, ax = plt.subplots(figsize=(6.4, 4.2), layout="constrained")
+    fig, ax = _figure()
     default = ["-", "--", "-.", ":"]
     for i, (label, values) in enumerate(curves.items()):
         fmt = (styles or {}).get(label, default[i % 4])
         ax.plot(freq_hz, values, fmt, lw=1.8, label=label)
     for label, (x, y) in (markers or {}).items():
         ax.plot(x, y, "D", ms=6, label=label)
-    ax.set_xlabel("flapping frequency [Hz]")
-    ax.set_ylabel(r"strain magnitude [$\mu\varepsilon$ peak-to-peak]")
-    ax.set_title(title)
-    ax.grid(alpha=0.3)
-    ax.legend(fontsize=8)
+    _finish(ax, "flapping frequency [Hz]", r"strain magnitude [$\mu\varepsilon$ peak-to-peak]",
+            title)
     return fig
 
 
@@ -49,15 +70,10 @@ def wingbeat(phase, series: dict, *, title: str):
     **Arguments:** `phase` (fraction of the wingbeat, 0..1), `series` label -> strain
     [microstrain], `title`.
     """
-    plt = _plt()
-    fig, ax = plt.subplots(figsize=(6.4, 4.2), layout="constrained")
+    fig, ax = _figure()
     for label, values in series.items():
         ax.plot(np.append(phase, 1.0), np.append(values, values[0]), lw=1.8, label=label)
-    ax.set_xlabel("wingbeat fraction [-]")
-    ax.set_ylabel(r"strain [$\mu\varepsilon$]")
-    ax.set_title(title)
-    ax.grid(alpha=0.3)
-    ax.legend(fontsize=8)
+    _finish(ax, "wingbeat fraction [-]", r"strain [$\mu\varepsilon$]", title)
     return fig
 
 
@@ -107,16 +123,11 @@ def sweep_lines(ds, x: str, *, hue: str | None = None, var: str = "strain_pp", g
                 order: int = 1, title: str | None = None):
     """A sweep output against coordinate `x`, one line per value of coordinate `hue`
     (the style of Figs. 7-8 of `000_...txt`). Unstable or failed points are drawn hollow."""
-    plt = _plt()
-    da = ds[var]
-    if "gauge" in da.dims:
-        da = da.sel(gauge=gauge) if gauge is not None else da.isel(gauge=0)
-    if "order" in da.dims:
-        da = da.sel(order=order)
+    da = _select(ds, var, gauge, order)
     other = [d for d in da.dims if d not in (x, hue)]
     if other:
         raise ValueError(f"select the other swept dimensions first: {other}")
-    fig, ax = plt.subplots(figsize=(6.4, 4.2), layout="constrained")
+    fig, ax = _figure()
     hues = ds[hue].values if hue else [None]
     for h in hues:
         line = da.sel({hue: h}) if hue else da
@@ -125,15 +136,10 @@ def sweep_lines(ds, x: str, *, hue: str | None = None, var: str = "strain_pp", g
         (ln,) = ax.plot(ds[x].values, np.where(ok, line.values, np.nan), lw=1.6, label=label)
         if not ok.all():
             ax.plot(ds[x].values[~ok], line.values[~ok], "o", mfc="none", color=ln.get_color())
-    ax.set_xlabel(_label(ds, x))
     unit = da.attrs.get("units", "")
-    ax.set_ylabel(f"{var}" + (f" (order {order})" if "order" in ds[var].dims else "")
-                  + (f" [{unit}]" if unit else ""))
-    if title:
-        ax.set_title(title)
-    ax.grid(alpha=0.3)
-    if hue:
-        ax.legend(fontsize=8)
+    ylabel = (f"{var}" + (f" (order {order})" if "order" in ds[var].dims else "")
+              + (f" [{unit}]" if unit else ""))
+    _finish(ax, _label(ds, x), ylabel, title, legend=bool(hue))
     return fig
 
 
@@ -142,12 +148,7 @@ def sweep_map(ds, x: str, y: str, *, var: str = "strain_pp", gauge=None, order: 
     """A 2-D map of a sweep output over coordinates `x` and `y`; unstable points hatched in
     black, failed points in red."""
     plt = _plt()
-    da = ds[var]
-    if "gauge" in da.dims:
-        da = da.sel(gauge=gauge) if gauge is not None else da.isel(gauge=0)
-    if "order" in da.dims:
-        da = da.sel(order=order)
-    da = da.transpose(y, x)
+    da = _select(ds, var, gauge, order).transpose(y, x)
     status = ds["status"].transpose(y, x).values
     fig, ax = plt.subplots(figsize=(6.4, 4.6), layout="constrained")
     if log:
