@@ -10,6 +10,7 @@ _jax.config.update("jax_enable_x64", True)
 from . import plot, presets  # noqa: E402
 from ._checks import ConfigError  # noqa: E402
 from .aero import AbstractAero, NormalDrag, Vacuum  # noqa: E402
+from .beam import beam_matrices, beam_mode_table, beam_modes  # noqa: E402
 from .calibrate import calibrate  # noqa: E402
 from .kinematics import (  # noqa: E402
     AbstractKinematics,
@@ -28,11 +29,12 @@ from .solve import (  # noqa: E402
     steady_state,
     steady_state_batch,
 )  # noqa: E402
-from .structure import Modes, cantilever_modes  # noqa: E402
+from .modetable import ModeTable, read_mode_table, table_modes, write_mode_table  # noqa: E402
+from .structure import Modes, cantilever_modes, mode_character  # noqa: E402
 from .sweep import load as sweep_load  # noqa: E402
 from .sweep import save as sweep_save  # noqa: E402
 from .sweep import sweep  # noqa: E402
-from .wing import StrainGauge, Wing  # noqa: E402
+from .wing import Layer, StrainGauge, Wing  # noqa: E402
 
 __version__ = "0.1.0"
 
@@ -42,6 +44,8 @@ __all__ = [
     "AbstractSingleAxis",
     "ConfigError",
     "FlappingWing",
+    "Layer",
+    "ModeTable",
     "Modes",
     "NormalDrag",
     "Sinusoidal",
@@ -51,12 +55,17 @@ __all__ = [
     "Vacuum",
     "Wing",
     "__version__",
+    "beam_matrices",
+    "beam_mode_table",
+    "beam_modes",
     "calibrate",
     "cantilever_modes",
     "floquet",
     "harmonic_coefficients",
+    "mode_character",
     "motion_from_rotation",
     "peak_to_peak",
+    "read_mode_table",
     "plot",
     "presets",
     "simulate",
@@ -66,4 +75,6 @@ __all__ = [
     "sweep",
     "sweep_load",
     "sweep_save",
+    "table_modes",
+    "write_mode_table",
 ]

@@ -48,8 +48,8 @@ class AbstractAero(eqx.Module):
 
 
 def rigid_normal_velocity(modes: Modes, motion: FrameMotion) -> Array:
-    """u_r = Omega_x y + v0_z at the quadrature points (strip line x = 0) [m/s]."""
-    return motion.omega[0] * modes.y + motion.velocity[2]
+    """u_r = (Omega x r)_z + v0_z = Omega_x y - Omega_y x + v0_z at the quadrature points [m/s]."""
+    return motion.omega[0] * modes.y - motion.omega[1] * modes.x + motion.velocity[2]
 
 
 class Vacuum(AbstractAero):
@@ -123,7 +123,7 @@ class NormalDrag(AbstractAero):
         if kinematics.translating or not self.linear_in_state:
             return self
         k = -0.5 * self.density * self.C
-        w = modes.weight * modes.chord
+        w = modes.area
         forcing = k * modes.shape @ (w * modes.y**2)
         if self.coupling == "one-way":
             damping = jnp.zeros((modes.count, modes.count))
@@ -136,8 +136,8 @@ class ProjectedNormalDrag(AbstractAero):
     r"""`NormalDrag` (linearised or one-way) projected on the modes, for rotation-only motion.
 
     $Q_k = a_k\,\Omega_x|\Omega_x| + |\Omega_x|\sum_r B_{kr}\dot q_r$ with
-    $a_k = -\tfrac12\rho C\int y^2 c\,\phi_k\,dy$ ($Q_{A,k}$ of eq. 13 of `000_...txt`) and
-    $B_{kr} = -\rho C\int y\,c\,\phi_k\phi_r\,dy$ ($Q_{\zeta,k}$, the aerodynamic damping).
+    $a_k = -\tfrac12\rho C\int y^2 W_k\,dA$ ($Q_{A,k}$ of eq. 13 of `000_...txt`) and
+    $B_{kr} = -\rho C\int y\,W_k W_r\,dA$ ($Q_{\zeta,k}$, the aerodynamic damping).
     Built by `NormalDrag.prepare`; not meant to be constructed by hand.
     """
 

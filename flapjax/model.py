@@ -65,8 +65,9 @@ class FlappingWing(eqx.Module):
         return ReducedSystem(
             natural_frequency=md.natural_frequency,
             damping_ratio=md.damping_ratio,
-            mass_moment_0=md.integral_dm(jnp.ones_like(md.y)),
-            mass_moment_y=md.integral_dm(md.y),
+            mass_moment_0=md.mass_moment_0,
+            mass_moment_x=md.mass_moment_x,
+            mass_moment_y=md.mass_moment_y,
             modes=md,
             kinematics=self.kinematics,
             aero=self.aero.prepare(md, self.kinematics),
@@ -106,15 +107,18 @@ class ReducedSystem(eqx.Module):
     """The modal equations ready to integrate: the spanwise integrals that do not depend on time
     are done once, so each evaluation of the vector field costs O(n^2), not O(n m).
 
-    Rigid inertial load (strip line x = 0, modes uniform along the chord):
-    $-\\int\\phi_k[a_{0,z} + (\\dot\\Omega_x + \\Omega_z\\Omega_y) y]\\,dm
-    = -a_{0,z} S^{(0)}_k - (\\dot\\Omega_x + \\Omega_z\\Omega_y) S^{(y)}_k$ with
-    $S^{(0)}_k = \\int\\phi_k\\,dm$ and $S^{(y)}_k = \\int y\\,\\phi_k\\,dm$ [kg^{1/2} m].
+    Rigid inertial load:
+    $-\\int\\phi_k[a_{0,z} + \\dot\\Omega_x y - \\dot\\Omega_y x + \\Omega_z(\\Omega_x x
+    + \\Omega_y y)]\\,dm = -a_{0,z} S^{(0)}_k - (\\dot\\Omega_x + \\Omega_z\\Omega_y) S^{(y)}_k
+    - (\\Omega_z\\Omega_x - \\dot\\Omega_y) S^{(x)}_k$ with the mass moments
+    $S^{(0)}_k = \\int\\phi_k\\,dm$, $S^{(x)}_k = \\int x\\,\\phi_k\\,dm$ and
+    $S^{(y)}_k = \\int y\\,\\phi_k\\,dm$ held by `Modes`.
     """
 
     natural_frequency: Float[Array, " n"]
     damping_ratio: Float[Array, " n"]
     mass_moment_0: Float[Array, " n"]
+    mass_moment_x: Float[Array, " n"]
     mass_moment_y: Float[Array, " n"]
     modes: Modes
     kinematics: AbstractKinematics
@@ -130,7 +134,9 @@ class ReducedSystem(eqx.Module):
     def _acceleration(self, mo, q, qdot):
         w, wd = mo.omega, mo.omega_dot
         inertial = -(
-            mo.acceleration[2] * self.mass_moment_0 + (wd[0] + w[2] * w[1]) * self.mass_moment_y
+            mo.acceleration[2] * self.mass_moment_0
+            + (wd[0] + w[2] * w[1]) * self.mass_moment_y
+            + (w[2] * w[0] - wd[1]) * self.mass_moment_x
         )
         stiffness = self.natural_frequency**2 - (w[0] ** 2 + w[1] ** 2)
         damping = 2.0 * self.damping_ratio * self.natural_frequency

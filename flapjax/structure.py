@@ -66,38 +66,45 @@ def _cantilever_shape(beta, xi):
 
 
 class Modes(eqx.Module):
-    """Modal description of the wing, sampled at spanwise quadrature points.
+    """Modal description of the wing, sampled at fixed quadrature points.
 
-    All integrals over the wing are $\\int f\\,dA \\approx \\sum_j w_j c_j f(y_j)$ and
-    $\\int f\\,dm \\approx \\sum_j w_j \\mu_j f(y_j)$; the cantilever modes do not vary along the
-    chord.
+    The shapes $W_k(x, y)$ are sampled at area quadrature points $(x_j, y_j)$ with weights
+    $a_j$ [m^2], so $\\int p\\,W_k\\,dA \\approx \\sum_j a_j p_j W_k(x_j, y_j)$ (aerodynamic
+    pressure). The rigid-body inertial load needs only three mass moments of each mode, which
+    are stored exactly instead of a mass quadrature.
 
     **Arguments:**
 
     - `natural_frequency`: $\\omega_k$ [rad/s], shape (n,).
     - `damping_ratio`: viscous modal damping ratios $\\zeta_k$ [-], shape (n,).
-    - `y`: quadrature points, spanwise distance from the flapping axis [m], shape (m,).
-    - `weight`: quadrature weights along the span [m], shape (m,).
-    - `chord`: chord at the quadrature points [m], shape (m,).
-    - `mass_per_length`: $\\mu$ at the quadrature points [kg/m], shape (m,).
-    - `shape`: mass-normalised mode shapes $\\phi_k(y_j)$ [kg$^{-1/2}$], shape (n, m).
-    - `tip_shape`: $\\phi_k$ at the wing tip [kg$^{-1/2}$], shape (n,).
+    - `x`, `y`: quadrature points: chordwise position and spanwise distance from the flapping
+      axis [m], shape (m,).
+    - `area`: area weights [m^2], shape (m,).
+    - `shape`: mass-normalised mode shapes $W_k(x_j, y_j)$ [kg$^{-1/2}$], shape (n, m).
+    - `mass_moment_0`, `mass_moment_x`, `mass_moment_y`: $\\int W_k\\,dm$,
+      $\\int x W_k\\,dm$, $\\int y W_k\\,dm$ [kg$^{1/2}$, kg$^{1/2}$ m, kg$^{1/2}$ m], shape (n,).
+    - `tip_shape`: $W_k$ at the wing tip on x = 0 [kg$^{-1/2}$], shape (n,).
     - `gauge_strain`: modal strain $\\varepsilon_k$ at each gauge, strain per unit $q_k$
-      [kg$^{-1/2}$ m$^{-1}$], shape (g, n).
+      [kg$^{-1/2}$], shape (g, n).
     - `gauge_names`: names of the gauges, in row order of `gauge_strain`.
+    - `character`: one word per mode, `"bending"`, `"torsion"` or `"coupled"` (see
+      `mode_character`).
     """
 
     natural_frequency: Float[Array, " n"]
     damping_ratio: Float[Array, " n"]
+    x: Float[Array, " m"]
     y: Float[Array, " m"]
-    weight: Float[Array, " m"]
-    chord: Float[Array, " m"]
-    mass_per_length: Float[Array, " m"]
+    area: Float[Array, " m"]
     shape: Float[Array, "n m"]
+    mass_moment_0: Float[Array, " n"]
+    mass_moment_x: Float[Array, " n"]
+    mass_moment_y: Float[Array, " n"]
     tip_shape: Float[Array, " n"]
     gauge_strain: Float[Array, "g n"]
     # static: labels that select output rows; they never change inside a compiled function.
     gauge_names: tuple[str, ...] = eqx.field(static=True, default=())
+    character: tuple[str, ...] = eqx.field(static=True, default=())
 
     def __check_init__(self):
         check_positive("modes.natural_frequency", self.natural_frequency)
@@ -112,13 +119,9 @@ class Modes(eqx.Module):
     def count(self) -> int:
         return self.natural_frequency.shape[-1]
 
-    def integral_dm(self, f: Array) -> Array:
-        """$\\int \\phi_k f\\,dm$ for a field f sampled at the quadrature points; shape (n,)."""
-        return self.shape @ (self.weight * self.mass_per_length * f)
-
     def integral_dA(self, p: Array) -> Array:
-        """$\\int \\phi_k p\\,dA$ for a pressure p [Pa] at the quadrature points; shape (n,)."""
-        return self.shape @ (self.weight * self.chord * p)
+        """$\\int W_k p\\,dA$ for a pressure p [Pa] at the quadrature points; shape (n,)."""
+        return self.shape @ (self.area * p)
 
     def gauge_index(self, name: str) -> int:
         try:
@@ -127,6 +130,84 @@ class Modes(eqx.Module):
             raise ConfigError(
                 f"unknown sensor {name!r}; gauges are {list(self.gauge_names)}"
             ) from None
+
+    def with_measured(self, natural_frequency_hz=None, damping_ratio=None) -> Modes:
+        """A copy with measured natural frequencies [Hz] and/or damping ratios substituted."""
+        out = self
+        n = self.count
+        if natural_frequency_hz is not None:
+            f = jnp.atleast_1d(jnp.asarray(natural_frequency_hz, dtype=jnp.float64))
+            if f.shape != (n,):
+                raise ConfigError(
+                    f"modes.natural_frequency_hz has {f.shape[0]} values for modes.count = {n}"
+                )
+            check_positive("modes.natural_frequency_hz", f)
+            out = eqx.tree_at(lambda m: m.natural_frequency, out, 2 * jnp.pi * f)
+        if damping_ratio is not None:
+            out = eqx.tree_at(lambda m: m.damping_ratio, out, _damping(damping_ratio, n))
+        return out
+
+
+def _damping(damping_ratio, count: int) -> Array:
+    zeta_c = concrete(damping_ratio)
+    if zeta_c is not None and zeta_c.ndim >= 1 and zeta_c.shape != (count,):
+        raise ConfigError(
+            f"modes.damping_ratio has {zeta_c.size} values for modes.count = {count}"
+        )
+    zeta = jnp.broadcast_to(jnp.asarray(damping_ratio, dtype=jnp.float64), (count,))
+    check_nonnegative("modes.damping_ratio", zeta)
+    return zeta
+
+
+def check_count(count) -> int:
+    if not isinstance(count, (int, np.integer)) or isinstance(count, bool) or count < 1:
+        raise ConfigError(f"modes.count must be a positive integer, got {count!r}")
+    return int(count)
+
+
+def mode_character(x, y, area, shape, threshold: float = 0.1) -> tuple[str, ...]:
+    """One word per mode from the chordwise variation of its shape (numpy, static).
+
+    At each spanwise station (points sharing a y) the shape is split into its area-weighted
+    chordwise mean (bending) and the rest (twist, chordwise bending). A mode whose twist part
+    carries less than `threshold` of $\\int W^2 dA$ is `"bending"`, more than `1 - threshold`
+    is `"torsion"`, otherwise `"coupled"`.
+    """
+    x, y, a, W = (np.asarray(v, dtype=float) for v in (x, y, area, shape))
+    keys = np.round(y / (np.max(np.abs(y)) + 1e-300), 10)
+    _, inv = np.unique(keys, return_inverse=True)
+    out = []
+    for Wk in W:
+        total = np.sum(a * Wk**2)
+        wsum = np.bincount(inv, a)
+        mean = np.bincount(inv, a * Wk) / wsum
+        twist = np.sum(a * (Wk - mean[inv]) ** 2)
+        f = twist / total if total > 0 else 0.0
+        out.append("bending" if f < threshold else "torsion" if f > 1 - threshold else "coupled")
+    return tuple(out)
+
+
+def gauge_strain_rows(wing: Wing, curvature_fn, twist_rate_fn) -> Array:
+    """Modal strain per gauge (g, n) from the mean curvature and twist rate over each grid.
+
+    `curvature_fn(g)` returns the mean of $-(z_g - z_{na}) w''$ over the grid of gauge g and
+    `twist_rate_fn(g)` the mean of $\\theta'$ (each shape (n,)). The gauge reads
+    $\\cos^2\\beta\\,\\varepsilon_{yy} + \\sin\\beta\\cos\\beta\\,\\gamma_{xy}$ with the
+    Kirchhoff shear $\\gamma_{xy} = -2 z_g \\theta'$ at the grid height $z_g$ above the plate
+    mid-plane.
+    """
+    rows = []
+    for g in wing.gauges:
+        eps = curvature_fn(g)
+        c, s = jnp.cos(g.angle), jnp.sin(g.angle)
+        if twist_rate_fn is None:
+            rows.append(c**2 * eps)
+        else:
+            t = wing.section(jnp.atleast_1d(g.y / wing.span)).thickness[0]
+            zg = (t / 2 + g.grid_height) * (1.0 if g.side == "top" else -1.0)
+            rows.append(c**2 * eps + s * c * (-2.0 * zg * twist_rate_fn(g)))
+    n = None
+    return jnp.stack(rows) if rows else n
 
 
 def cantilever_modes(
@@ -141,20 +222,26 @@ def cantilever_modes(
 
     **Arguments:**
 
-    - `wing`: the `Wing` (uniform section; plain rectangular cross-section).
+    - `wing`: a uniform `Wing` (plain rectangular plate, no layers, no per-station values).
     - `count`: number of bending modes kept.
     - `natural_frequency_hz`: optional measured natural frequencies [Hz] (sequence of `count`
       values) that replace the analytic ones; the analytic shapes are kept.
     - `damping_ratio`: viscous damping ratio per mode (number or sequence of `count` values).
-    - `quadrature_points`: Gauss-Legendre points along the span (default `max(24, 6 count)`).
+    - `quadrature_points`: Gauss-Legendre points along the span (default `max(24, 6 count)`);
+      one chordwise point at x = 0 suffices because the shapes do not vary along the chord.
 
-    **Returns:** `Modes`. Modal strain at a gauge is $-\\tfrac{t}{2}$ times the curvature
+    **Returns:** `Modes`. Modal strain at a gauge is $-z_g$ times the curvature
     $\\phi_k''$ averaged over the grid, which is exactly
-    $-\\tfrac{t}{2}[\\phi_k'(s_2) - \\phi_k'(s_1)]/(s_2 - s_1)$ for a grid on $[s_1, s_2]$.
+    $-z_g[\\phi_k'(s_2) - \\phi_k'(s_1)]/(s_2 - s_1)$ for a grid on $[s_1, s_2]$, with
+    $z_g = t/2 + h_g$ the grid height above the mid-plane (times $\\cos^2\\beta$ for a gauge at
+    the angle $\\beta$ to the span).
     """
-    if not isinstance(count, (int, np.integer)) or isinstance(count, bool) or count < 1:
-        raise ConfigError(f"modes.count must be a positive integer, got {count!r}")
-    count = int(count)
+    count = check_count(count)
+    if not wing.uniform:
+        raise ConfigError(
+            "modes.source = 'cantilever' needs a uniform wing (no wing.layers, no per-station "
+            "values); use modes.source = 'beam'"
+        )
     if quadrature_points is not None and (
         not isinstance(quadrature_points, (int, np.integer)) or quadrature_points < 2
     ):
@@ -163,7 +250,8 @@ def cantilever_modes(
         )
     nq = int(quadrature_points) if quadrature_points is not None else max(24, 6 * count)
     betas = cantilever_betas(count)[:, None]
-    L, m = wing.span, wing.mass
+    L = wing.span
+    m = wing.mass_per_length * L
     xi_gl, w_gl = np.polynomial.legendre.leggauss(nq)
     xi = 0.5 * (xi_gl + 1.0)
     psi, _, _ = _cantilever_shape(jnp.asarray(betas), jnp.asarray(xi))
@@ -171,48 +259,43 @@ def cantilever_modes(
     shape = psi / sqrt_m
     psi_tip, _, _ = _cantilever_shape(jnp.asarray(betas), jnp.ones(1))
     tip_shape = psi_tip[:, 0] / sqrt_m
+    y = wing.root_offset + L * jnp.asarray(xi)
+    wq = L * jnp.asarray(0.5 * w_gl)
+    mu = wing.mass_per_length
+    # chord centre (0 unless a uniform wing moves its leading edge off chord/2).
+    x_c = 0.0 if wing.leading_edge is None else wing.leading_edge - wing.chord / 2
 
     if wing.gauges:
         s1 = jnp.stack([(g.y - g.length / 2) / L for g in wing.gauges])
         s2 = jnp.stack([(g.y + g.length / 2) / L for g in wing.gauges])
         _, d1, _ = _cantilever_shape(jnp.asarray(betas), s1)
         _, d2, _ = _cantilever_shape(jnp.asarray(betas), s2)
-        lengths = jnp.stack([g.length for g in wing.gauges])
         # phi' = beta psi'(xi)/(L sqrt m); mean curvature = delta slope / grid length.
-        mean_curv = (betas * (d2 - d1)) / (L * sqrt_m) / lengths  # (n, g)
-        gauge_strain = (-0.5 * wing.thickness * mean_curv).T
+        mean_curv = (betas * (d2 - d1)) / (L * sqrt_m)  # (n, g), times grid length
+
+        def curvature(g):
+            i = wing.gauges.index(g)
+            zg = (wing.thickness / 2 + g.grid_height) * (1.0 if g.side == "top" else -1.0)
+            return -zg * mean_curv[:, i] / g.length
+
+        gauge_strain = gauge_strain_rows(wing, curvature, None)
     else:
         gauge_strain = jnp.zeros((0, count))
 
-    analytic = jnp.asarray(betas[:, 0] ** 2) * jnp.sqrt(
-        wing.bending_stiffness / (wing.mass_per_length * L**4)
-    )
-    if natural_frequency_hz is None:
-        omega = analytic
-    else:
-        f = jnp.atleast_1d(jnp.asarray(natural_frequency_hz, dtype=jnp.float64))
-        if f.shape != (count,):
-            raise ConfigError(
-                f"modes.natural_frequency_hz has {f.shape[0]} values for modes.count = {count}"
-            )
-        check_positive("modes.natural_frequency_hz", f)
-        omega = 2 * jnp.pi * f
-    zeta_c = concrete(damping_ratio)
-    if zeta_c is not None and zeta_c.ndim >= 1 and zeta_c.shape != (count,):
-        raise ConfigError(
-            f"modes.damping_ratio has {zeta_c.size} values for modes.count = {count}"
-        )
-    zeta = jnp.broadcast_to(jnp.asarray(damping_ratio, dtype=jnp.float64), (count,))
-    check_nonnegative("modes.damping_ratio", zeta)
-    return Modes(
-        natural_frequency=omega,
-        damping_ratio=zeta,
-        y=wing.root_offset + L * jnp.asarray(xi),
-        weight=L * jnp.asarray(0.5 * w_gl),
-        chord=jnp.full(nq, 1.0) * wing.chord,
-        mass_per_length=jnp.full(nq, 1.0) * wing.mass_per_length,
+    analytic = jnp.asarray(betas[:, 0] ** 2) * jnp.sqrt(wing.bending_stiffness / (mu * L**4))
+    modes = Modes(
+        natural_frequency=analytic,
+        damping_ratio=_damping(damping_ratio, count),
+        x=jnp.full(nq, 1.0) * x_c,
+        y=y,
+        area=wq * wing.chord,
         shape=shape,
+        mass_moment_0=shape @ (wq * mu),
+        mass_moment_x=x_c * (shape @ (wq * mu)),
+        mass_moment_y=shape @ (wq * mu * y),
         tip_shape=tip_shape,
         gauge_strain=gauge_strain,
         gauge_names=wing.gauge_names,
+        character=("bending",) * count,
     )
+    return modes.with_measured(natural_frequency_hz)

@@ -73,8 +73,9 @@ CONSTRAINTS = {
 }
 #: leaves computed from the wing when the modes are built: sweeping them alone would break the
 #: mass normalisation and the projected integrals.
-DERIVED = ("modes.y", "modes.weight", "modes.chord", "modes.mass_per_length", "modes.shape",
-           "modes.tip_shape", "modes.gauge_strain")
+DERIVED = ("modes.x", "modes.y", "modes.area", "modes.shape", "modes.mass_moment_0",
+           "modes.mass_moment_x", "modes.mass_moment_y", "modes.tip_shape",
+           "modes.gauge_strain")
 
 _PATH = re.compile(r"^[A-Za-z_][A-Za-z0-9_]*(\.[A-Za-z_][A-Za-z0-9_]*)*(\[\d+\])?$")
 

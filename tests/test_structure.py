@@ -32,14 +32,14 @@ def test_cantilever_frequencies_match_formula():
 def test_modes_mass_normalised_and_orthogonal():
     wing = paper_wing(root_offset=0.01)
     modes = fj.cantilever_modes(wing, 8)
-    M = (modes.shape * modes.weight * modes.mass_per_length) @ modes.shape.T
+    M = (modes.shape * modes.area * (0.21e-3 / (0.05 * 0.02))) @ modes.shape.T
     np.testing.assert_allclose(M, np.eye(8), atol=1e-10)
 
 
 def test_high_modes_finite_and_stable():
     modes = fj.cantilever_modes(paper_wing(), 30, quadrature_points=240)
     assert np.all(np.isfinite(modes.shape)) and np.all(np.isfinite(modes.gauge_strain))
-    M = (modes.shape * modes.weight * modes.mass_per_length) @ modes.shape.T
+    M = (modes.shape * modes.area * (0.21e-3 / (0.05 * 0.02))) @ modes.shape.T
     np.testing.assert_allclose(M, np.eye(30), atol=1e-8)
 
 

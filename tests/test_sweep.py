@@ -207,7 +207,7 @@ def test_auto_steps_low_frequency(air2):
     (dict(grid={"aero.C": [-3.0]}), "must be non-negative"),
     (dict(grid={"kinematics.frequency": [5.0], "kinematics.frequency_hz": [6.0]}),
      "set the same value"),
-    (dict(grid={"modes.mass_per_length": [1.0]}), "derived from the wing"),
+    (dict(grid={"modes.mass_moment_y": [1.0]}), "derived from the wing"),
     (dict(grid={"aero.C": [1.0]}, orders=(0, 1)), "orders"),
     (dict(grid={"aero.C": [1.0]}, orders=(1, 40)), "orders"),
     (dict(grid={"aero.C": [1.0]}, chunk_size=True), "chunk_size"),

@@ -1,0 +1,338 @@
+r"""Beam finite-element modes of a wing whose section varies along the span (pure JAX).
+
+Model: a cantilevered Euler-Bernoulli bending + St-Venant torsion beam along the elastic axis,
+
+$$W(x, y, t) = w(y, t) + (x - x_{ea}(y))\,\theta(y, t),$$
+
+with the section properties of `Wing.section` (EI, GJ, mu, x_cg, x_ea, I_ea). Kinetic and strain
+energies per unit length,
+
+$$T = \tfrac12[\mu\dot w^2 + 2\mu(x_{cg} - x_{ea})\dot w\dot\theta + I_{ea}\dot\theta^2],\qquad
+U = \tfrac12[EI\,w''^2 + GJ\,\theta'^2],$$
+
+so an offset between the mass centre and the elastic axis couples bending and twist through the
+mass matrix. Elements: Hermite cubics for w (nodal w, w') and linear Lagrange for theta, three
+DOFs per node; 4-point Gauss quadrature per element (exact for EI cubic in y, i.e. a linearly
+tapered thickness, and for the mass terms of a linear mu). The root node is clamped
+(w = w' = theta = 0). The mesh is uniform with nodes moved or added at the ends of every layer and
+every gauge grid, so that section jumps and gauge averages fall on element boundaries.
+
+Eigenproblem $K v = \lambda M v$: with the Cholesky factor $M = LL^T$, $A = L^{-1}KL^{-T}$ is
+symmetric, $A u = \lambda u$ by `eigh`, and $v = L^{-T}u$ is mass-normalised ($v^T M v = 1$)
+by construction. Every step is differentiable in every section property.
+
+**Repeated eigenvalues.** The derivative of an eigenvector is
+$dv_i = \sum_{j\ne i} v_j\,(v_j^T dA\, v_i)/(\lambda_i - \lambda_j)$, which is undefined when
+two eigenvalues coincide (a bending and a torsion mode crossing while a design changes). Our
+`eigh` drops the terms whose gap is below `DEGENERATE_GAP` times the spectral scale: within a
+degenerate cluster the basis is then held fixed (any rotation of it is an equally valid set of
+modes), and every quantity that depends on the cluster only through its span (the sum of the
+modal responses, the eigenvalues themselves) has the correct derivative; the derivative of one
+vector of an exactly repeated pair is not defined and is not claimed. A warning is issued when
+two of the retained modes are within `DEGENERATE_GAP` of each other.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import warnings
+
+import equinox as eqx
+import jax
+import jax.numpy as jnp
+import jax.scipy.linalg as jsl
+import numpy as np
+
+from ._checks import ConfigError, concrete
+from .structure import Modes, check_count, gauge_strain_rows, mode_character
+from .wing import Wing
+
+#: relative eigenvalue gap below which two modes are treated as degenerate.
+DEGENERATE_GAP = 1e-9
+_XG, _WG = np.polynomial.legendre.leggauss(4)
+_XI = 0.5 * (_XG + 1.0)  # Gauss points on [0, 1]
+_WI = 0.5 * _WG
+
+
+@jax.custom_jvp
+def safe_eigh(a):
+    """`jnp.linalg.eigh` whose derivative ignores degenerate pairs (see the module docstring)."""
+    return jnp.linalg.eigh(a)
+
+
+@safe_eigh.defjvp
+def _safe_eigh_jvp(primals, tangents):
+    (a,), (da,) = primals, tangents
+    w, v = safe_eigh(a)
+    da = 0.5 * (da + jnp.swapaxes(da, -1, -2))
+    vdv = jnp.swapaxes(v, -1, -2) @ da @ v
+    dw = jnp.diagonal(vdv, axis1=-2, axis2=-1)
+    gap = w[..., None, :] - w[..., :, None]
+    scale = jnp.max(jnp.abs(w), axis=-1, keepdims=True)[..., None]
+    ok = jnp.abs(gap) > DEGENERATE_GAP * scale
+    F = jnp.where(ok, 1.0 / jnp.where(ok, gap, 1.0), 0.0)
+    dv = v @ (F * vdv)
+    return (w, v), (dw, dv)
+
+
+def _hermite(xi):
+    """Hermite cubic N, dN/dxi, d2N/dxi2 on [0, 1] for (w_a, w'_a h, w_b, w'_b h); (4, ...)."""
+    N = np.stack([1 - 3 * xi**2 + 2 * xi**3, xi - 2 * xi**2 + xi**3,
+                  3 * xi**2 - 2 * xi**3, -(xi**2) + xi**3])
+    dN = np.stack([-6 * xi + 6 * xi**2, 1 - 4 * xi + 3 * xi**2, 6 * xi - 6 * xi**2,
+                   -2 * xi + 3 * xi**2])
+    d2N = np.stack([-6 + 12 * xi, -4 + 6 * xi, 6 - 12 * xi, -2 + 6 * xi])
+    return N, dN, d2N
+
+
+def beam_mesh(wing: Wing, elements: int) -> np.ndarray:
+    """Node positions (fractions of the span) for `elements` elements, with nodes at the ends
+    of every layer and every gauge grid (numpy; the positions must be concrete)."""
+    if not isinstance(elements, (int, np.integer)) or isinstance(elements, bool) or elements < 1:
+        raise ConfigError(f"modes.elements must be a positive integer, got {elements!r}")
+    span = concrete(wing.span)
+    extra = []
+    for la in wing.layers:
+        extra += [concrete(la.start), concrete(la.end)]
+    for g in wing.gauges:
+        y, length = concrete(g.y), concrete(g.length)
+        if y is None or length is None or span is None:
+            extra.append(None)
+        else:
+            extra += [(y - length / 2) / span, (y + length / 2) / span]
+    if any(e is None for e in extra):
+        raise ConfigError("beam modes need concrete layer extents and gauge positions "
+                          "(they set the mesh); do not batch them")
+    nodes = np.linspace(0.0, 1.0, int(elements) + 1)
+    h = 1.0 / elements
+    for p in sorted(float(e) for e in extra):
+        p = min(max(p, 0.0), 1.0)
+        i = int(np.argmin(np.abs(nodes - p)))
+        if abs(nodes[i] - p) < 1e-12:
+            continue
+        if 0 < i < len(nodes) - 1 and abs(nodes[i] - p) < 0.3 * h and not _pinned(nodes[i], extra):
+            nodes[i] = p
+        else:
+            nodes = np.sort(np.append(nodes, p))
+    return np.unique(nodes)
+
+
+def _pinned(node, extra) -> bool:
+    return any(abs(node - float(e)) < 1e-12 for e in extra)
+
+
+def _assemble(wing: Wing, nodes) -> dict:
+    """Section properties at the Gauss points, interpolation rows and K, M on the mesh `nodes`."""
+    nodes = np.asarray(nodes, dtype=float)
+    ne = len(nodes) - 1
+    ndof = 3 * (ne + 1)
+    L = wing.span
+    h_frac = np.diff(nodes)  # (E,)
+    s = nodes[:-1, None] + h_frac[:, None] * _XI[None, :]  # (E, G)
+    sec = wing.section(jnp.asarray(s))
+    h = L * jnp.asarray(h_frac)[:, None]  # element length [m], (E, 1)
+    wgt = h * jnp.asarray(_WI)[None, :]  # (E, G) [m]
+
+    N, dN, d2N = _hermite(_XI)  # (4, G)
+    z = np.zeros_like(_XI)
+    scale = np.array([1.0, 0.0, 1.0, 0.0])[:, None]
+    # (E, G, 6) interpolation rows for the element DOFs (w_a, w'_a, th_a, w_b, w'_b, th_b).
+    def rows(Nw, Nt):
+        return jnp.stack([Nw[0], Nw[1], Nt[0], Nw[2], Nw[3], Nt[1]], axis=-1)
+
+    hh = h[..., None]  # (E, 1, 1)
+    Nw = jnp.asarray(N * scale)[None] + jnp.asarray(N * (1 - scale))[None] * hh
+    Nw_pp = (jnp.asarray(d2N * scale)[None] + jnp.asarray(d2N * (1 - scale))[None] * hh) / hh**2
+    Nt = jnp.broadcast_to(jnp.asarray(np.stack([1 - _XI, _XI]))[None], (ne, 2, len(_XI)))
+    Nt_p = jnp.broadcast_to(jnp.asarray(np.stack([-1 + z, 1 + z]))[None], (ne, 2, len(_XI))) / hh
+    zero4 = jnp.zeros_like(Nw)
+    zero2 = jnp.zeros_like(Nt)
+    Bw = rows(jnp.swapaxes(Nw, 0, 1), jnp.swapaxes(zero2, 0, 1))
+    Bwpp = rows(jnp.swapaxes(Nw_pp, 0, 1), jnp.swapaxes(zero2, 0, 1))
+    Bt = rows(jnp.swapaxes(zero4, 0, 1), jnp.swapaxes(Nt, 0, 1))
+    Btp = rows(jnp.swapaxes(zero4, 0, 1), jnp.swapaxes(Nt_p, 0, 1))
+    e = sec.x_cg - sec.x_ea
+
+    def outer(c, a, b):
+        return jnp.einsum("eg,egi,egj->eij", wgt * c, a, b)
+
+    Ke = outer(sec.EI, Bwpp, Bwpp) + outer(sec.GJ, Btp, Btp)
+    Me = (outer(sec.mass_per_length, Bw, Bw)
+          + outer(sec.mass_per_length * e, Bw, Bt) + outer(sec.mass_per_length * e, Bt, Bw)
+          + outer(sec.polar_moment, Bt, Bt))
+    idx = 3 * np.arange(ne)[:, None] + np.arange(6)[None, :]
+    K = jnp.zeros((ndof, ndof)).at[idx[:, :, None], idx[:, None, :]].add(Ke)[3:, 3:]
+    M = jnp.zeros((ndof, ndof)).at[idx[:, :, None], idx[:, None, :]].add(Me)[3:, 3:]
+    return dict(nodes=nodes, ne=ne, ndof=ndof, idx=idx, sec=sec, s=s, wgt=wgt, K=K, M=M,
+                Bw=Bw, Bwpp=Bwpp, Bt=Bt, Btp=Btp, e=e)
+
+
+def beam_modes(
+    wing: Wing,
+    count: int = 1,
+    *,
+    elements: int = 40,
+    natural_frequency_hz=None,
+    damping_ratio=0.0,
+    chord_points: int = 2,
+) -> Modes:
+    """Modes of `wing` from the bending-torsion beam finite-element model (module docstring).
+
+    **Arguments:**
+
+    - `wing`: the `Wing` (any sections and layers).
+    - `count`: number of modes kept (lowest natural frequencies).
+    - `elements`: number of beam elements (before nodes are added at layer and gauge ends).
+    - `natural_frequency_hz`, `damping_ratio`: optional measured values that replace the FE
+      natural frequencies (the FE shapes are kept) and set the modal damping.
+    - `chord_points`: Gauss points across the chord at each spanwise point of the area
+      quadrature (2 integrate the linear-in-x shapes of this model exactly).
+
+    **Returns:** `Modes` sampled at 4 Gauss points per element along the span times
+    `chord_points` across the chord; modal strain at each gauge is the bending strain
+    $-(z_g - z_{na})w''$ averaged over the grid (the composite neutral axis of the section under
+    the gauge, the grid at $z_g = t/2 + h_g$) combined with the Kirchhoff shear strain
+    $-2z_g\\theta'$ for gauges at an angle to the span.
+    """
+    count = check_count(count)
+    if not isinstance(chord_points, int) or chord_points < 1:
+        raise ConfigError(f"modes.chord_points must be a positive integer, got {chord_points!r}")
+    nodes = beam_mesh(wing, elements)
+    if count > 3 * (len(nodes) - 1):
+        raise ConfigError(f"modes.count = {count} exceeds the {3 * (len(nodes) - 1)} beam DOFs; "
+                          "raise modes.elements")
+    masks = _gauge_elements(wing, nodes)
+    modes, _ = _beam_core(wing, count, chord_points, tuple(float(v) for v in nodes), masks)
+    c_shape = concrete(modes.shape)
+    if c_shape is not None:
+        character = mode_character(modes.x, modes.y, modes.area, c_shape)
+        modes = Modes(**{f.name: getattr(modes, f.name) for f in dataclasses.fields(modes)
+                         if f.name != "character"}, character=character)
+    _warn_degenerate(modes.natural_frequency)
+    return modes.with_measured(natural_frequency_hz, damping_ratio)
+
+
+@eqx.filter_jit
+def _beam_core(wing, count, chord_points, nodes, masks):
+    asm = _assemble(wing, nodes)
+    idx = asm["idx"]
+    sec, s, wgt, K, M = asm["sec"], asm["s"], asm["wgt"], asm["K"], asm["M"]
+    Bw, Bwpp, Bt, Btp, e = asm["Bw"], asm["Bwpp"], asm["Bt"], asm["Btp"], asm["e"]
+    L = wing.span
+    Lc = jnp.linalg.cholesky(M)
+    A = jsl.solve_triangular(Lc, jsl.solve_triangular(Lc, K, lower=True).T, lower=True)
+    lam, U = safe_eigh(0.5 * (A + A.T))
+    V = jsl.solve_triangular(Lc.T, U[:, :count], lower=False)  # (ndof-3, n)
+    lam = lam[:count]
+    d = jnp.concatenate([jnp.zeros((3, count)), V])  # full DOF vectors (ndof, n)
+    de = d[idx]  # (E, 6, n)
+
+    # deterministic sign: W at the leading edge of the tip is positive.
+    tip = wing.section(jnp.ones(1))
+    w_tip, th_tip = d[-3], d[-1]
+    sgn = jnp.where(w_tip + (tip.leading_edge[0] - tip.x_ea[0]) * th_tip >= 0, 1.0, -1.0)
+    de = de * sgn
+    w_tip, th_tip = w_tip * sgn, th_tip * sgn
+
+    w = jnp.einsum("egi,ein->egn", Bw, de)  # (E, G, n)
+    th = jnp.einsum("egi,ein->egn", Bt, de)
+    w_pp = jnp.einsum("egi,ein->egn", Bwpp, de)
+    th_p = jnp.einsum("egi,ein->egn", Btp, de)
+
+    # area quadrature: Gauss points along the span x chord_points across the chord.
+    xc, wc = np.polynomial.legendre.leggauss(chord_points)
+    xq = (sec.leading_edge - sec.chord / 2)[..., None] + sec.chord[..., None] / 2 * xc  # (E,G,C)
+    aq = wgt[..., None] * sec.chord[..., None] / 2 * wc
+    yq = wing.root_offset + L * jnp.asarray(s)
+    Wq = w[:, :, None, :] + (xq - sec.x_ea[..., None])[..., None] * th[:, :, None, :]
+    shape = Wq.reshape(-1, count).T
+    y_pts = jnp.broadcast_to(yq[..., None], xq.shape).reshape(-1)
+
+    mu = sec.mass_per_length
+    wm = (wgt * mu)[..., None]
+    S0 = jnp.sum(wm * (w + e[..., None] * th), axis=(0, 1))
+    Sy = jnp.sum(wm * yq[..., None] * (w + e[..., None] * th), axis=(0, 1))
+    Sx = jnp.sum(wgt[..., None] * (mu * sec.x_cg)[..., None] * w
+                 + wgt[..., None] * (sec.x2_moment - sec.x_ea * mu * sec.x_cg)[..., None] * th,
+                 axis=(0, 1))
+    tip_shape = w_tip + (0.0 - tip.x_ea[0]) * th_tip
+
+    if wing.gauges:
+        inside = dict(zip(wing.gauge_names, masks, strict=True))
+
+        def curvature(g):
+            m = jnp.asarray(inside[g.name])[:, None]
+            zg = (sec.thickness / 2 + g.grid_height) * (1.0 if g.side == "top" else -1.0)
+            dist = zg - sec.z_na
+            return jnp.sum((m * wgt * -dist)[..., None] * w_pp, axis=(0, 1)) / g.length
+
+        def twist_rate(g):
+            m = jnp.asarray(inside[g.name])[:, None]
+            return jnp.sum((m * wgt)[..., None] * th_p, axis=(0, 1)) / g.length
+
+        gauge_strain = gauge_strain_rows(wing, curvature, twist_rate)
+    else:
+        gauge_strain = jnp.zeros((0, count))
+
+    modes = Modes(
+        natural_frequency=jnp.sqrt(lam),
+        damping_ratio=jnp.zeros(count),
+        x=xq.reshape(-1), y=y_pts, area=aq.reshape(-1), shape=shape,
+        mass_moment_0=S0, mass_moment_x=Sx, mass_moment_y=Sy,
+        tip_shape=tip_shape, gauge_strain=gauge_strain,
+        gauge_names=wing.gauge_names,
+    )
+    return modes, d * sgn
+
+
+def beam_matrices(wing: Wing, elements: int = 40):
+    """Stiffness and mass matrices (K, M) of the clamped beam (root DOFs removed), DOFs
+    (w, w', theta) per node from root to tip; the same assembly as `beam_modes`."""
+    asm = _assemble(wing, beam_mesh(wing, elements))
+    return asm["K"], asm["M"]
+
+
+def beam_mode_table(wing: Wing, count: int = 1, *, elements: int = 40, chord_points: int = 3):
+    """The beam modes of `wing` as a `ModeTable` (mass-normalised shapes at every node times
+    `chord_points` equally spaced chordwise positions from trailing to leading edge, the FE
+    frequencies and the modal strain at every gauge), e.g. to write with `write_mode_table`."""
+    from .modetable import ModeTable
+
+    count = check_count(count)
+    nodes = beam_mesh(wing, elements)
+    masks = _gauge_elements(wing, nodes)
+    modes, d = _beam_core(wing, count, 2, tuple(float(v) for v in nodes), masks)
+    sec = wing.section(jnp.asarray(nodes))
+    w, th = np.asarray(d[0::3]), np.asarray(d[2::3])  # (nodes, n)
+    c, le, xea = (np.asarray(v) for v in (sec.chord, sec.leading_edge, sec.x_ea))
+    frac = np.linspace(0.0, 1.0, chord_points)
+    x = (le - c)[:, None] + c[:, None] * frac[None, :]  # (nodes, C)
+    W = w[:, None, :] + (x - xea[:, None])[..., None] * th[:, None, :]
+    y = np.broadcast_to(float(concrete(wing.span)) * nodes[:, None], x.shape)
+    strain = {name: np.asarray(modes.gauge_strain[i]) for i, name in enumerate(wing.gauge_names)}
+    return ModeTable(frequency_hz=np.asarray(modes.natural_frequency) / (2 * np.pi),
+                     x=x.ravel(), y=y.ravel(), shape=W.reshape(-1, count), strain=strain)
+
+
+def _gauge_elements(wing: Wing, nodes: np.ndarray) -> tuple:
+    """Masks (E,) of the elements under each gauge grid, in gauge order, as hashable tuples
+    (the mesh has nodes at the grid ends)."""
+    span = float(concrete(wing.span))
+    out = []
+    for g in wing.gauges:
+        y, length = float(concrete(g.y)), float(concrete(g.length))
+        s1, s2 = (y - length / 2) / span, (y + length / 2) / span
+        m = (nodes[:-1] >= s1 - 1e-12) & (nodes[1:] <= s2 + 1e-12)
+        out.append(tuple(float(v) for v in m))
+    return tuple(out)
+
+
+def _warn_degenerate(lam) -> None:
+    lc = concrete(lam)
+    if lc is None or lc.size < 2:
+        return
+    gaps = np.diff(lc) / np.max(np.abs(lc))
+    if np.any(gaps < DEGENERATE_GAP):
+        warnings.warn(
+            "two retained beam modes have (nearly) equal natural frequencies; their individual "
+            "shapes are not unique and their derivatives are not defined", stacklevel=3)
