@@ -19,6 +19,7 @@ from .kinematics import (  # noqa: E402
     motion_from_rotation,
 )  # noqa: E402
 from .model import FlappingWing  # noqa: E402
+from .modetable import ModeTable, read_mode_table, table_modes, write_mode_table  # noqa: E402
 from .signal import harmonic_coefficients, peak_to_peak  # noqa: E402
 from .solve import (  # noqa: E402
     SteadyState,
@@ -29,7 +30,6 @@ from .solve import (  # noqa: E402
     steady_state,
     steady_state_batch,
 )  # noqa: E402
-from .modetable import ModeTable, read_mode_table, table_modes, write_mode_table  # noqa: E402
 from .structure import Modes, cantilever_modes, mode_character  # noqa: E402
 from .sweep import load as sweep_load  # noqa: E402
 from .sweep import save as sweep_save  # noqa: E402

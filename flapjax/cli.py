@@ -68,6 +68,12 @@ def _parser() -> argparse.ArgumentParser:
     fp.add_argument("--steps", type=int, default=100, help="optax (Adam) iterations")
     fp.add_argument("--plot", help="write data against the fitted model (PNG)")
     fp.add_argument("--json", action="store_true")
+    mo = sub.add_parser("modes", help="natural frequencies, modal strain and shapes of a wing")
+    mo.add_argument("config", help="TOML file or preset name")
+    mo.add_argument("--set", action="append", default=[], metavar="PATH=VALUE",
+                    help="override a config key, e.g. wing.thickness=0.2e-3 (repeatable)")
+    mo.add_argument("--json", action="store_true", help="machine-readable output")
+    mo.add_argument("--plot", metavar="FILE.png", help="draw the mode shapes")
     r = sub.add_parser("ringdown", help="natural frequency and damping of free decays")
     _record_flags(r)
     r.add_argument("--start", type=float, help="segment start [s]; default: find the decays")
@@ -116,6 +122,8 @@ def main(argv=None) -> int:
             return _ringdown(args)
         if args.command == "fit":
             return _fit(args)
+        if args.command == "modes":
+            return _modes(args)
         return _steady(args)
     except ConfigError as e:
         print(f"flapjax: error: {e}", file=sys.stderr)
@@ -173,6 +181,60 @@ def _steady(args) -> int:
               + (" (a Floquet multiplier has modulus > 1)" if status == "unstable" else ""),
               file=sys.stderr)
         return EXIT_SOLVE_FAILED
+    return 0
+
+
+def _modes(args) -> int:
+    import numpy as np
+
+    from . import plot
+    from .config import apply_set, build_modes, build_wing, load_config, validate
+
+    if args.plot:
+        plot.check_writable(args.plot, image=True)
+    cfg = load_config(args.config)
+    validate(cfg)
+    for assignment in args.set:
+        cfg = apply_set(cfg, assignment)
+    validate(cfg)
+    wing = build_wing(cfg)
+    modes = build_modes(cfg, wing)
+    f = np.asarray(modes.natural_frequency) / (2 * np.pi)
+    strain = {name: [float(v) for v in np.asarray(modes.gauge_strain[i])]
+              for i, name in enumerate(modes.gauge_names)}
+    result = {
+        "source": cfg["modes"].get("source", "cantilever"),
+        "natural_frequency_hz": [float(v) for v in f],
+        "damping_ratio": [float(v) for v in np.asarray(modes.damping_ratio)],
+        "character": list(modes.character),
+        "modal_strain": strain,
+        "modal_strain_units": "strain per unit modal coordinate [kg^-1/2]",
+        "tip_shape": [float(v) for v in np.asarray(modes.tip_shape)],
+    }
+    if "natural_frequency_hz" in cfg["modes"]:
+        # the measured values replace the model's; report the model's beside them.
+        raw = {**cfg, "modes": {k: v for k, v in cfg["modes"].items()
+                                if k != "natural_frequency_hz"}}
+        own = np.asarray(build_modes(raw).natural_frequency) / (2 * np.pi)
+        result["model_natural_frequency_hz"] = [float(v) for v in own]
+    if args.plot:
+        plot.save(plot.mode_shapes(modes, wing, title=f"{args.config}: mode shapes"), args.plot)
+    if args.json:
+        print(json.dumps(_finite(result)))
+        return 0
+    print(f"modes of {args.config} ({result['source']}):")
+    names = list(strain)
+    print("  mode  frequency [Hz]  character  " + "  ".join(f"{n:>12}" for n in names))
+    for k, fk in enumerate(f):
+        row = "  ".join(f"{strain[n][k]:12.4g}" for n in names)
+        ch = modes.character[k] if modes.character else "-"
+        print(f"  {k + 1:4d}  {fk:14.3f}  {ch:9s}  {row}")
+    if names:
+        print("  modal strain: strain per unit modal coordinate [kg^-1/2]")
+    if "model_natural_frequency_hz" in result:
+        own = ", ".join(f"{v:.3f}" for v in result["model_natural_frequency_hz"])
+        print(f"  (measured frequencies from the config; the {result['source']} model gives "
+              f"{own} Hz)")
     return 0
 
 

@@ -2,10 +2,18 @@
 
 Schema (SI units unless the key names another unit)::
 
-    [wing]        span, chord, thickness, youngs_modulus, mass, root_offset
-    [[gauges]]    name, y, length
-    [modes]       source = "cantilever", count, natural_frequency_hz (optional list),
-                  damping_ratio (number or list)
+    [wing]        span, chord, thickness, youngs_modulus, mass or density, root_offset,
+                  stations (fractions of the span; then chord, thickness, youngs_modulus,
+                  density, leading_edge may be lists, one value per station),
+                  leading_edge, shear_modulus, poisson_ratio
+    [[wing.layers]] name, thickness, youngs_modulus, density, width, x, start, end,
+                  shear_modulus, poisson_ratio, shape = "rect" | "round",
+                  side = "top" | "bottom" | "mid"   (see `flapjax.Layer`)
+    [[gauges]]    name, y, length, x, angle_deg, grid_height, side = "top" | "bottom"
+    [modes]       source = "cantilever" | "beam" | "table", count, natural_frequency_hz
+                  (optional list), damping_ratio (number or list), quadrature_points,
+                  elements (beam), chord_points, table (CSV path, relative to the config
+                  file), normalise = "apply" | "check" | "none" (table)
     [kinematics]  type = "sinusoidal", frequency_hz, amplitude_deg
     [aero]        model = "vacuum" | "normal-drag", C, density,
                   coupling = "two-way" | "one-way", linearised
@@ -31,30 +39,42 @@ STR = "string"
 BOOL = "boolean"
 NUMBERS = "number or list of numbers"
 LIST = "list of numbers"
+TABLES = "array of tables"
+LAYER_SCHEMA = {
+    "name": STR, "thickness": NUMBERS, "youngs_modulus": NUMBER, "density": NUMBER,
+    "width": NUMBERS, "x": NUMBERS, "start": NUMBER, "end": NUMBER, "shear_modulus": NUMBER,
+    "poisson_ratio": NUMBER, "shape": STR, "side": STR,
+}
 
 SCHEMA: dict[str, dict[str, str]] = {
     "wing": {
-        "span": NUMBER, "chord": NUMBER, "thickness": NUMBER, "youngs_modulus": NUMBER,
-        "mass": NUMBER, "root_offset": NUMBER,
+        "span": NUMBER, "chord": NUMBERS, "thickness": NUMBERS, "youngs_modulus": NUMBERS,
+        "mass": NUMBER, "density": NUMBERS, "root_offset": NUMBER, "stations": LIST,
+        "leading_edge": NUMBERS, "shear_modulus": NUMBER, "poisson_ratio": NUMBER,
+        "layers": TABLES,
     },
-    "gauges": {"name": STR, "y": NUMBER, "length": NUMBER},
+    "gauges": {"name": STR, "y": NUMBER, "length": NUMBER, "x": NUMBER, "angle_deg": NUMBER,
+               "grid_height": NUMBER, "side": STR},
     "modes": {
         "source": STR, "count": INT, "natural_frequency_hz": LIST, "damping_ratio": NUMBERS,
-        "quadrature_points": INT,
+        "quadrature_points": INT, "elements": INT, "chord_points": INT, "table": STR,
+        "normalise": STR, "mass_proportional_damping": NUMBER,
     },
     "kinematics": {"type": STR, "frequency_hz": NUMBER, "amplitude_deg": NUMBER},
     "aero": {"model": STR, "C": NUMBER, "density": NUMBER, "coupling": STR, "linearised": BOOL},
     "solver": {"steps_per_period": INT},
 }
 REQUIRED = {
-    "wing": ("span", "chord", "thickness", "youngs_modulus", "mass"),
+    "wing": ("span", "chord", "thickness", "youngs_modulus"),
     "gauges": ("name", "y", "length"),
     "modes": ("count",),
     "kinematics": ("frequency_hz", "amplitude_deg"),
     "aero": ("model",),
 }
 CHOICES = {
-    ("modes", "source"): ("cantilever",),
+    ("modes", "source"): ("cantilever", "beam", "table"),
+    ("modes", "normalise"): ("apply", "check", "none"),
+    ("gauges", "side"): ("top", "bottom"),
     ("kinematics", "type"): ("sinusoidal",),
     ("aero", "model"): ("vacuum", "normal-drag"),
     ("aero", "coupling"): ("two-way", "one-way"),
@@ -74,6 +94,7 @@ def _check_type(key: str, value, kind: str) -> None:
         LIST: isinstance(value, list) and len(value) > 0 and all(_is_number(v) for v in value),
         NUMBERS: _is_number(value)
         or (isinstance(value, list) and len(value) > 0 and all(_is_number(v) for v in value)),
+        TABLES: isinstance(value, list) and all(isinstance(v, dict) for v in value),
     }[kind]
     if not ok:
         article = "an" if kind[0] in "aeiou" else "a"
@@ -104,6 +125,8 @@ def validate(cfg: dict) -> dict:
                         f"unknown config key {where}.{key} (known: {', '.join(SCHEMA[section])})"
                     )
                 _check_type(f"{where}.{key}", value, SCHEMA[section][key])
+                if SCHEMA[section][key] == TABLES:
+                    _validate_layers(value)
                 choices = CHOICES.get((section, key))
                 if choices and value not in choices:
                     raise ConfigError(
@@ -121,9 +144,17 @@ def validate(cfg: dict) -> dict:
             if key not in aero:
                 raise ConfigError(f"missing config key aero.{key} (needed by normal-drag)")
     w = cfg["wing"]
-    for key in ("span", "chord", "thickness", "youngs_modulus", "mass"):
-        if w[key] <= 0:
+    for key in ("span", "chord", "thickness", "youngs_modulus", "mass", "density"):
+        if key in w and any(v <= 0 for v in (w[key] if isinstance(w[key], list) else [w[key]])):
             raise ConfigError(f"wing.{key} must be positive, got {w[key]!r}")
+    if "mass" not in w and "density" not in w:
+        raise ConfigError("missing config key wing.mass (or wing.density)")
+    m = cfg["modes"]
+    if m.get("source") == "table" and "table" not in m:
+        raise ConfigError("missing config key modes.table (needed by source = 'table')")
+    for key in ("elements", "chord_points"):
+        if key in m and m[key] < 1:
+            raise ConfigError(f"modes.{key} must be at least 1, got {m[key]!r}")
     if w.get("root_offset", 0.0) < 0:
         raise ConfigError(f"wing.root_offset must be non-negative, got {w['root_offset']!r}")
     m = cfg["modes"]
@@ -180,30 +211,97 @@ def validate(cfg: dict) -> dict:
     return cfg
 
 
+def _validate_layers(layers) -> None:
+    for i, la in enumerate(layers):
+        where = f"wing.layers[{i}]"
+        for key, value in la.items():
+            if key not in LAYER_SCHEMA:
+                raise ConfigError(f"unknown config key {where}.{key} "
+                                  f"(known: {', '.join(LAYER_SCHEMA)})")
+            _check_type(f"{where}.{key}", value, LAYER_SCHEMA[key])
+        for key in ("name", "thickness", "youngs_modulus", "density"):
+            if key not in la:
+                raise ConfigError(f"missing config key {where}.{key}")
+        for key in ("shape", "side"):
+            choices = {"shape": ("rect", "round"), "side": ("top", "bottom", "mid")}[key]
+            if key in la and la[key] not in choices:
+                raise ConfigError(f"{where}.{key} must be one of {', '.join(choices)}, "
+                                  f"got {la[key]!r}")
+
+
+def build_wing(cfg: dict):
+    """The `Wing` of a validated config dict."""
+    from .wing import Layer, StrainGauge, Wing
+
+    w = cfg["wing"]
+    gauges = tuple(
+        StrainGauge(name=g["name"], y=g["y"], length=g["length"], x=g.get("x", 0.0),
+                    angle=np.deg2rad(g.get("angle_deg", 0.0)),
+                    grid_height=g.get("grid_height", 0.0), side=g.get("side", "top"))
+        for g in cfg.get("gauges", [])
+    )
+    layers = tuple(
+        Layer(name=la["name"], thickness=la["thickness"], youngs_modulus=la["youngs_modulus"],
+              density=la["density"], width=la.get("width"), x=la.get("x"),
+              start=la.get("start", 0.0), end=la.get("end", 1.0),
+              shear_modulus=la.get("shear_modulus"), poisson_ratio=la.get("poisson_ratio", 0.3),
+              shape=la.get("shape", "rect"), side=la.get("side", "top"))
+        for la in w.get("layers", [])
+    )
+    return Wing(
+        span=w["span"], chord=w["chord"], thickness=w["thickness"],
+        youngs_modulus=w["youngs_modulus"], mass=w.get("mass"), density=w.get("density"),
+        root_offset=w.get("root_offset", 0.0), gauges=gauges, stations=w.get("stations"),
+        leading_edge=w.get("leading_edge"), shear_modulus=w.get("shear_modulus"),
+        poisson_ratio=w.get("poisson_ratio", 0.3), layers=layers,
+    )
+
+
+def build_modes(cfg: dict, wing=None):
+    """The `Modes` of a validated config dict ([modes] source cantilever, beam or table)."""
+    wing = build_wing(cfg) if wing is None else wing
+    m = cfg["modes"]
+    modes = _build_modes(m, wing)
+    eta = m.get("mass_proportional_damping")
+    if eta is not None:
+        # mass-proportional damping C = eta M (004_...txt eq. 3.53): zeta_k = eta / (2 w_k).
+        if "damping_ratio" in m:
+            raise ConfigError("modes.damping_ratio and modes.mass_proportional_damping are both "
+                              "given; give one")
+        if eta < 0:
+            raise ConfigError(f"modes.mass_proportional_damping must be non-negative, got {eta!r}")
+        modes = modes.with_measured(damping_ratio=eta / (2.0 * modes.natural_frequency))
+    return modes
+
+
+def _build_modes(m, wing):
+    from .beam import beam_modes
+    from .modetable import table_modes
+    from .structure import cantilever_modes
+
+    source = m.get("source", "cantilever")
+    common = dict(natural_frequency_hz=m.get("natural_frequency_hz"))
+    if source == "cantilever":
+        return cantilever_modes(wing, m["count"], damping_ratio=m.get("damping_ratio", 0.0),
+                                quadrature_points=m.get("quadrature_points"), **common)
+    if source == "beam":
+        return beam_modes(wing, m["count"], elements=m.get("elements", 40),
+                          chord_points=m.get("chord_points", 2),
+                          damping_ratio=m.get("damping_ratio", 0.0), **common)
+    return table_modes(wing, m["table"], m["count"], normalise=m.get("normalise", "apply"),
+                       damping_ratio=m.get("damping_ratio"),
+                       quadrature_points=m.get("quadrature_points", 48),
+                       chord_points=m.get("chord_points", 3), **common)
+
+
 def build_model(cfg: dict):
     """Validate a config dict and build the `FlappingWing` it describes."""
     from .aero import NormalDrag, Vacuum
     from .kinematics import Sinusoidal
     from .model import FlappingWing
-    from .structure import cantilever_modes
-    from .wing import StrainGauge, Wing
 
     validate(cfg)
-    w = cfg["wing"]
-    gauges = tuple(
-        StrainGauge(name=g["name"], y=g["y"], length=g["length"]) for g in cfg.get("gauges", [])
-    )
-    wing = Wing(
-        span=w["span"], chord=w["chord"], thickness=w["thickness"],
-        youngs_modulus=w["youngs_modulus"], mass=w["mass"],
-        root_offset=w.get("root_offset", 0.0), gauges=gauges,
-    )
-    m = cfg["modes"]
-    modes = cantilever_modes(
-        wing, m["count"], natural_frequency_hz=m.get("natural_frequency_hz"),
-        damping_ratio=m.get("damping_ratio", 0.0),
-        quadrature_points=m.get("quadrature_points"),
-    )
+    modes = build_modes(cfg)
     k = cfg["kinematics"]
     kin = Sinusoidal(frequency=k["frequency_hz"], amplitude=np.deg2rad(k["amplitude_deg"]))
     a = cfg["aero"]
@@ -237,7 +335,11 @@ def load_config(source: str | Path) -> dict:
         )
     try:
         with open(path, "rb") as fh:
-            return tomllib.load(fh)
+            cfg = tomllib.load(fh)
+        table = cfg.get("modes", {}).get("table") if isinstance(cfg.get("modes"), dict) else None
+        if isinstance(table, str) and not Path(table).is_absolute():
+            cfg["modes"]["table"] = str(path.parent / table)
+        return cfg
     except tomllib.TOMLDecodeError as e:
         raise ConfigError(f"{path}: invalid TOML: {e}") from None
     except UnicodeDecodeError:
@@ -278,6 +380,20 @@ def apply_set(cfg: dict, assignment: str) -> dict:
             raise ConfigError(f"--set {path}: unknown config key gauges.{parts[2]}")
         gauges[idx][parts[2]] = value
         return cfg
+    if parts[:2] == ["wing", "layers"]:
+        layers = cfg.get("wing", {}).get("layers", [])
+        if len(parts) != 4:
+            raise ConfigError(f"--set layer path must be wing.layers.INDEX_OR_NAME.KEY, "
+                              f"got {path!r}")
+        idx = next((i for i, la in enumerate(layers) if la.get("name") == parts[2]), None)
+        if idx is None and parts[2].isdigit() and int(parts[2]) < len(layers):
+            idx = int(parts[2])
+        if idx is None:
+            raise ConfigError(f"--set {path}: no layer {parts[2]!r}")
+        if parts[3] not in LAYER_SCHEMA:
+            raise ConfigError(f"--set {path}: unknown config key wing.layers.{parts[3]}")
+        layers[idx][parts[3]] = value
+        return cfg
     if len(parts) != 2 or parts[0] not in SCHEMA:
         raise ConfigError(f"--set {path}: unknown config key {path!r}")
     section, key = parts
@@ -310,6 +426,10 @@ def to_toml(cfg: dict) -> str:
                 lines.append("")
         else:
             lines.append(f"[{section}]")
-            lines += [f"{k} = {fmt(v)}" for k, v in body.items()]
+            lines += [f"{k} = {fmt(v)}" for k, v in body.items() if k != "layers"]
             lines.append("")
+            for la in body.get("layers", []) if section == "wing" else []:
+                lines.append("[[wing.layers]]")
+                lines += [f"{k} = {fmt(v)}" for k, v in la.items()]
+                lines.append("")
     return "\n".join(lines)

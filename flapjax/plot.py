@@ -77,6 +77,59 @@ def wingbeat(phase, series: dict, *, title: str):
     return fig
 
 
+def mode_shapes(modes, wing=None, *, title: str | None = None):
+    """Mode shapes W_k(x, y) of `modes` over the planform, one panel per mode (at most 6),
+    titled with the natural frequency [Hz] and the character of each mode.
+
+    At each spanwise station the chordwise samples are fitted by a polynomial (degree up to 2;
+    exact for the beam shapes, linear along the chord) and drawn across the chord of `wing`
+    (default: the span of the samples)."""
+    import numpy as np
+
+    n = min(modes.count, 6)
+    cols = min(n, 3)
+    rows = (n + cols - 1) // cols
+    fig, axes = _plt().subplots(rows, cols, figsize=(3.2 * cols, 3.4 * rows),
+                                layout="constrained", squeeze=False)
+    x, y = np.asarray(modes.x), np.asarray(modes.y)
+    ys, inv = np.unique(np.round(y, 12), return_inverse=True)
+    frac = np.linspace(0.0, 1.0, 25)
+    if wing is not None:
+        sec = wing.section(np.clip((ys - float(wing.root_offset)) / float(wing.span), 0, 1))
+        te = np.asarray(sec.leading_edge) - np.asarray(sec.chord)
+        le = np.asarray(sec.leading_edge)
+    else:
+        te = np.array([x[inv == i].min() for i in range(ys.size)])
+        le = np.array([x[inv == i].max() for i in range(ys.size)])
+    X = te[:, None] + (le - te)[:, None] * frac[None, :]
+    f = np.asarray(modes.natural_frequency) / (2 * np.pi)
+    mesh = None
+    for k, ax in enumerate(axes.ravel()):
+        if k >= n:
+            ax.set_visible(False)
+            continue
+        Wk = np.asarray(modes.shape[k])
+        G = np.empty_like(X)
+        for i in range(ys.size):
+            xi, wi = x[inv == i], Wk[inv == i]
+            deg = min(np.unique(np.round(xi, 12)).size - 1, 2)
+            G[i] = np.polyval(np.polyfit(xi, wi, deg), X[i]) if deg > 0 else wi.mean()
+        G = G / (np.max(np.abs(G)) or 1.0)
+        Y = np.broadcast_to(ys[:, None], X.shape)
+        mesh = ax.pcolormesh(X * 1e3, Y * 1e3, G, cmap="RdBu_r", vmin=-1, vmax=1,
+                             shading="gouraud")
+        ax.contour(X * 1e3, Y * 1e3, G, levels=[0.0], colors="k", linewidths=0.6)
+        ch = f", {modes.character[k]}" if modes.character else ""
+        ax.set_title(f"mode {k + 1}: {f[k]:.1f} Hz{ch}", fontsize=9)
+        ax.set_xlabel("x (chordwise) [mm]")
+        ax.set_ylabel("y (from flapping axis) [mm]")
+        ax.set_aspect("equal")
+    fig.colorbar(mesh, ax=axes.ravel().tolist(), shrink=0.8, label="W / max|W| (0: black)")
+    if title:
+        fig.suptitle(title)
+    return fig
+
+
 def save(fig, path) -> None:
     """Write a figure atomically (temporary file, then rename) and close it."""
     import os

@@ -95,7 +95,8 @@ class StrainGauge(eqx.Module):
 class Layer(eqx.Module):
     """A part bonded to the plate: a leading-edge beam or rod, a membrane, a gauge patch.
 
-    Per-station quantities (`thickness`, `width`) are a number or one value per wing station.
+    Per-station quantities (`thickness`, `width`, `x`) are a number or one value per wing
+    station.
 
     **Arguments:**
 
@@ -116,7 +117,7 @@ class Layer(eqx.Module):
     youngs_modulus: Float[Array, ""] = eqx.field(converter=_f)
     density: Float[Array, ""] = eqx.field(converter=_f)
     width: Float[Array, "*k"] | None = eqx.field(converter=_opt, default=None)
-    x: Float[Array, ""] | None = eqx.field(converter=_opt, default=None)
+    x: Float[Array, "*k"] | None = eqx.field(converter=_opt, default=None)
     start: Float[Array, ""] = eqx.field(converter=_f, default=0.0)
     end: Float[Array, ""] = eqx.field(converter=_f, default=1.0)
     shear_modulus: Float[Array, ""] | None = eqx.field(converter=_opt, default=None)
@@ -235,7 +236,7 @@ class Wing(eqx.Module):
         for key in ("chord", "thickness", "youngs_modulus", "density", "leading_edge"):
             self._check_station_array(f"wing.{key}", getattr(self, key), k)
         for layer in self.layers:
-            for key in ("thickness", "width"):
+            for key in ("thickness", "width", "x"):
                 self._check_station_array(f"wing.layers[{layer.name}].{key}",
                                           getattr(layer, key), k)
         names = [g.name for g in self.gauges]
@@ -381,7 +382,7 @@ class Wing(eqx.Module):
                 A, Iown = w * h, w * h**3 / 12
                 J, r2 = _torsion_constant_rect(w, h), (w**2 + h**2) / 12
             z = {"top": (t + h) / 2, "bottom": -(t + h) / 2, "mid": jnp.zeros_like(s)}[la.side]
-            x = le - c / 2 if la.x is None else jnp.broadcast_to(la.x, s.shape)
+            x = le - c / 2 if la.x is None else self._interp(la.x, s)
             parts.append((active, la.youngs_modulus, la.shear, la.density, A, Iown, J, z, x, r2))
         EA = sum(a * Ei * A for a, Ei, _, _, A, *_ in parts)
         z_na = sum(a * Ei * A * z for a, Ei, _, _, A, _, _, z, _, _ in parts) / EA
