@@ -57,7 +57,8 @@ _WI = 0.5 * _WG
 @jax.custom_jvp
 def safe_eigh(a):
     """`jnp.linalg.eigh` whose derivative ignores degenerate pairs (see the module docstring)."""
-    return jnp.linalg.eigh(a)
+    w, v = jnp.linalg.eigh(a)
+    return w, v
 
 
 @safe_eigh.defjvp
