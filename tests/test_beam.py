@@ -369,3 +369,13 @@ def test_cli_modes_table_nan(tmp_path):
     r = _cli("modes", "schwab2019-vacuum", "--set", "modes.source=table", "--set",
              f"modes.table={json.dumps(str(p))}")
     assert r.returncode == 2 and "finite" in r.stderr
+
+
+def test_example_rod_wing_config():
+    r = _cli("modes", str(ROOT / "examples" / "rod_wing.toml"), "--json")
+    assert r.returncode == 0, r.stderr
+    out = json.loads(r.stdout)
+    assert out["character"][0] == "bending" and len(out["natural_frequency_hz"]) == 4
+    r = _cli("modes", str(ROOT / "examples" / "rod_wing.toml"), "--set",
+             "wing.layers.rod.thickness=1.2e-3")
+    assert r.returncode == 2 and "outside the chord" in r.stderr
