@@ -16,7 +16,7 @@ import json, resource, sys, time
 import numpy as np
 import flapjax as fj
 from flapjax.sweep import sweep
-n = int(sys.argv[1]); chunk = int(sys.argv[2])
+n = int(sys.argv[1]); chunk = None if sys.argv[2] == "default" else int(sys.argv[2])
 nf = int(round(np.sqrt(n)))
 model = fj.presets.schwab2019("air", "two-way")
 g = {"kinematics.frequency_hz": np.linspace(5, 15, nf),
@@ -34,7 +34,8 @@ print(json.dumps({"points": int(ds["status"].size), "seconds": dt,
 def main(argv=None):
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--json", action="store_true")
-    p.add_argument("--chunk-size", type=int, default=4096)
+    p.add_argument("--chunk-size", default="default",
+                   help="points per chunk (default: the sweep default)")
     p.add_argument("--skip-million", action="store_true")
     args = p.parse_args(argv)
     sizes = [10_000, 100_000] + ([] if args.skip_million else [1_000_000])

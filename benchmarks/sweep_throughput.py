@@ -35,6 +35,8 @@ def main(argv=None):
     p.add_argument("--json", action="store_true")
     p.add_argument("--steps", type=int, nargs="+", default=[SWEEP_STEPS, 128])
     p.add_argument("--baseline-points", type=int, default=10)
+    p.add_argument("--repeats", type=int, default=5, help="timed runs per grid (median)")
+    p.add_argument("--workers", type=int, default=None, help="sweep threads (default: cores)")
     args = p.parse_args(argv)
 
     model = fj.presets.schwab2019("air", "two-way")
@@ -43,11 +45,17 @@ def main(argv=None):
     for steps in args.steps:
         for n in SHAPES:
             g = grid(n)
-            sweep(model, g, outputs=("harmonics",), steps_per_period=steps, progress=False)
-            t0 = time.perf_counter()
-            ds = sweep(model, g, outputs=("harmonics",), steps_per_period=steps, progress=False)
-            dt = time.perf_counter() - t0
+            kw = dict(outputs=("harmonics",), steps_per_period=steps, progress=False,
+                      workers=args.workers)
+            sweep(model, g, **kw)  # warm-up: compile
+            times = []
+            for _ in range(args.repeats if n < 100_000 else max(1, args.repeats // 2)):
+                t0 = time.perf_counter()
+                ds = sweep(model, g, **kw)  # returns numpy-backed data: the work is done
+                times.append(time.perf_counter() - t0)
+            dt = float(np.median(times))
             rows.append({"points": n, "steps_per_period": steps, "seconds": dt,
+                         "seconds_min": float(min(times)), "repeats": len(times),
                          "points_per_s": n / dt, "all_ok": bool((ds["status"] == 0).all())})
         if steps == max(args.steps):
             ref = ds
@@ -69,7 +77,9 @@ def main(argv=None):
     base = (time.perf_counter() - t0) / args.baseline_points
     for r in rows:
         r["speedup_vs_scipy"] = r["points_per_s"] * base
-    result = {"baseline_s_per_point": base, "runs": rows}
+    from flapjax.sweep import _workers
+
+    result = {"baseline_s_per_point": base, "workers": _workers(args.workers), "runs": rows}
     if args.json:
         print(json.dumps(result))
     else:

@@ -42,7 +42,10 @@ def _parser() -> argparse.ArgumentParser:
     w.add_argument("--set", action="append", default=[], metavar="PATH=VALUE")
     w.add_argument("--zip", action="store_true", help="vary the grids together (equal lengths)")
     w.add_argument("--orders", default="1,3", help="harmonic orders (default 1,3)")
-    w.add_argument("--chunk-size", type=int, default=4096)
+    w.add_argument("--chunk-size", type=int, default=None,
+                   help="points per compiled batch (default 2048 with several workers, else 4096)")
+    w.add_argument("--workers", type=int, default=None,
+                   help="threads solving chunks concurrently (default: the CPU cores)")
     w.add_argument("--out", help="write the Dataset to this netCDF file")
     w.add_argument("--plot", help="write a PNG figure")
     w.add_argument("--json", action="store_true", help="print one JSON summary object")
@@ -309,7 +312,8 @@ def _sweep(args) -> int:
 
     t0 = time.perf_counter()
     ds = sweep(model, grid, orders=orders, mode="zip" if args.zip else "product",
-               chunk_size=args.chunk_size, progress=False if args.quiet else None,
+               chunk_size=args.chunk_size, workers=args.workers,
+               progress=False if args.quiet else None,
                config=cfg, **solver_options(cfg))
     elapsed = time.perf_counter() - t0
     fig = None

@@ -183,6 +183,35 @@ def auto_steps(model, axes, si) -> int:
     return max(SWEEP_STEPS, 4 * int(np.ceil(need / 4)))
 
 
+#: grids smaller than this are solved in one chunk (threads do not pay below it).
+PARALLEL_MIN_POINTS = 256
+
+
+_POOLS: dict = {}
+
+
+def _thread_pool(workers: int):
+    """A process-wide pool of `workers` threads, kept between sweeps (no start-up per call)."""
+    from concurrent.futures import ThreadPoolExecutor
+
+    if workers not in _POOLS:
+        _POOLS[workers] = ThreadPoolExecutor(workers, thread_name_prefix="flapjax-sweep")
+    return _POOLS[workers]
+
+
+def _workers(workers) -> int:
+    import os
+
+    if workers is None:
+        try:
+            return max(1, len(os.sched_getaffinity(0)))
+        except AttributeError:  # not on Linux
+            return max(1, os.cpu_count() or 1)
+    if isinstance(workers, bool) or not isinstance(workers, (int, np.integer)) or workers < 1:
+        raise ConfigError(f"workers must be a positive integer, got {workers!r}")
+    return int(workers)
+
+
 def _refine_marginal(merged, model, axes, si, chunk, outputs, orders, steps):
     """Re-solve points with max|mu| within MARGIN of 1 at 2N steps (see `sweep`)."""
     from .solve import STABILITY_TOL
@@ -239,11 +268,12 @@ def sweep(
     outputs=("harmonics", "floquet"),
     orders=(1, 3),
     mode: str = "product",
-    chunk_size: int = 4096,
+    chunk_size: int | None = None,
     progress: bool | None = None,
     executor=None,
     steps_per_period: int | None = None,
     config: dict | None = None,
+    workers: int | None = None,
 ):
     """Steady-state outputs of `model` over a grid of parameter values.
 
@@ -259,7 +289,9 @@ def sweep(
     - `mode`: `"product"` (every combination, one dimension per path) or `"zip"` (paths
       varied together, one `point` dimension).
     - `chunk_size`: most points per compiled batch; sets the peak memory (about 0.4 kB per
-      point in flight for one mode at 64 steps). Chunks are balanced to equal sizes.
+      point in flight for one mode at 64 steps). Chunks are balanced to equal sizes. Default
+      2048 when several workers share the cores (two chunks of 4096 in flight fall out of
+      cache: measured 100k against 197k points/s on the 10^5 benchmark), 4096 otherwise.
     - `progress`: progress bar on stderr; default on when stderr is a terminal.
     - `executor`: optional `dask.distributed.Client`; chunks become tasks on its workers.
     - `steps_per_period`: fixed steps per period of the periodic solve. Default: 64
@@ -272,6 +304,10 @@ def sweep(
     `STABILITY_TOL` and the change of $|\\mu|$ between the two step counts (an error
     estimate), so a conservative (undamped) orbit is not flagged by integration error.
     - `config`: optional config dict of the base model, stored as TOML in the attributes.
+    - `workers`: local threads that solve chunks concurrently (default: the CPU cores this
+      process may use). Each compiled chunk runs on one core, so a grid of at least
+      `PARALLEL_MIN_POINTS` points is cut into a multiple of `workers` chunks; the values do not
+      depend on the chunking (every point is solved independently). Ignored with `executor`.
 
     **Returns:** `xarray.Dataset` with variables per output, a `status` variable (0 ok,
     1 unstable, 2 solver failure; `flag_meanings` in its attributes), coordinates with `units`
@@ -288,10 +324,9 @@ def sweep(
     bad = [o for o in outputs if o not in OUTPUTS]
     if bad:
         raise ConfigError(f"unknown sweep output {bad[0]!r} (known: {', '.join(OUTPUTS)})")
-    if isinstance(chunk_size, bool) or not isinstance(chunk_size, (int, np.integer)) or (
-            chunk_size < 1):
+    if chunk_size is not None and (isinstance(chunk_size, bool) or not isinstance(
+            chunk_size, (int, np.integer)) or chunk_size < 1):
         raise ConfigError(f"chunk_size must be a positive integer, got {chunk_size!r}")
-    chunk_size = int(chunk_size)
     if "harmonics" in outputs and not model.modes.gauge_names:
         raise ConfigError("the harmonics output needs at least one gauge ([[gauges]])")
     axes = tuple(resolve(model, name) for name in grid)
@@ -328,9 +363,16 @@ def sweep(
 
     total = si[0].size
     outputs = tuple(outputs)
-    # balanced chunks: the fewest chunks of at most chunk_size points, all of one shape (one
-    # compilation), padded by at most n_chunks - 1 repeated points in the last one
+    workers = _workers(workers) if executor is None else 1
+    if chunk_size is None:
+        chunk_size = 2048 if workers > 1 else 4096
+    chunk_size = int(chunk_size)
+    # balanced chunks: the fewest chunks of at most chunk_size points (a multiple of `workers`
+    # when the grid is large enough to share), all of one shape (one compilation), padded by
+    # at most n_chunks - 1 repeated points in the last one
     n_chunks = -(-total // chunk_size)
+    if workers > 1 and total >= PARALLEL_MIN_POINTS:
+        n_chunks = workers * -(-n_chunks // workers)
     chunk = -(-total // n_chunks)
 
     def chunk_columns(i):
@@ -342,22 +384,32 @@ def sweep(
     bar = _Progress(n_chunks, total, show)
     results = [None] * n_chunks
     if executor is None:
-        # Keep two chunks in flight: JAX dispatches asynchronously, so the host-side work of one
-        # chunk overlaps the computation of the next. Only the small per-point outputs of
-        # pending chunks are held, so memory stays bounded.
-        pending = []
-        for i in range(n_chunks):
+        # `workers` threads each run one compiled chunk at a time (XLA releases the GIL, and a
+        # chunk's elementwise work runs on one core); at most 2 x workers chunks are in flight,
+        # and only their small per-point outputs are held, so memory stays bounded.
+        def run(i):
             cols, n = chunk_columns(i)
             out = _solve_chunk(model, axes, tuple(jnp.asarray(c) for c in cols), outputs,
                                orders, steps_per_period)
-            pending.append((i, n, out))
-            if len(pending) > 2:
-                j, m, o = pending.pop(0)
-                results[j] = {k: np.asarray(v)[:m] for k, v in o.items()}
+            return {k: np.asarray(v)[:n] for k, v in out.items()}
+
+        if n_chunks == 1 or workers == 1:
+            for i in range(n_chunks):
+                results[i] = run(i)
                 bar.update()
-        for j, m, o in pending:
-            results[j] = {k: np.asarray(v)[:m] for k, v in o.items()}
-            bar.update()
+        else:
+            pool = _thread_pool(workers)
+            pending = [pool.submit(run, i) for i in range(min(n_chunks, 2 * workers))]
+            try:
+                for i in range(n_chunks):
+                    results[i] = pending.pop(0).result()
+                    bar.update()
+                    nxt = i + 2 * workers
+                    if nxt < n_chunks:
+                        pending.append(pool.submit(run, nxt))
+            finally:
+                for f in pending:
+                    f.cancel()
     else:
         from distributed import as_completed
 

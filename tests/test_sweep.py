@@ -227,3 +227,18 @@ def test_cli_sweep_bad_plot_type_writes_nothing(tmp_path, capsys):
     assert cli.main(["sweep", "schwab2019-air", "--grid", "aero.C=1:3:3", "--grid",
                      "aero.C=1,2"]) == 2
     assert "twice" in capsys.readouterr().err
+
+
+def test_threaded_chunks_equal_one_thread(air2):
+    # 288 points >= PARALLEL_MIN_POINTS: two workers cut the grid into two chunks solved
+    # concurrently; every point is solved independently, so the values are the same.
+    grid = {"kinematics.frequency_hz": np.linspace(6, 14, 24),
+            "kinematics.amplitude_deg": np.linspace(30, 60, 12)}
+    one = sweep(air2, grid, workers=1, chunk_size=144)
+    two = sweep(air2, grid, workers=2, chunk_size=4096)
+    np.testing.assert_array_equal(one["status"].values, two["status"].values)
+    np.testing.assert_allclose(two["strain_pp"].values, one["strain_pp"].values, rtol=1e-13)
+    np.testing.assert_allclose(two["floquet_max_abs"].values, one["floquet_max_abs"].values,
+                               rtol=1e-13)
+    with pytest.raises(fj.ConfigError, match="workers"):
+        sweep(air2, grid, workers=0)
