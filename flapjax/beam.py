@@ -280,7 +280,7 @@ def _beam_core(wing, count, chord_points, nodes, masks):
         damping_ratio=jnp.zeros(count),
         x=xq.reshape(-1), y=y_pts, area=aq.reshape(-1), shape=shape,
         mass_moment_0=S0, mass_moment_x=Sx, mass_moment_y=Sy,
-        tip_shape=tip_shape, gauge_strain=gauge_strain,
+        tip_shape=tip_shape, gauge_strain=gauge_strain, tip_twist=th_tip,
         gauge_names=wing.gauge_names,
     )
     return modes, d * sgn

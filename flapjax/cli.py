@@ -155,15 +155,24 @@ def _steady(args) -> int:
     from .solve import STATUS, steady_state
 
     sol = steady_state(model, throw=False, **solver_options(cfg))
+    k = cfg["kinematics"]
+    f_flap = float(k["frequency_hz"])
+    # flapping cycles per response period (> 1 with a body rotation: period 1/gcd(f_f, f_r))
+    cycles = int(round(float(model.period) * f_flap))
     orders = tuple(range(1, 8))
-    harmonics = {}
+    harmonics, spectrum = {}, {}
     for name in model.modes.gauge_names:
-        pp = np.asarray(sol.harmonics(name, orders))
-        harmonics[name] = {str(k): float(v) for k, v in zip(orders, pp, strict=True)}
+        pp = np.asarray(sol.harmonics(name, tuple(cycles * o for o in orders)))
+        harmonics[name] = {str(o): float(v) for o, v in zip(orders, pp, strict=True)}
+        if cycles > 1:  # every line of the response spectrum up to 3 f_f, in Hz
+            lines = np.asarray(sol.harmonics(name, tuple(range(1, 3 * cycles + 1))))
+            spectrum[name] = {f"{j / float(model.period):g}": float(v)
+                              for j, v in enumerate(lines, start=1) if v > 1e-6 * lines.max()}
     status = STATUS[int(sol.status)]
     result = {
-        "frequency_hz": float(model.kinematics.frequency),
-        "amplitude_deg": float(np.rad2deg(model.kinematics.amplitude)),
+        "frequency_hz": f_flap,
+        "amplitude_deg": float(k["amplitude_deg"]),
+        "period_s": float(model.period),
         "harmonics": harmonics,
         "units": "microstrain peak-to-peak (2|c_n|)",
         "tip_deflection_pp_m": float(np.ptp(np.asarray(sol.output("tip")))),
@@ -171,14 +180,19 @@ def _steady(args) -> int:
         "stable": bool(sol.stable),
         "status": status,
     }
+    if spectrum:
+        result["spectrum_hz"] = spectrum
     if args.json:
         print(json.dumps(_finite(result)))
     else:
         print(f"flapping {result['frequency_hz']:g} Hz, {result['amplitude_deg']:g} deg; "
               f"max |Floquet multiplier| {result['floquet_max_abs']:.4f} ({status})")
         for name, h in harmonics.items():
-            row = "  ".join(f"{k}w {v:9.3f}" for k, v in h.items())
+            row = "  ".join(f"{o}w {v:9.3f}" for o, v in h.items())
             print(f"{name}: {row}  [microstrain p-p]")
+        for name, lines in spectrum.items():
+            row = "  ".join(f"{hz} Hz {v:.4g}" for hz, v in lines.items())
+            print(f"{name} spectrum (period {result['period_s']:g} s): {row}")
     if status != "ok":
         print(f"flapjax: warning: steady state is {status}"
               + (" (a Floquet multiplier has modulus > 1)" if status == "unstable" else ""),

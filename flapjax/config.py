@@ -14,7 +14,16 @@ Schema (SI units unless the key names another unit)::
                   (optional list), damping_ratio (number or list), quadrature_points,
                   elements (beam), chord_points, table (CSV path, relative to the config
                   file), normalise = "apply" | "check" | "none" (table)
-    [kinematics]  type = "sinusoidal", frequency_hz, amplitude_deg
+    [kinematics]  type = "sinusoidal" | "stroke-deviation-pitch" | "flapping-rotor",
+                  frequency_hz; sinusoidal: amplitude_deg, heave_amplitude (root heave [m],
+                  003_...txt eq. 2); stroke-deviation-pitch: amplitude_deg (stroke),
+                  stroke_shape = "sine" | "triangular", stroke_sharpness (K), pitch_deg,
+                  pitch_shape = "sine" | "square", pitch_sharpness (C), pitch_timing_deg,
+                  pitch_offset_deg, deviation_deg, deviation_phase_deg; flapping-rotor
+                  (002_...txt eqs. 1-2): amplitude_deg (Phi, peak to peak), rotation_hz,
+                  pitch_down_deg, pitch_up_deg, pitch_duration
+    [kinematics.body_rotation]  axis = [x, y, z], rate_hz (constant, rev/s) or
+                  amplitude_deg and frequency_hz (periodic)
     [aero]        model = "vacuum" | "normal-drag", C, density,
                   coupling = "two-way" | "one-way", linearised
     [solver]      steps_per_period (optional, default 128)
@@ -40,6 +49,9 @@ BOOL = "boolean"
 NUMBERS = "number or list of numbers"
 LIST = "list of numbers"
 TABLES = "array of tables"
+TABLE = "table"
+BODY_ROTATION_SCHEMA = {"axis": LIST, "rate_hz": NUMBER, "amplitude_deg": NUMBER,
+                        "frequency_hz": NUMBER}
 LAYER_SCHEMA = {
     "name": STR, "thickness": NUMBERS, "youngs_modulus": NUMBER, "density": NUMBER,
     "width": NUMBERS, "x": NUMBERS, "start": NUMBER, "end": NUMBER, "shear_modulus": NUMBER,
@@ -60,7 +72,14 @@ SCHEMA: dict[str, dict[str, str]] = {
         "quadrature_points": INT, "elements": INT, "chord_points": INT, "table": STR,
         "normalise": STR, "mass_proportional_damping": NUMBER,
     },
-    "kinematics": {"type": STR, "frequency_hz": NUMBER, "amplitude_deg": NUMBER},
+    "kinematics": {
+        "type": STR, "frequency_hz": NUMBER, "amplitude_deg": NUMBER, "heave_amplitude": NUMBER,
+        "stroke_shape": STR, "stroke_sharpness": NUMBER, "pitch_deg": NUMBER,
+        "pitch_shape": STR, "pitch_sharpness": NUMBER, "pitch_timing_deg": NUMBER,
+        "pitch_offset_deg": NUMBER, "deviation_deg": NUMBER, "deviation_phase_deg": NUMBER,
+        "rotation_hz": NUMBER, "pitch_down_deg": NUMBER, "pitch_up_deg": NUMBER,
+        "pitch_duration": NUMBER, "body_rotation": TABLE,
+    },
     "aero": {"model": STR, "C": NUMBER, "density": NUMBER, "coupling": STR, "linearised": BOOL},
     "solver": {"steps_per_period": INT},
 }
@@ -75,7 +94,9 @@ CHOICES = {
     ("modes", "source"): ("cantilever", "beam", "table"),
     ("modes", "normalise"): ("apply", "check", "none"),
     ("gauges", "side"): ("top", "bottom"),
-    ("kinematics", "type"): ("sinusoidal",),
+    ("kinematics", "type"): ("sinusoidal", "stroke-deviation-pitch", "flapping-rotor"),
+    ("kinematics", "stroke_shape"): ("sine", "triangular"),
+    ("kinematics", "pitch_shape"): ("sine", "square"),
     ("aero", "model"): ("vacuum", "normal-drag"),
     ("aero", "coupling"): ("two-way", "one-way"),
 }
@@ -95,6 +116,7 @@ def _check_type(key: str, value, kind: str) -> None:
         NUMBERS: _is_number(value)
         or (isinstance(value, list) and len(value) > 0 and all(_is_number(v) for v in value)),
         TABLES: isinstance(value, list) and all(isinstance(v, dict) for v in value),
+        TABLE: isinstance(value, dict),
     }[kind]
     if not ok:
         article = "an" if kind[0] in "aeiou" else "a"
@@ -127,6 +149,13 @@ def validate(cfg: dict) -> dict:
                 _check_type(f"{where}.{key}", value, SCHEMA[section][key])
                 if SCHEMA[section][key] == TABLES:
                     _validate_layers(value)
+                if SCHEMA[section][key] == TABLE:
+                    for sub, v in value.items():
+                        if sub not in BODY_ROTATION_SCHEMA:
+                            raise ConfigError(
+                                f"unknown config key {where}.{key}.{sub} "
+                                f"(known: {', '.join(BODY_ROTATION_SCHEMA)})")
+                        _check_type(f"{where}.{key}.{sub}", v, BODY_ROTATION_SCHEMA[sub])
                 choices = CHOICES.get((section, key))
                 if choices and value not in choices:
                     raise ConfigError(
@@ -190,7 +219,7 @@ def validate(cfg: dict) -> dict:
         raise ConfigError(f"modes.quadrature_points must be at least 2, got {qp!r}")
     names = []
     for i, g in enumerate(cfg.get("gauges", [])):
-        if g["name"] in ("tip", "tip_deflection"):
+        if g["name"] in ("tip", "tip_deflection", "twist", "tip_twist"):
             raise ConfigError(f"gauges[{i}].name {g['name']!r} is reserved for the tip output")
         if g["length"] <= 0:
             raise ConfigError(f"gauges[{i}].length must be positive, got {g['length']!r}")
@@ -294,16 +323,64 @@ def _build_modes(m, wing):
                        chord_points=m.get("chord_points", 3), **common)
 
 
+def build_kinematics(k: dict):
+    """The kinematics of a validated [kinematics] table (angles in degrees, rates in Hz)."""
+    from . import kinematics as K
+
+    d = np.deg2rad
+    kind = k.get("type", "sinusoidal")
+    f = k["frequency_hz"]
+    if kind == "sinusoidal":
+        kin = K.Sinusoidal(frequency=f, amplitude=d(k["amplitude_deg"]))
+        if k.get("heave_amplitude"):
+            kin = K.BaseExcitation(flapping=kin, heave=K.Harmonic(k["heave_amplitude"]))
+    elif kind == "stroke-deviation-pitch":
+        if k.get("stroke_shape", "sine") == "triangular":
+            stroke = K.TriangularStroke(d(k["amplitude_deg"]), k.get("stroke_sharpness", 0.9))
+        else:
+            stroke = K.Harmonic(d(k["amplitude_deg"]))
+        pitch = None
+        if "pitch_deg" in k or "pitch_offset_deg" in k:
+            if k.get("pitch_shape", "sine") == "square":
+                pitch = K.SquarePitch(d(k.get("pitch_deg", 0.0)), k.get("pitch_sharpness", 3.0),
+                                      d(k.get("pitch_timing_deg", 0.0)),
+                                      d(k.get("pitch_offset_deg", 0.0)))
+            else:
+                pitch = K.Harmonic(d(k.get("pitch_deg", 0.0)), d(k.get("pitch_timing_deg", 0.0)),
+                                   d(k.get("pitch_offset_deg", 0.0)), cosine=True)
+        dev = None
+        if "deviation_deg" in k:
+            dev = K.Harmonic(d(k["deviation_deg"]), d(k.get("deviation_phase_deg", 0.0)))
+        kin = K.StrokeDeviationPitch(frequency=f, stroke=stroke, deviation=dev, pitch=pitch)
+    else:  # flapping-rotor
+        kin = K.flapping_rotor(f, d(k["amplitude_deg"]), 2 * np.pi * k.get("rotation_hz", 0.0),
+                               pitch_down=d(k.get("pitch_down_deg", -10.0)),
+                               pitch_up=d(k.get("pitch_up_deg", 30.0)),
+                               pitch_duration=k.get("pitch_duration", 0.2))
+    b = k.get("body_rotation")
+    if b:
+        axis = b.get("axis", [1.0, 0.0, 0.0])
+        if len(axis) != 3:
+            raise ConfigError(f"kinematics.body_rotation.axis must have 3 values, got {axis!r}")
+        if "rate_hz" in b:
+            kin = K.BodyRotation(flapping=kin, axis=axis, rate=2 * np.pi * b["rate_hz"])
+        else:
+            if "amplitude_deg" not in b or "frequency_hz" not in b:
+                raise ConfigError("kinematics.body_rotation needs rate_hz, or amplitude_deg "
+                                  "and frequency_hz")
+            kin = K.BodyRotation(flapping=kin, axis=axis, amplitude=d(b["amplitude_deg"]),
+                                 frequency=b["frequency_hz"])
+    return kin
+
+
 def build_model(cfg: dict):
     """Validate a config dict and build the `FlappingWing` it describes."""
     from .aero import NormalDrag, Vacuum
-    from .kinematics import Sinusoidal
     from .model import FlappingWing
 
     validate(cfg)
     modes = build_modes(cfg)
-    k = cfg["kinematics"]
-    kin = Sinusoidal(frequency=k["frequency_hz"], amplitude=np.deg2rad(k["amplitude_deg"]))
+    kin = build_kinematics(cfg["kinematics"])
     a = cfg["aero"]
     if a["model"] == "vacuum":
         aero = Vacuum()
@@ -394,6 +471,14 @@ def apply_set(cfg: dict, assignment: str) -> dict:
             raise ConfigError(f"--set {path}: unknown config key wing.layers.{parts[3]}")
         layers[idx][parts[3]] = value
         return cfg
+    if parts[:2] == ["kinematics", "body_rotation"]:
+        if len(parts) != 3 or parts[2] not in BODY_ROTATION_SCHEMA:
+            raise ConfigError(f"--set {path}: unknown config key {path!r} "
+                              f"(known: {', '.join(BODY_ROTATION_SCHEMA)})")
+        if BODY_ROTATION_SCHEMA[parts[2]] == LIST and not isinstance(value, list):
+            raise ConfigError(f"--set {path}: expects a list such as [0, 0, 1]")
+        cfg.setdefault("kinematics", {}).setdefault("body_rotation", {})[parts[2]] = value
+        return cfg
     if len(parts) != 2 or parts[0] not in SCHEMA:
         raise ConfigError(f"--set {path}: unknown config key {path!r}")
     section, key = parts
@@ -426,8 +511,14 @@ def to_toml(cfg: dict) -> str:
                 lines.append("")
         else:
             lines.append(f"[{section}]")
-            lines += [f"{k} = {fmt(v)}" for k, v in body.items() if k != "layers"]
+            lines += [f"{k} = {fmt(v)}" for k, v in body.items()
+                      if k != "layers" and not isinstance(v, dict)]
             lines.append("")
+            for k, v in body.items():
+                if isinstance(v, dict):
+                    lines.append(f"[{section}.{k}]")
+                    lines += [f"{kk} = {fmt(vv)}" for kk, vv in v.items()]
+                    lines.append("")
             for la in body.get("layers", []) if section == "wing" else []:
                 lines.append("[[wing.layers]]")
                 lines += [f"{k} = {fmt(v)}" for k, v in la.items()]

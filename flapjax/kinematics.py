@@ -10,13 +10,15 @@ functions; nothing is differentiated by hand.
 from __future__ import annotations
 
 import abc
+import math
 
 import equinox as eqx
 import jax
 import jax.numpy as jnp
+import numpy as np
 from jaxtyping import Array, Float
 
-from ._checks import check_nonnegative, check_positive
+from ._checks import ConfigError, check_nonnegative, check_positive, concrete
 
 
 def _f(x) -> Array:
@@ -59,6 +61,11 @@ class AbstractKinematics(eqx.Module):
     @property
     def translating(self) -> bool:
         """True if the origin moves (r0 not constant). Static; False unless overridden."""
+        return False
+
+    @property
+    def single_axis(self) -> bool:
+        """True if the rotation is about the fixed wing-frame x axis alone (static)."""
         return False
 
     @property
@@ -134,6 +141,10 @@ class AbstractSingleAxis(AbstractKinematics):
     def rotation(self, t):
         return rot_x(self.angle(t))
 
+    @property
+    def single_axis(self) -> bool:
+        return True
+
     def motion(self, t) -> FrameMotion:
         return self.phase_motion(t / self.period)
 
@@ -182,3 +193,344 @@ class Sinusoidal(AbstractSingleAxis):
     @property
     def reversal_phases(self):
         return (0.25, 0.75)
+
+
+# ---- rotations ------------------------------------------------------------------------------
+def rot_y(angle):
+    c, s = jnp.cos(angle), jnp.sin(angle)
+    one, zero = jnp.ones_like(angle), jnp.zeros_like(angle)
+    return jnp.stack(
+        [jnp.stack([c, zero, s]), jnp.stack([zero, one, zero]), jnp.stack([-s, zero, c])]
+    )
+
+
+def rot_z(angle):
+    c, s = jnp.cos(angle), jnp.sin(angle)
+    one, zero = jnp.ones_like(angle), jnp.zeros_like(angle)
+    return jnp.stack(
+        [jnp.stack([c, -s, zero]), jnp.stack([s, c, zero]), jnp.stack([zero, zero, one])]
+    )
+
+
+def rot_axis(axis, angle):
+    """Rotation by `angle` about the unit vector `axis` (Rodrigues)."""
+    k = axis / jnp.linalg.norm(axis)
+    K = jnp.array([[0.0, -k[2], k[1]], [k[2], 0.0, -k[0]], [-k[1], k[0], 0.0]])
+    return jnp.eye(3) + jnp.sin(angle) * K + (1.0 - jnp.cos(angle)) * (K @ K)
+
+
+# ---- angle shapes: functions of the phase p = t/T ---------------------------------------------
+class AbstractShape(eqx.Module):
+    """A periodic angle [rad] (or length [m]) as a function of the phase p = t/T of its period."""
+
+    @abc.abstractmethod
+    def __call__(self, phase) -> Array:
+        ...
+
+
+class Harmonic(AbstractShape):
+    r"""$a\sin(2\pi p + \delta) + c$ (`cosine=True`: $a\cos(2\pi p + \delta) + c$)."""
+
+    amplitude: Float[Array, ""] = eqx.field(converter=_f, default=0.0)
+    shift: Float[Array, ""] = eqx.field(converter=_f, default=0.0)
+    offset: Float[Array, ""] = eqx.field(converter=_f, default=0.0)
+    cosine: bool = eqx.field(static=True, default=False)
+    #: fractions of the period where the motion reverses (static); `()`: from `shift`.
+    reversals: tuple[float, ...] = eqx.field(static=True, default=())
+
+    def __call__(self, phase):
+        arg = 2 * jnp.pi * phase + self.shift
+        return self.amplitude * (jnp.cos(arg) if self.cosine else jnp.sin(arg)) + self.offset
+
+
+class Fourier(AbstractShape):
+    r"""$c_0 + \sum_n [a_n\cos(2\pi n p) + b_n\sin(2\pi n p)]$, n = 1, 2, ..."""
+
+    cos: Float[Array, " n"] = eqx.field(converter=_f, default=(0.0,))
+    sin: Float[Array, " n"] = eqx.field(converter=_f, default=(0.0,))
+    offset: Float[Array, ""] = eqx.field(converter=_f, default=0.0)
+
+    def __call__(self, phase):
+        na, nb = self.cos.shape[-1], self.sin.shape[-1]
+        ka = jnp.arange(1, na + 1, dtype=jnp.float64)
+        kb = jnp.arange(1, nb + 1, dtype=jnp.float64)
+        return (self.offset + jnp.sum(self.cos * jnp.cos(2 * jnp.pi * ka * phase))
+                + jnp.sum(self.sin * jnp.sin(2 * jnp.pi * kb * phase)))
+
+
+class TriangularStroke(AbstractShape):
+    r"""Smoothed triangular stroke $\Phi\,\arcsin(K\sin 2\pi p)/\arcsin K$ (Berman & Wang 2007):
+    K -> 0 is a sinusoid, K -> 1 a triangle wave (constant-speed strokes). `0 < K < 1`."""
+
+    amplitude: Float[Array, ""] = eqx.field(converter=_f, default=0.0)
+    sharpness: Float[Array, ""] = eqx.field(converter=_f, default=0.9)
+    reversals: tuple[float, ...] = eqx.field(static=True, default=(0.25, 0.75))
+
+    def __check_init__(self):
+        k = concrete(self.sharpness)
+        if k is not None and not (0.0 < float(k) < 1.0):
+            raise ConfigError(f"kinematics sharpness K must lie in (0, 1), got {float(k):g}")
+
+    def __call__(self, phase):
+        k = self.sharpness
+        return self.amplitude * jnp.arcsin(k * jnp.sin(2 * jnp.pi * phase)) / jnp.arcsin(k)
+
+
+class SquarePitch(AbstractShape):
+    r"""Smoothed square-wave pitch $\alpha_m\tanh(C\cos(2\pi p + \delta))/\tanh C + c$: flat
+    plateaus of $\pm\alpha_m$ joined by rotations of a duration that falls as C grows; the timing
+    $\delta$ advances (> 0) or delays the rotation relative to the stroke reversal at p = 0.25,
+    0.75 of a `sin` stroke (for $\delta = 0$ the rotation is centred on the reversal)."""
+
+    amplitude: Float[Array, ""] = eqx.field(converter=_f, default=0.0)
+    sharpness: Float[Array, ""] = eqx.field(converter=_f, default=3.0)
+    timing: Float[Array, ""] = eqx.field(converter=_f, default=0.0)
+    offset: Float[Array, ""] = eqx.field(converter=_f, default=0.0)
+
+    def __check_init__(self):
+        check_positive("kinematics pitch sharpness C", self.sharpness)
+
+    def __call__(self, phase):
+        c = self.sharpness
+        return (self.amplitude * jnp.tanh(c * jnp.cos(2 * jnp.pi * phase + self.timing))
+                / jnp.tanh(c) + self.offset)
+
+
+class RotorPitch(AbstractShape):
+    r"""Passive pitch of the flapping-wing rotor, `002_587c5dec4a8e472e.txt` eq. 2, integrated.
+
+    The pitch is $\alpha_d$ during the downstroke (0 < p < 1/2 for the stroke
+    $\phi = \tfrac12\Phi\cos 2\pi p$ of eq. 1) and $\alpha_u$ during the upstroke, and turns
+    between them in a window of `duration` $\Delta t_r$ (fraction of the period) centred on each
+    reversal (p = 0, 1/2) with the rate of eq. 2,
+    $\dot\alpha \propto 1 - \cos(2\pi s)$, $s \in [0, 1]$ across the window:
+    $\alpha = \alpha_0 + (\alpha_1 - \alpha_0)(s - \sin(2\pi s)/2\pi)$. Eq. 2 as printed writes
+    the sign of each half-stroke as $(-1)^{(2\hat t + 0.5)}$, read here as the alternation of
+    the rotation direction; the profile is C2 (rate and acceleration vanish at the window
+    ends).
+    """
+
+    down: Float[Array, ""] = eqx.field(converter=_f, default=0.0)
+    up: Float[Array, ""] = eqx.field(converter=_f, default=0.0)
+    duration: Float[Array, ""] = eqx.field(converter=_f, default=0.2)
+
+    def __check_init__(self):
+        d = concrete(self.duration)
+        if d is not None and not (0.0 < float(d) <= 0.5):
+            raise ConfigError(f"kinematics pitch duration must lie in (0, 0.5], got {float(d):g}")
+
+    def __call__(self, phase):
+        p = jnp.mod(phase, 1.0)
+        half = self.duration / 2
+
+        def ramp(p_c, a0, a1):
+            s = jnp.clip((p - p_c + half) / self.duration, 0.0, 1.0)
+            return (a1 - a0) * (s - jnp.sin(2 * jnp.pi * s) / (2 * jnp.pi))
+
+        # start of the period: centred on p = 0 the turn up -> down has its second half here
+        base = self.up + ramp(0.0, self.up, self.down) + ramp(0.5, self.down, self.up) \
+            + ramp(1.0, self.up, self.down)
+        return base
+
+
+# ---- composed kinematics ------------------------------------------------------------------------
+class StrokeDeviationPitch(AbstractKinematics):
+    r"""Insect-like flapping: stroke $\phi$ about the wing-frame x axis (the stroke axis, as for
+    `Sinusoidal`), deviation $\theta$ about z and pitch (feathering) $\alpha$ about the span
+    axis y, each an `AbstractShape` of the phase $p = ft$:
+    $R(t) = R_x(\phi)\,R_z(\theta)\,R_y(\alpha)$.
+
+    At $\alpha = 0$ the wing faces its stroke motion (angle of attack 90 deg, as in the normal
+    drag model); $\alpha = 90$ deg is edge-on. The pitch axis is the wing-frame y axis: put the
+    leading edge at x = 0 (`Wing.leading_edge`) to pitch about it.
+
+    **Arguments:** `frequency` [1/s]; `stroke`, `deviation`, `pitch`: shapes (None: zero).
+    """
+
+    frequency: Float[Array, ""] = eqx.field(converter=_f)
+    stroke: AbstractShape
+    deviation: AbstractShape | None = None
+    pitch: AbstractShape | None = None
+
+    def __check_init__(self):
+        check_positive("kinematics.frequency", self.frequency)
+
+    @property
+    def period(self):
+        return 1.0 / self.frequency
+
+    @property
+    def reversal_phases(self):
+        st = self.stroke
+        if isinstance(st, Harmonic) and not st.reversals:
+            d = concrete(st.shift)
+            if d is None:
+                return ()
+            p0 = (0.0 if st.cosine else 0.25) - float(d) / (2 * np.pi)
+            return tuple(sorted(float(np.mod(p0 + k / 2, 1.0)) for k in (0, 1)))
+        return getattr(st, "reversals", ())
+
+    def angles(self, t):
+        """(stroke, deviation, pitch) [rad] at time t."""
+        p = t * self.frequency
+        zero = jnp.zeros_like(p)
+        return (self.stroke(p), zero if self.deviation is None else self.deviation(p),
+                zero if self.pitch is None else self.pitch(p))
+
+    def rotation(self, t):
+        phi, theta, alpha = self.angles(t)
+        return rot_x(phi) @ rot_z(theta) @ rot_y(alpha)
+
+
+def _rational_gcd(a: float, b: float) -> float:
+    from fractions import Fraction
+
+    fa, fb = Fraction(a).limit_denominator(10_000), Fraction(b).limit_denominator(10_000)
+    num = math.gcd(fa.numerator * fb.denominator, fb.numerator * fa.denominator)
+    return num / (fa.denominator * fb.denominator)
+
+
+class BodyRotation(AbstractKinematics):
+    r"""Flapping on a rotating body: $R(t) = R_{body}(t)\,R_{flap}(t)$, $r_0 = R_{body} r_{0,flap}$.
+
+    The body turns about the fixed `axis` (body = inertial axes; the wing frame at rest) by
+    $\theta_b(t) = \Omega t$ (constant rate `rate` [rad/s], `004_...txt` eqs. 2.10-2.11) or
+    $\theta_b = \Theta\sin(2\pi f_r t)$ (periodic, `amplitude` [rad] and `frequency` [1/s],
+    eqs. 2.12-2.13; the rate is $\Theta 2\pi f_r\cos(2\pi f_r t)$, printed with a sine in eq. 2.13).
+    The wing-frame angular velocity is $R_{flap}^T\Omega_b + \Omega_{flap}$ (from `jax.jvp`).
+
+    The period is $1/\gcd(f_f, f_r)$ with $f_r = \Omega/2\pi$ for a constant rate (the body
+    orientation, hence gravity, repeats then; `004_...txt`: 10 Hz and 3 Hz give 1 s): `cycles`
+    flapping periods, fixed (static) when the kinematics is built from concrete frequencies
+    (rational to 1e-4). Sweeping a frequency then keeps `cycles`; rebuild for another ratio.
+    """
+
+    flapping: AbstractKinematics
+    axis: Float[Array, 3]
+    rate: Float[Array, ""] | None
+    amplitude: Float[Array, ""] | None
+    frequency: Float[Array, ""] | None
+    # static: flapping cycles per period of the response (f_f / gcd(f_f, f_r)), fixed when
+    # the model is built so that the period is known inside compiled functions.
+    cycles: int = eqx.field(static=True)
+
+    def __init__(self, flapping, axis=(1.0, 0.0, 0.0), rate=None, amplitude=None,
+                 frequency=None, cycles=None):
+        self.flapping = flapping
+        self.axis = _f(axis)
+        self.rate = None if rate is None else _f(rate)
+        self.amplitude = None if amplitude is None else _f(amplitude)
+        self.frequency = None if frequency is None else _f(frequency)
+        if (self.rate is None) == (self.amplitude is None and self.frequency is None):
+            raise ConfigError("kinematics.body_rotation needs either rate (constant) or "
+                              "amplitude and frequency (periodic)")
+        if self.rate is None and (self.amplitude is None or self.frequency is None):
+            raise ConfigError("kinematics.body_rotation periodic needs amplitude and frequency")
+        check_positive("kinematics.body_rotation.frequency",
+                       1.0 if self.frequency is None else self.frequency)
+        if cycles is None:
+            ff = concrete(1.0 / flapping.period)
+            fr = concrete(abs(self.rate) / (2 * np.pi) if self.rate is not None
+                          else self.frequency)
+            if ff is None or fr is None:
+                raise ConfigError("a body rotation needs concrete frequencies (its period, "
+                                  "1/gcd(f_f, f_r), sets the solve)")
+            cycles = 1 if float(fr) == 0.0 else int(round(float(ff) / _rational_gcd(
+                float(ff), float(fr))))
+        self.cycles = int(cycles)
+
+    def __check_init__(self):
+        constant = self.rate is not None
+        periodic = self.amplitude is not None or self.frequency is not None
+        if constant == periodic:
+            raise ConfigError("kinematics.body_rotation needs either rate (constant) or "
+                              "amplitude and frequency (periodic)")
+        if periodic:
+            if self.amplitude is None or self.frequency is None:
+                raise ConfigError("kinematics.body_rotation periodic needs amplitude and frequency")
+            check_positive("kinematics.body_rotation.frequency", self.frequency)
+        ax = concrete(self.axis)
+        if ax is not None and (ax.shape != (3,) or not np.all(np.isfinite(ax))
+                               or np.linalg.norm(ax) == 0):
+            raise ConfigError(f"kinematics.body_rotation.axis must be a non-zero 3-vector, "
+                              f"got {ax.tolist()}")
+
+    def body_angle(self, t):
+        if self.rate is not None:
+            return self.rate * t
+        return self.amplitude * jnp.sin(2 * jnp.pi * self.frequency * t)
+
+    def rotation(self, t):
+        return rot_axis(self.axis, self.body_angle(t)) @ self.flapping.rotation(t)
+
+    def origin(self, t):
+        return rot_axis(self.axis, self.body_angle(t)) @ self.flapping.origin(t)
+
+    @property
+    def translating(self):
+        return self.flapping.translating
+
+    @property
+    def body_frequency(self):
+        """f_r [1/s]: rotation rate / 2 pi (constant) or `frequency` (periodic)."""
+        if self.rate is not None:
+            return jnp.abs(self.rate) / (2 * jnp.pi)
+        return self.frequency
+
+    @property
+    def period(self):
+        return self.cycles * self.flapping.period
+
+    @property
+    def reversal_phases(self):
+        n = self.cycles
+        return tuple((j + p) / n for j in range(n) for p in self.flapping.reversal_phases)
+
+
+class BaseExcitation(AbstractKinematics):
+    r"""Flapping with a heaving root: rotation of `flapping` and the origin moving along the
+    inertial Z axis by `heave(p)` [m] (a shape of the flapping phase p = t/T). With
+    `Sinusoidal` flapping $\phi_0\sin\omega t$ and `Harmonic(R_r)` heave, the displacement of a
+    wing point is $(R_r + \phi_0 Z)\sin\omega t$ for small angles: eq. 2 of `003_...txt`."""
+
+    flapping: AbstractKinematics
+    heave: AbstractShape
+
+    def rotation(self, t):
+        return self.flapping.rotation(t)
+
+    def origin(self, t):
+        z = self.heave(t / self.flapping.period)
+        return jnp.stack([jnp.zeros_like(z), jnp.zeros_like(z), z])
+
+    @property
+    def translating(self):
+        return True
+
+    @property
+    def period(self):
+        return self.flapping.period
+
+    @property
+    def reversal_phases(self):
+        return self.flapping.reversal_phases
+
+
+#: passive pitch of the flapping-wing rotor, `002_...txt` sect. 2.2 [rad].
+ROTOR_PITCH_DOWN, ROTOR_PITCH_UP = -math.pi / 18, math.pi / 6
+
+
+def flapping_rotor(frequency, stroke_amplitude, rotation_rate, *, pitch_down=ROTOR_PITCH_DOWN,
+                   pitch_up=ROTOR_PITCH_UP, pitch_duration=0.2) -> BodyRotation:
+    r"""Flapping-wing rotor kinematics of `002_587c5dec4a8e472e.txt` eqs. 1-2: stroke
+    $\phi = \tfrac12\Phi\cos(2\pi f t)$ (`stroke_amplitude` $\Phi$ [rad], peak to peak), the
+    passive pitch `RotorPitch` ($\alpha_d$ = -10 deg, $\alpha_u$ = 30 deg in sect. 2.2;
+    `pitch_duration` $\Delta t_r$ not given there, 0.2 assumed) about the span axis, and the rotor
+    turning at `rotation_rate` [rad/s] about the vertical axis (the wing-frame z at rest)."""
+    flap = StrokeDeviationPitch(
+        frequency=frequency,
+        stroke=Harmonic(amplitude=0.5 * jnp.asarray(stroke_amplitude), cosine=True,
+                        reversals=(0.0, 0.5)),
+        pitch=RotorPitch(down=pitch_down, up=pitch_up, duration=pitch_duration),
+    )
+    return BodyRotation(flapping=flap, axis=(0.0, 0.0, 1.0), rate=rotation_rate)

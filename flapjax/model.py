@@ -43,6 +43,9 @@ class FlappingWing(eqx.Module):
     - `modes`: `Modes` of the wing.
     - `kinematics`: an `AbstractKinematics` (e.g. `Sinusoidal`).
     - `aero`: an `AbstractAero` (`Vacuum`, `NormalDrag`).
+    - `gravity`: optional gravitational acceleration g [m/s^2] along the inertial -Z axis;
+      adds $\\int\\phi_k g_z\\,dm = g_z S^{(0)}_k$ with $g_z = -g R_{ZZ}(t)$ the wing-normal
+      component ($R$ from the kinematics). None (default) leaves gravity out.
 
     The state is $z = (q, \\dot q)$, shape (2n,).
     """
@@ -50,6 +53,9 @@ class FlappingWing(eqx.Module):
     modes: Modes
     kinematics: AbstractKinematics
     aero: AbstractAero
+    gravity: Float[Array, ""] | None = eqx.field(
+        converter=lambda x: None if x is None else jnp.asarray(x, dtype=jnp.float64),
+        default=None)
 
     @property
     def period(self) -> Array:
@@ -71,6 +77,7 @@ class FlappingWing(eqx.Module):
             modes=md,
             kinematics=self.kinematics,
             aero=self.aero.prepare(md, self.kinematics),
+            gravity=self.gravity,
         )
 
     def acceleration(self, t, q, qdot) -> Float[Array, " n"]:
@@ -92,15 +99,25 @@ class FlappingWing(eqx.Module):
         q = z[..., : self.modes.count]
         return q @ self.modes.tip_shape
 
+    def tip_twist(self, z) -> Float[Array, ...]:
+        """Twist of the tip section, dW/dx at the tip [rad] (small angles)."""
+        q = z[..., : self.modes.count]
+        if self.modes.tip_twist is None:
+            return jnp.zeros(q.shape[:-1])
+        return q @ self.modes.tip_twist
+
     def output(self, name: str, z) -> Array:
-        """A named output for states z: a gauge name (strain, microstrain) or 'tip' [m]."""
+        """A named output for states z: a gauge name (strain, microstrain), 'tip' [m] or
+        'twist' (tip twist [rad])."""
         if name in ("tip", "tip_deflection"):
             return self.tip_deflection(z)
+        if name in ("twist", "tip_twist"):
+            return self.tip_twist(z)
         return 1e6 * self.strain(z)[..., self.modes.gauge_index(name)]
 
     @property
     def output_names(self) -> tuple[str, ...]:
-        return (*self.modes.gauge_names, "tip")
+        return (*self.modes.gauge_names, "tip", "twist")
 
 
 class ReducedSystem(eqx.Module):
@@ -123,15 +140,21 @@ class ReducedSystem(eqx.Module):
     modes: Modes
     kinematics: AbstractKinematics
     aero: AbstractAero
+    gravity: Float[Array, ""] | None = None
 
     @property
     def period(self):
         return self.kinematics.period
 
-    def acceleration(self, t, q, qdot):
-        return self._acceleration(self.kinematics.motion(t), q, qdot)
+    def _gravity_z(self, t):
+        if self.gravity is None:
+            return None
+        return -self.gravity * self.kinematics.rotation(t)[2, 2]
 
-    def _acceleration(self, mo, q, qdot):
+    def acceleration(self, t, q, qdot):
+        return self._acceleration(self.kinematics.motion(t), q, qdot, self._gravity_z(t))
+
+    def _acceleration(self, mo, q, qdot, gz=None):
         w, wd = mo.omega, mo.omega_dot
         inertial = -(
             mo.acceleration[2] * self.mass_moment_0
@@ -141,6 +164,8 @@ class ReducedSystem(eqx.Module):
         stiffness = self.natural_frequency**2 - (w[0] ** 2 + w[1] ** 2)
         damping = 2.0 * self.damping_ratio * self.natural_frequency
         aero = self.aero.modal_force(self.modes, mo, q, qdot)
+        if gz is not None:
+            inertial = inertial + gz * self.mass_moment_0
         return -damping * qdot - stiffness * q + inertial + aero
 
     def vector_field(self, t, z, args=None):
@@ -152,5 +177,6 @@ class ReducedSystem(eqx.Module):
         """dz/dtau = T dz/dt at the phase tau = t/T."""
         n = self.natural_frequency.shape[-1]
         q, qdot = z[:n], z[n:]
-        acc = self._acceleration(self.kinematics.phase_motion(tau), q, qdot)
+        acc = self._acceleration(self.kinematics.phase_motion(tau), q, qdot,
+                                 self._gravity_z(self.period * tau))
         return self.period * jnp.concatenate([qdot, acc])

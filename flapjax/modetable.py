@@ -313,6 +313,8 @@ def table_modes(
     tip_xi = np.clip((0.0 - (leq[-1] - cq[-1])) / cq[-1], 0.0, 1.0)
     tip, _ = interp(np.array([1.0]), np.array([tip_xi]))
     tip_shape = tip[0] * scale
+    edge, _ = interp(np.array([1.0, 1.0]), np.array([0.0, 1.0]))  # trailing, leading edge
+    tip_twist = (edge[1] - edge[0]) / cq[-1] * scale
 
     rows = []
     for g in wing.gauges:
@@ -351,6 +353,7 @@ def table_modes(
         mass_moment_y=jnp.asarray(Sy),
         tip_shape=jnp.asarray(tip_shape),
         gauge_strain=jnp.asarray(gauge_strain),
+        tip_twist=jnp.asarray(tip_twist),
         gauge_names=wing.gauge_names,
         character=mode_character(xq.ravel(), S.ravel(), aq.ravel(), Wq),
     )

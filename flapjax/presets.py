@@ -123,7 +123,13 @@ def schwab2019(medium: str = "air", coupling: str = "two-way", structure: str = 
 
 schwab2019.__doc__ += "\n" + (schwab2019_config.__doc__ or "")
 
-def mohren2015_config() -> dict:
+#: body-rotation axes of `004_...txt` in flapjax wing axes at mid-stroke. Inferred from Table 5.1
+#: (analytic): periodic Omega_Y twists the wing at f_r and periodic Omega_X at f_f +- f_r, which
+#: the modal equations give for rotation about the span axis y and the wing normal z.
+MOHREN2015_AXES = {"x": [0.0, 0.0, 1.0], "y": [0.0, 1.0, 0.0]}
+
+
+def mohren2015_config(rotation: str | None = None, axis: str = "x") -> dict:
     """Config dict of the flapping acrylic plate of Mohren (2015), `004_d85614fd45cd03be.txt`.
 
     Sources and assumptions:
@@ -136,7 +142,9 @@ def mohren2015_config() -> dict:
       symmetric about the span axis: `left` at x = +8 mm, `right` at x = -8 mm, grid length
       3 mm (the OMEGA 3 mm gauges of ch. 4.2), spanwise, on the top surface.
     - Root offset 10 mm from the flapping axis ("a radial offset of 10 mm", ch. 2.2).
-    - Kinematics: 15 deg at 10 Hz, sinusoidal (ch. 2.2). Body rotation: the kinematics issue.
+    - Kinematics: 15 deg at 10 Hz, sinusoidal (ch. 2.2). `rotation="constant"`: 3 rev/s about
+      the thesis' `axis` ("x" or "y"; `MOHREN2015_AXES` maps them to wing axes); `"periodic"`:
+      30 deg at 3 Hz (Fig. 2.2, Table 2.2). The response period is then 1 s.
     - Modes: beam FE, 3 modes (first bending, first torsion, second bending). The release test
       (ch. 4.3) measured 22.5 Hz (bending) and 122.5 Hz (twisting) and states that the computed
       (FE) eigenfrequencies are "quite a bit lower"; the beam gives 13.1 and 62 Hz.
@@ -150,16 +158,30 @@ def mohren2015_config() -> dict:
                    {"name": "right", "y": 5e-3, "length": 3e-3, "x": -8e-3}],
         "modes": {"source": "beam", "count": 3, "elements": 40,
                   "mass_proportional_damping": 0.66},
-        "kinematics": {"type": "sinusoidal", "frequency_hz": 10.0, "amplitude_deg": 15.0},
+        "kinematics": {"type": "sinusoidal", "frequency_hz": 10.0, "amplitude_deg": 15.0,
+                       **_mohren_rotation(rotation, axis)},
         "aero": {"model": "vacuum"},
     }
 
 
-def mohren2015():
+def _mohren_rotation(rotation, axis) -> dict:
+    if rotation is None:
+        return {}
+    if axis not in MOHREN2015_AXES:
+        raise ConfigError(f"mohren2015 axis must be x or y, got {axis!r}")
+    if rotation == "constant":
+        return {"body_rotation": {"axis": MOHREN2015_AXES[axis], "rate_hz": 3.0}}
+    if rotation == "periodic":
+        return {"body_rotation": {"axis": MOHREN2015_AXES[axis], "amplitude_deg": 30.0,
+                                  "frequency_hz": 3.0}}
+    raise ConfigError(f"mohren2015 rotation must be None, constant or periodic, got {rotation!r}")
+
+
+def mohren2015(rotation: str | None = None, axis: str = "x"):
     """The flapping plate of `004_...txt` as a `FlappingWing` (see `mohren2015_config`)."""
     from .config import build_model
 
-    return build_model(mohren2015_config())
+    return build_model(mohren2015_config(rotation, axis))
 
 
 #: `003_...txt` sect. 2: CFRP rod diameter and EPP plate thickness of the two models [m].
@@ -279,6 +301,10 @@ PRESETS = {
     "schwab2019-air-beam": lambda: schwab2019_config("air", "two-way", "beam"),
     "schwab2019-vacuum-beam": lambda: schwab2019_config("vacuum", "two-way", "beam"),
     "mohren2015": mohren2015_config,
+    "mohren2015-constant-x": lambda: mohren2015_config("constant", "x"),
+    "mohren2015-constant-y": lambda: mohren2015_config("constant", "y"),
+    "mohren2015-periodic-x": lambda: mohren2015_config("periodic", "x"),
+    "mohren2015-periodic-y": lambda: mohren2015_config("periodic", "y"),
     "resonant_wing_model1": lambda: resonant_wing_config(1),
     "resonant_wing_model2": lambda: resonant_wing_config(2),
     "pan2024_dw_a": pan2024_config,

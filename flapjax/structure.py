@@ -87,6 +87,8 @@ class Modes(eqx.Module):
     - `gauge_strain`: modal strain $\\varepsilon_k$ at each gauge, strain per unit $q_k$
       [kg$^{-1/2}$], shape (g, n).
     - `gauge_names`: names of the gauges, in row order of `gauge_strain`.
+    - `tip_twist`: twist $\\partial W_k/\\partial x$ of the tip section per unit $q_k$
+      [rad kg$^{-1/2}$], shape (n,); zero for the analytic cantilever.
     - `character`: one word per mode, `"bending"`, `"torsion"` or `"coupled"` (see
       `mode_character`).
     """
@@ -102,6 +104,7 @@ class Modes(eqx.Module):
     mass_moment_y: Float[Array, " n"]
     tip_shape: Float[Array, " n"]
     gauge_strain: Float[Array, "g n"]
+    tip_twist: Float[Array, " n"] | None = None
     # static: labels that select output rows; they never change inside a compiled function.
     gauge_names: tuple[str, ...] = eqx.field(static=True, default=())
     character: tuple[str, ...] = eqx.field(static=True, default=())
@@ -295,6 +298,7 @@ def cantilever_modes(
         mass_moment_y=shape @ (wq * mu * y),
         tip_shape=tip_shape,
         gauge_strain=gauge_strain,
+        tip_twist=jnp.zeros(count),
         gauge_names=wing.gauge_names,
         character=("bending",) * count,
     )

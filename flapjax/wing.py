@@ -38,7 +38,7 @@ from jaxtyping import Array, Float
 from ._checks import ConfigError, check_finite, check_nonnegative, check_positive, concrete
 
 #: output names that a gauge may not take.
-RESERVED_NAMES = ("tip", "tip_deflection")
+RESERVED_NAMES = ("tip", "tip_deflection", "twist", "tip_twist")
 SIDES = ("top", "bottom", "mid")
 SHAPES = ("rect", "round")
 
