@@ -9,7 +9,7 @@ _jax.config.update("jax_enable_x64", True)
 
 from . import plot, presets  # noqa: E402
 from ._checks import ConfigError  # noqa: E402
-from .aero import AbstractAero, NormalDrag, Vacuum  # noqa: E402
+from .aero import AbstractAero, NormalDrag, QuasiSteady, Vacuum  # noqa: E402
 from .beam import beam_matrices, beam_mode_table, beam_modes  # noqa: E402
 from .calibrate import calibrate  # noqa: E402
 from .kinematics import (  # noqa: E402
@@ -48,6 +48,7 @@ __all__ = [
     "ModeTable",
     "Modes",
     "NormalDrag",
+    "QuasiSteady",
     "Sinusoidal",
     "SteadyState",
     "StrainGauge",

@@ -12,6 +12,7 @@ assumed uniform along the chord, as in the paper).
 from __future__ import annotations
 
 import abc
+from collections.abc import Callable
 from typing import Literal
 
 import equinox as eqx
@@ -38,6 +39,10 @@ class AbstractAero(eqx.Module):
     @abc.abstractmethod
     def linear_in_state(self) -> bool:
         """True when Q is affine in (q, qdot): one Newton step gives the periodic orbit."""
+
+    def added_mass_matrix(self, modes: Modes):
+        """Modal added mass (n, n) moved to the left-hand side, or None (default)."""
+        return None
 
     def prepare(self, modes: Modes, kinematics) -> AbstractAero:
         """An equivalent model with time-independent spanwise integrals done once.
@@ -151,3 +156,184 @@ class ProjectedNormalDrag(AbstractAero):
     @property
     def linear_in_state(self):
         return True
+
+
+# ---- quasi-steady strip theory --------------------------------------------------------------
+def dickinson_lift(alpha):
+    r"""$C_L(\alpha) = 0.225 + 1.58\sin(2.13\alpha - 7.2)$, alpha in degrees inside
+    (`004_...txt` eq. 1.10, the fit of Dickinson et al. 1999); `alpha` in radians."""
+    a = jnp.rad2deg(alpha)
+    return 0.225 + 1.58 * jnp.sin(jnp.deg2rad(2.13 * a - 7.2))
+
+
+def dickinson_drag(alpha):
+    r"""$C_D(\alpha) = 1.92 - 1.55\cos(2.04\alpha - 9.82)$, alpha in degrees inside
+    (`004_...txt` eq. 1.11); `alpha` in radians."""
+    a = jnp.rad2deg(alpha)
+    return 1.92 - 1.55 * jnp.cos(jnp.deg2rad(2.04 * a - 9.82))
+
+
+def dickinson_center_of_pressure(alpha):
+    r"""Centre of pressure of the translational force, fraction of the chord from the leading
+    edge: $0.82\alpha/\pi + 0.05$ (Dickinson, Lehmann & Sane 1999, Science 284, a fit to the
+    same robotic-wing data as eqs. 1.10-1.11; not in the source documents)."""
+    return 0.82 * alpha / jnp.pi + 0.05
+
+
+class StripState(eqx.Module):
+    """Section kinematics at the quadrature points (each an array over the points).
+
+    `vx`, `vz`: chordwise and normal velocity of the section's reference point (wing-frame
+    x = 0, the pitch axis) relative to still air [m/s], `vz` measured against the (twisted)
+    chord; `speed` $U = \\sqrt{v_x^2 + v_z^2}$; `alpha`: angle of attack in [0, pi/2] [rad];
+    `pitch_rate`: rotation rate of the section about the span axis [rad/s]; `accel_mid`:
+    normal acceleration of the mid-chord point from the rigid motion [m/s^2]; `chord`,
+    `x_le`, `x_mid` [m]; `axis_fraction`: position of the pitch axis from the leading edge
+    [fraction of the chord].
+    """
+
+    vx: Array
+    vz: Array
+    speed: Array
+    alpha: Array
+    pitch_rate: Array
+    accel_mid: Array
+    chord: Array
+    x_le: Array
+    x_mid: Array
+    axis_fraction: Array
+
+
+def strip_state(modes: Modes, motion: FrameMotion, q, qdot, two_way: bool) -> StripState:
+    """Per-point section kinematics (see `StripState`) for the strip-theory terms."""
+    if modes.chord is None or modes.leading_edge is None:
+        raise ConfigError("quasi-steady aerodynamics needs modes with chord and leading-edge "
+                          "data (cantilever, beam or table modes built by flapjax)")
+    w, wd, v0, a0 = motion.omega, motion.omega_dot, motion.velocity, motion.acceleration
+    y, c, le = modes.y, modes.chord, modes.leading_edge
+    xm = le - c / 2
+    vx = v0[0] - w[2] * y
+    vz = v0[2] + w[0] * y
+    pitch = jnp.broadcast_to(w[1], y.shape)
+    if two_way:
+        dx = modes.shape_dx if modes.shape_dx is not None else jnp.zeros_like(modes.shape)
+        w_ref = qdot @ (modes.shape - modes.x * dx)  # W' at x = 0
+        twist = q @ dx
+        twist_rate = qdot @ dx
+        vz = vz + w_ref - twist * vx
+        pitch = pitch - twist_rate
+    speed = jnp.sqrt(vx**2 + vz**2)
+    alpha = jnp.arctan2(jnp.abs(vz), jnp.abs(vx))
+    accel = a0[2] + wd[0] * y - wd[1] * xm + w[2] * (w[0] * xm + w[1] * y)
+    return StripState(vx=vx, vz=vz, speed=speed, alpha=alpha, pitch_rate=pitch,
+                      accel_mid=accel, chord=c, x_le=le, x_mid=xm, axis_fraction=le / c)
+
+
+class AbstractStripTerm(eqx.Module):
+    """One term of `QuasiSteady`: a normal force per unit span and its centre of pressure."""
+
+    @abc.abstractmethod
+    def normal_force(self, s: StripState, density) -> tuple[Array, Array]:
+        """(force per unit span along +z [N/m], x of its centre of pressure [m])."""
+
+    def added_mass_density(self, s_chord) -> Array | None:
+        """Added mass per unit span at mid-chord [kg/m] (None if the term has none)."""
+        return None
+
+
+class Translational(AbstractStripTerm):
+    r"""Translational (leading-edge-vortex) force normal to the wing, `004_...txt` eq. 1.9 per
+    strip: $F' = -\mathrm{sgn}(v_z)\tfrac12\rho c U^2\sqrt{C_L^2(\alpha) + C_D^2(\alpha)}$,
+    at the centre of pressure `center_of_pressure(alpha)` (fraction of the chord from the
+    leading edge). Any coefficient functions of alpha [rad] may replace the defaults."""
+
+    lift: Callable = eqx.field(static=True, default=dickinson_lift)
+    drag: Callable = eqx.field(static=True, default=dickinson_drag)
+    center_of_pressure: Callable = eqx.field(static=True, default=dickinson_center_of_pressure)
+
+    def normal_force(self, s, density):
+        cn = jnp.sqrt(self.lift(s.alpha) ** 2 + self.drag(s.alpha) ** 2)
+        f = -jnp.sign(s.vz) * 0.5 * density * s.chord * s.speed**2 * cn
+        return f, s.x_le - self.center_of_pressure(s.alpha) * s.chord
+
+
+class Rotational(AbstractStripTerm):
+    r"""Rotational-circulation force, `004_...txt` eqs. 1.13-1.14 per strip:
+    $F' = -C_{rot}\rho U c^2\,\omega_y$ with $C_{rot} = \pi(0.75 - \hat x_0)$, $\hat x_0$ the
+    pitch axis from the leading edge (fraction of the chord). Sign: thin-airfoil theory, the
+    rotation's normal velocity at the three-quarter chord point, $\omega_y(0.75 - \hat x_0)c$,
+    acts like a normal velocity of the plate; the force opposes it. At the quarter chord."""
+
+    def normal_force(self, s, density):
+        c_rot = jnp.pi * (0.75 - s.axis_fraction)
+        return -c_rot * density * s.speed * s.chord**2 * s.pitch_rate, s.x_le - 0.25 * s.chord
+
+
+class AddedMass(AbstractStripTerm):
+    r"""Added mass of the accelerated air, `004_...txt` eq. 1.8 per strip:
+    $F' = -\rho\tfrac{\pi}{4}c^2 a_{mid}$, the non-circulatory normal force of a thin plate from
+    the normal acceleration of its mid-chord. The elastic part $\ddot W$ (two-way) enters as the
+    added-mass matrix $\rho\tfrac{\pi}{4}\int c^2 W_j W_k\,dy$ on the left-hand side."""
+
+    def normal_force(self, s, density):
+        return -density * jnp.pi / 4 * s.chord**2 * s.accel_mid, s.x_mid
+
+    def added_mass_density(self, chord):
+        return jnp.pi / 4 * chord**2
+
+
+class QuasiSteady(AbstractAero):
+    r"""Quasi-steady strip-theory aerodynamics: a sum of `terms` (default: `Translational`,
+    `Rotational`, `AddedMass`), `004_...txt` eqs. 1.6-1.14.
+
+    Each strip (spanwise quadrature station) moves with the rigid motion plus, in the two-way
+    model, the elastic velocity at its pitch axis (x = 0), its elastic twist (which tilts the
+    chord against the flow) and twist rate (which adds to the pitch rate). Each term's force per
+    unit span is spread over the chord as a linear pressure with the term's centre of
+    pressure as centroid, $p(x) = F'/c\,[1 + 12(x_{cp} - x_m)(x - x_m)/c^2]$, and projected on the
+    modes ($Q_k = \int p W_k dA$, exact for shapes linear along the chord).
+
+    **Arguments:** `density` [kg/m^3]; `terms`; `coupling` `"two-way"` or `"one-way"`.
+    """
+
+    density: Float[Array, ""] = eqx.field(converter=_f)
+    terms: tuple = (Translational(), Rotational(), AddedMass())
+    coupling: Literal["two-way", "one-way"] = eqx.field(static=True, default="two-way")
+
+    def __check_init__(self):
+        check_nonnegative("aero.density", self.density)
+        if self.coupling not in ("two-way", "one-way"):
+            raise ConfigError(
+                f"aero.coupling must be 'two-way' or 'one-way', got {self.coupling!r}")
+
+    @property
+    def linear_in_state(self):
+        return False
+
+    def pressure(self, modes, motion, q, qdot):
+        """Pressure at the quadrature points [Pa] along +z."""
+        s = strip_state(modes, motion, q, qdot, self.coupling == "two-way")
+        p = jnp.zeros_like(s.chord)
+        for term in self.terms:
+            f, xcp = term.normal_force(s, self.density)
+            p = p + f / s.chord * (1.0 + 12.0 * (xcp - s.x_mid) * (modes.x - s.x_mid)
+                                   / s.chord**2)
+        return p
+
+    def modal_force(self, modes, motion, q, qdot):
+        return modes.integral_dA(self.pressure(modes, motion, q, qdot))
+
+    def added_mass_matrix(self, modes):
+        """$\\rho\\int m_a(y) W_j(x_m) W_k(x_m)\\,dy$ for the two-way model (None otherwise)."""
+        if self.coupling != "two-way":
+            return None
+        dens = [t.added_mass_density(modes.chord) for t in self.terms]
+        dens = [d for d in dens if d is not None]
+        if not dens:
+            return None
+        dx = modes.shape_dx if modes.shape_dx is not None else jnp.zeros_like(modes.shape)
+        xm = modes.leading_edge - modes.chord / 2
+        w_mid = modes.shape + (xm - modes.x) * dx  # W at mid-chord of each strip
+        # area weights / chord = spanwise weight of each point (points of a strip share it)
+        wy = modes.area / modes.chord
+        return self.density * (w_mid * (wy * sum(dens))) @ w_mid.T

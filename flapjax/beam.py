@@ -247,6 +247,9 @@ def _beam_core(wing, count, chord_points, nodes, masks):
     yq = wing.root_offset + L * jnp.asarray(s)
     Wq = w[:, :, None, :] + (xq - sec.x_ea[..., None])[..., None] * th[:, :, None, :]
     shape = Wq.reshape(-1, count).T
+    shape_dx = jnp.broadcast_to(th[:, :, None, :], Wq.shape).reshape(-1, count).T
+    chord_pts = jnp.broadcast_to(sec.chord[..., None], xq.shape).reshape(-1)
+    le_pts = jnp.broadcast_to(sec.leading_edge[..., None], xq.shape).reshape(-1)
     y_pts = jnp.broadcast_to(yq[..., None], xq.shape).reshape(-1)
 
     mu = sec.mass_per_length
@@ -281,6 +284,7 @@ def _beam_core(wing, count, chord_points, nodes, masks):
         x=xq.reshape(-1), y=y_pts, area=aq.reshape(-1), shape=shape,
         mass_moment_0=S0, mass_moment_x=Sx, mass_moment_y=Sy,
         tip_shape=tip_shape, gauge_strain=gauge_strain, tip_twist=th_tip,
+        shape_dx=shape_dx, chord=chord_pts, leading_edge=le_pts,
         gauge_names=wing.gauge_names,
     )
     return modes, d * sgn

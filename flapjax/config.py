@@ -24,8 +24,9 @@ Schema (SI units unless the key names another unit)::
                   pitch_down_deg, pitch_up_deg, pitch_duration
     [kinematics.body_rotation]  axis = [x, y, z], rate_hz (constant, rev/s) or
                   amplitude_deg and frequency_hz (periodic)
-    [aero]        model = "vacuum" | "normal-drag", C, density,
-                  coupling = "two-way" | "one-way", linearised
+    [aero]        model = "vacuum" | "normal-drag" | "quasi-steady", C, density,
+                  coupling = "two-way" | "one-way", linearised (normal-drag),
+                  terms = ["translational", "rotational", "added-mass"] (quasi-steady)
     [solver]      steps_per_period (optional, default 128)
 
 Every error is a `ConfigError` with a one-line message naming the key and the value.
@@ -50,6 +51,8 @@ NUMBERS = "number or list of numbers"
 LIST = "list of numbers"
 TABLES = "array of tables"
 TABLE = "table"
+STRS = "list of strings"
+QS_TERMS = ("translational", "rotational", "added-mass")
 BODY_ROTATION_SCHEMA = {"axis": LIST, "rate_hz": NUMBER, "amplitude_deg": NUMBER,
                         "frequency_hz": NUMBER}
 LAYER_SCHEMA = {
@@ -80,7 +83,8 @@ SCHEMA: dict[str, dict[str, str]] = {
         "rotation_hz": NUMBER, "pitch_down_deg": NUMBER, "pitch_up_deg": NUMBER,
         "pitch_duration": NUMBER, "body_rotation": TABLE,
     },
-    "aero": {"model": STR, "C": NUMBER, "density": NUMBER, "coupling": STR, "linearised": BOOL},
+    "aero": {"model": STR, "C": NUMBER, "density": NUMBER, "coupling": STR, "linearised": BOOL,
+             "terms": STRS},
     "solver": {"steps_per_period": INT},
 }
 REQUIRED = {
@@ -97,7 +101,7 @@ CHOICES = {
     ("kinematics", "type"): ("sinusoidal", "stroke-deviation-pitch", "flapping-rotor"),
     ("kinematics", "stroke_shape"): ("sine", "triangular"),
     ("kinematics", "pitch_shape"): ("sine", "square"),
-    ("aero", "model"): ("vacuum", "normal-drag"),
+    ("aero", "model"): ("vacuum", "normal-drag", "quasi-steady"),
     ("aero", "coupling"): ("two-way", "one-way"),
 }
 
@@ -117,6 +121,7 @@ def _check_type(key: str, value, kind: str) -> None:
         or (isinstance(value, list) and len(value) > 0 and all(_is_number(v) for v in value)),
         TABLES: isinstance(value, list) and all(isinstance(v, dict) for v in value),
         TABLE: isinstance(value, dict),
+        STRS: isinstance(value, list) and all(isinstance(v, str) for v in value),
     }[kind]
     if not ok:
         article = "an" if kind[0] in "aeiou" else "a"
@@ -168,6 +173,12 @@ def validate(cfg: dict) -> dict:
         if section not in cfg:
             raise ConfigError(f"missing config section [{section}]")
     aero = cfg["aero"]
+    if aero["model"] == "quasi-steady":
+        if "density" not in aero:
+            raise ConfigError("missing config key aero.density (needed by quasi-steady)")
+        bad = [t for t in aero.get("terms", []) if t not in QS_TERMS]
+        if bad:
+            raise ConfigError(f"aero.terms: unknown term {bad[0]!r} (known: {', '.join(QS_TERMS)})")
     if aero["model"] == "normal-drag":
         for key in ("C", "density"):
             if key not in aero:
@@ -384,6 +395,14 @@ def build_model(cfg: dict):
     a = cfg["aero"]
     if a["model"] == "vacuum":
         aero = Vacuum()
+    elif a["model"] == "quasi-steady":
+        from .aero import AddedMass, QuasiSteady, Rotational, Translational
+
+        make = {"translational": Translational, "rotational": Rotational,
+                "added-mass": AddedMass}
+        terms = tuple(make[t]() for t in a.get("terms", list(QS_TERMS)))
+        aero = QuasiSteady(density=a["density"], terms=terms,
+                           coupling=a.get("coupling", "two-way"))
     else:
         aero = NormalDrag(
             C=a["C"], density=a["density"], coupling=a.get("coupling", "two-way"),

@@ -68,6 +68,8 @@ class FlappingWing(eqx.Module):
     def reduced(self) -> ReducedSystem:
         """The modal equations with every spanwise integral done once (see `ReducedSystem`)."""
         md = self.modes
+        added = self.aero.added_mass_matrix(md)
+        mass_inverse = None if added is None else jnp.linalg.inv(jnp.eye(md.count) + added)
         return ReducedSystem(
             natural_frequency=md.natural_frequency,
             damping_ratio=md.damping_ratio,
@@ -78,6 +80,7 @@ class FlappingWing(eqx.Module):
             kinematics=self.kinematics,
             aero=self.aero.prepare(md, self.kinematics),
             gravity=self.gravity,
+            mass_inverse=mass_inverse,
         )
 
     def acceleration(self, t, q, qdot) -> Float[Array, " n"]:
@@ -141,6 +144,8 @@ class ReducedSystem(eqx.Module):
     kinematics: AbstractKinematics
     aero: AbstractAero
     gravity: Float[Array, ""] | None = None
+    # (I + M_a)^-1 when the aerodynamics has an added-mass matrix (two-way quasi-steady).
+    mass_inverse: Float[Array, "n n"] | None = None
 
     @property
     def period(self):
@@ -166,7 +171,10 @@ class ReducedSystem(eqx.Module):
         aero = self.aero.modal_force(self.modes, mo, q, qdot)
         if gz is not None:
             inertial = inertial + gz * self.mass_moment_0
-        return -damping * qdot - stiffness * q + inertial + aero
+        acc = -damping * qdot - stiffness * q + inertial + aero
+        if self.mass_inverse is not None:
+            acc = self.mass_inverse @ acc
+        return acc
 
     def vector_field(self, t, z, args=None):
         n = self.natural_frequency.shape[-1]

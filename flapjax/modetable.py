@@ -286,6 +286,11 @@ def table_modes(
                           "chord); include "
                           "points on the root, tip, leading and trailing edges")
     xq = (leq - cq)[:, None] + cq[:, None] * XI
+    dxi = 1e-4
+    Wp, _ = interp(S.ravel(), np.clip(XI.ravel() + dxi, 0, 1))
+    Wn, _ = interp(S.ravel(), np.clip(XI.ravel() - dxi, 0, 1))
+    span_xi = np.clip(XI.ravel() + dxi, 0, 1) - np.clip(XI.ravel() - dxi, 0, 1)
+    W_dx = (Wp - Wn) / (span_xi * np.repeat(cq, chord_points))[:, None]
     aq = wq[:, None] * cq[:, None] * 0.5 * wgc[None, :]
 
     # mass quadrature: two points per station matching the section's mass moments 0, 1, 2.
@@ -306,6 +311,7 @@ def table_modes(
             raise ConfigError(f"{where}: modes are not mass-normalised for this wing "
                               f"(max |M - I| = {err:.3g}); use modes.normalise = 'apply'")
     Wq = (W * scale).T  # (n, m)
+    Wq_dx = (W_dx * scale).T
     Wm = Wm * scale
     S0 = (Wm * dm[:, None]).sum(0)
     Sy = (Wm * (dm * ym)[:, None]).sum(0)
@@ -354,6 +360,9 @@ def table_modes(
         tip_shape=jnp.asarray(tip_shape),
         gauge_strain=jnp.asarray(gauge_strain),
         tip_twist=jnp.asarray(tip_twist),
+        shape_dx=jnp.asarray(Wq_dx),
+        chord=jnp.asarray(np.repeat(cq, chord_points)),
+        leading_edge=jnp.asarray(np.repeat(leq, chord_points)),
         gauge_names=wing.gauge_names,
         character=mode_character(xq.ravel(), S.ravel(), aq.ravel(), Wq),
     )

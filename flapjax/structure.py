@@ -89,6 +89,9 @@ class Modes(eqx.Module):
     - `gauge_names`: names of the gauges, in row order of `gauge_strain`.
     - `tip_twist`: twist $\\partial W_k/\\partial x$ of the tip section per unit $q_k$
       [rad kg$^{-1/2}$], shape (n,); zero for the analytic cantilever.
+    - `shape_dx`: chordwise slope $\\partial W_k/\\partial x$ at the quadrature points [kg$^{-1/2}$],
+      shape (n, m) (the local twist of the section); `chord`, `leading_edge`: local chord and x
+      of the leading edge at the points [m], shape (m,). Used by strip-theory aerodynamics.
     - `character`: one word per mode, `"bending"`, `"torsion"` or `"coupled"` (see
       `mode_character`).
     """
@@ -105,6 +108,9 @@ class Modes(eqx.Module):
     tip_shape: Float[Array, " n"]
     gauge_strain: Float[Array, "g n"]
     tip_twist: Float[Array, " n"] | None = None
+    shape_dx: Float[Array, "n m"] | None = None
+    chord: Float[Array, " m"] | None = None
+    leading_edge: Float[Array, " m"] | None = None
     # static: labels that select output rows; they never change inside a compiled function.
     gauge_names: tuple[str, ...] = eqx.field(static=True, default=())
     character: tuple[str, ...] = eqx.field(static=True, default=())
@@ -299,6 +305,9 @@ def cantilever_modes(
         tip_shape=tip_shape,
         gauge_strain=gauge_strain,
         tip_twist=jnp.zeros(count),
+        shape_dx=jnp.zeros_like(shape),
+        chord=jnp.full(nq, 1.0) * wing.chord,
+        leading_edge=jnp.full(nq, 1.0) * (x_c + wing.chord / 2),
         gauge_names=wing.gauge_names,
         character=("bending",) * count,
     )

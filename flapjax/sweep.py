@@ -75,7 +75,8 @@ CONSTRAINTS = {
 #: mass normalisation and the projected integrals.
 DERIVED = ("modes.x", "modes.y", "modes.area", "modes.shape", "modes.mass_moment_0",
            "modes.mass_moment_x", "modes.mass_moment_y", "modes.tip_shape",
-           "modes.gauge_strain")
+           "modes.gauge_strain", "modes.tip_twist", "modes.shape_dx", "modes.chord",
+           "modes.leading_edge")
 
 _PATH = re.compile(r"^[A-Za-z_][A-Za-z0-9_]*(\.[A-Za-z_][A-Za-z0-9_]*)*(\[\d+\])?$")
 
