@@ -89,7 +89,7 @@ class Modes(eqx.Module):
     - `gauge_names`: names of the gauges, in row order of `gauge_strain`.
     - `tip_twist`: twist $\\partial W_k/\\partial x$ of the tip section per unit $q_k$
       [rad kg$^{-1/2}$], shape (n,); zero for the analytic cantilever.
-    - `shape_dx`: chordwise slope $\\partial W_k/\\partial x$ at the quadrature points [kg$^{-1/2}$],
+    - `shape_dx`: chordwise slope $\\partial W_k/\\partial x$ at the points [kg$^{-1/2}$],
       shape (n, m) (the local twist of the section); `chord`, `leading_edge`: local chord and x
       of the leading edge at the points [m], shape (m,). Used by strip-theory aerodynamics.
     - `character`: one word per mode, `"bending"`, `"torsion"` or `"coupled"` (see

@@ -1,0 +1,191 @@
+r"""Forces, power and section motion of a solved wing (time series over one period).
+
+Definitions (wing axes x chordwise, y spanwise, z normal; inertial axes X, Y, Z with Z up):
+
+- Aerodynamic force: the pressure acts along the deformed normal
+  $n \approx (-W_{,x}, 0, 1)$ (the spanwise slope is dropped: it tilts the force along the span
+  and produces no lift or thrust), so $F_w = \int p\,(-W_{,x}, 0, 1)\,dA$ in wing axes and
+  $F = R(t)F_w$ in inertial axes. Lift is $F_Z$; the horizontal components are drag or thrust.
+- Aerodynamic power, the rate of work of the wing on the air:
+  $P_{aero} = -\int p\,u_n\,dA$ with $u_n$ the normal velocity of each point (rigid + elastic).
+- Structural damping power $P_{damp} = \sum_k 2\zeta_k\omega_k\dot q_k^2$.
+- Root torque about the flapping axis (single-axis flapping, $\Omega = (\dot\alpha, 0, 0)$): the
+  drive applies $\tau = \dot H_x - M_{aero}$ with the angular momentum
+  $H_x = \dot\alpha(I_{xx} + q\cdot q) + S^{(y)}\cdot\dot q$ (for mass-normalised modes
+  $\int W^2 dm = q\cdot q$, $\int yW\,dm = S^{(y)}\cdot q$) and $M_{aero} = \int y\,p\,dA$.
+  The input power is $P_{in} = \tau\dot\alpha$. From the modal equations,
+  $\dot E = P_{in} - P_{aero} - P_{damp}$ with $E$ the kinetic plus elastic energy, so over a
+  period $\langle P_{in}\rangle = \langle P_{aero}\rangle + \langle P_{damp}\rangle$ (tested).
+  The rigid term needs $I_{xx} = \int y^2 dm$, which `loads` takes from the `Wing`; it drops out
+  of every cycle average.
+- Section motion at a span station $y_s$: flapping angle $\phi_s = \phi + W(0, y_s)/y_s$ (the
+  rigid stroke plus the bending deflection over the lever arm, small angles) and feathering
+  $\theta_s = \theta_{rigid} + W_{,x}(y_s)$ (rigid pitch plus elastic twist), as in sect. 4 of
+  `003_216a003558f2dc3b.txt`.
+
+Coefficients of `002_587c5dec4a8e472e.txt` eqs. 3-5: $C_l = \bar l/(\tfrac12\rho\bar U^2 S)$,
+$C_d = \bar d/(\tfrac12\rho\bar U^2 S)$ with $\bar U = 2f\Phi R$; $P_f = \bar C_l/(\bar C_l -
+\bar C_d)$ as printed (eq. 4); $S_P = \bar L/\bar P$ [N/W] (eq. 5).
+"""
+
+from __future__ import annotations
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+from ._checks import ConfigError
+from .aero import NormalDrag, QuasiSteady, Vacuum, rigid_normal_velocity
+
+
+def pressure(model, motion, q, qdot):
+    """Aerodynamic pressure at the quadrature points [Pa] for any aero model of flapjax."""
+    aero = model.aero
+    if isinstance(aero, Vacuum):
+        return jnp.zeros_like(model.modes.y)
+    if isinstance(aero, QuasiSteady):
+        return aero.pressure(model.modes, motion, q, qdot)
+    if isinstance(aero, NormalDrag):
+        return aero.pressure(model.modes, motion, qdot)
+    raise ConfigError(f"loads are not available for the aero model {type(aero).__name__}")
+
+
+def _instant(model, t, z, zdot, rigid_inertia):
+    md = model.modes
+    n = md.count
+    q, qd, qdd = z[:n], z[n:], zdot[n:]
+    mo = model.kinematics.motion(t)
+    p = pressure(model, mo, q, qd)
+    dx = md.shape_dx if md.shape_dx is not None else jnp.zeros_like(md.shape)
+    slope = q @ dx
+    fw = jnp.stack([-jnp.sum(md.area * p * slope), jnp.zeros(()), jnp.sum(md.area * p)])
+    R = model.kinematics.rotation(t)
+    un = rigid_normal_velocity(md, mo) + qd @ md.shape
+    out = {
+        "force_wing": fw,
+        "force": R @ fw,
+        "aero_power": -jnp.sum(md.area * p * un),
+        "damping_power": jnp.sum(2 * md.damping_ratio * md.natural_frequency * qd**2),
+        "aero_moment_x": jnp.sum(md.area * p * md.y),
+    }
+    if model.kinematics.single_axis:
+        ad, add = mo.omega[0], mo.omega_dot[0]
+        hdot = (add * (rigid_inertia + q @ q) + 2 * ad * (q @ qd)
+                + md.mass_moment_y @ qdd)
+        tau = hdot - out["aero_moment_x"]
+        out["root_torque"] = tau
+        out["input_power"] = tau * ad
+    return out
+
+
+def loads(sol, *, wing=None) -> dict:
+    """Time series over the period of a `SteadyState` (one model, not a batch): `t` [s],
+    `force` (N, 3) and `force_wing` (N, 3) [N], `aero_power`, `damping_power` [W], and for
+    single-axis flapping `root_torque` [N m] and `input_power` [W]; `mean` holds the cycle
+    averages. `wing` (the `Wing`) supplies $I_{xx}$ for the rigid part of the torque (which
+    averages out; without it the torque is the elastic part and the aerodynamic moment)."""
+    if sol.batched:
+        raise ConfigError("loads takes one steady state, not a batch")
+    model = sol.model
+    ixx = 0.0
+    if wing is not None:
+        xg, wg = np.polynomial.legendre.leggauss(64)
+        s = 0.5 * (xg + 1)
+        sec = wing.section(jnp.asarray(s))
+        y = wing.root_offset + wing.span * jnp.asarray(s)
+        ixx = wing.span * jnp.sum(0.5 * jnp.asarray(wg) * sec.mass_per_length * y**2)
+    system = model.reduced()
+    zdot = jax.vmap(lambda t, z: system.vector_field(t, z))(sol.t, sol.z)
+    series = jax.vmap(lambda t, z, zd: _instant(model, t, z, zd, ixx))(sol.t, sol.z, zdot)
+    series = {k: np.asarray(v) for k, v in series.items()}
+    series["t"] = np.asarray(sol.t)
+    series["mean"] = {k: v.mean(axis=0) for k, v in series.items() if k != "t"}
+    return series
+
+
+def section_motion(sol, y) -> dict:
+    """Flapping and feathering of the section at the distance `y` [m] from the flapping axis
+    (module docstring): time series `flapping`, `feathering` [rad], and the amplitude [deg]
+    and phase of the fundamental, `feathering_lead_deg` (feathering ahead of flapping)."""
+    from .signal import harmonic_coefficients
+
+    model = sol.model
+    md = model.modes
+    n = md.count
+    q = np.asarray(sol.z[:, :n])
+    dx = np.zeros_like(np.asarray(md.shape)) if md.shape_dx is None else np.asarray(md.shape_dx)
+    x, yy = np.asarray(md.x), np.asarray(md.y)
+    w0 = np.asarray(md.shape) - x * dx  # W at x = 0 of each point's strip
+    ys, idx = np.unique(np.round(yy, 12), return_index=True)
+    if not (ys[0] <= y <= ys[-1]):
+        raise ConfigError(f"section y = {y:g} m lies outside the wing's quadrature "
+                          f"[{ys[0]:g}, {ys[-1]:g}] m")
+    shape_y = np.array([np.interp(y, ys, w0[k, idx]) for k in range(n)])
+    twist_y = np.array([np.interp(y, ys, dx[k, idx]) for k in range(n)])
+    kin = model.kinematics
+    t = np.asarray(sol.t)
+    phi_rigid = np.zeros_like(t)
+    pitch_rigid = np.zeros_like(t)
+    if hasattr(kin, "angle"):
+        phi_rigid = np.asarray(jax.vmap(kin.angle)(jnp.asarray(t)))
+    elif hasattr(kin, "angles"):
+        a = jax.vmap(kin.angles)(jnp.asarray(t))
+        phi_rigid, pitch_rigid = np.asarray(a[0]), np.asarray(a[2])
+    elif hasattr(kin, "flapping") and hasattr(kin.flapping, "angle"):
+        phi_rigid = np.asarray(jax.vmap(kin.flapping.angle)(jnp.asarray(t)))
+    flap = phi_rigid + q @ shape_y / y
+    feather = pitch_rigid + q @ twist_y
+    cf = np.asarray(harmonic_coefficients(jnp.asarray(flap), (1,)))[0]
+    ct = np.asarray(harmonic_coefficients(jnp.asarray(feather), (1,)))[0]
+    lead = np.rad2deg(np.angle(ct / cf)) if abs(cf) > 0 else np.nan
+    return {"t": t, "flapping": flap, "feathering": feather,
+            # |c_1| is the amplitude of the fundamental (x = A cos(wt + phi) -> c_1 = A e^{i phi})
+            "flapping_amplitude_deg": float(np.rad2deg(abs(cf))),
+            "feathering_amplitude_deg": float(np.rad2deg(abs(ct))),
+            "feathering_lead_deg": float(lead)}
+
+
+def rotor_coefficients(mean_lift, mean_drag, *, density, area, frequency, stroke_amplitude,
+                       radius, input_power=None) -> dict:
+    """C_l, C_d (`002_...txt` eq. 3 with U = 2 f Phi R), P_f (eq. 4) and S_P (eq. 5, if
+    `input_power` [W] is given). Forces [N], area [m^2], `stroke_amplitude` Phi [rad]."""
+    U = 2 * frequency * stroke_amplitude * radius
+    q = 0.5 * density * U**2 * area
+    cl, cd = mean_lift / q, mean_drag / q
+    out = {"C_l": cl, "C_d": cd, "P_f": cl / (cl - cd), "U_ref": U}
+    if input_power is not None:
+        out["S_P"] = mean_lift / input_power
+    return out
+
+
+def motor_match(frequency, wing_torque, motor_speed, motor_torque, *, ratio=1.0) -> float:
+    r"""Highest flapping frequency [Hz] at which a motor can drive the wing (`003_...txt`
+    sect. 5, figs. 13-14).
+
+    The wing needs the torque `wing_torque` [N m] at the flapping frequencies `frequency` [Hz]
+    (e.g. the amplitude or RMS of `loads(...)["root_torque"]` over a sweep, at the crank). The
+    motor delivers `motor_torque` [N m] at `motor_speed` [rev/s] (its torque-speed curve, falling
+    with speed). With a gear/crank ratio `ratio` (motor revolutions per flapping cycle) the
+    motor turns at `ratio * f` and delivers `ratio * motor_torque` at the flapping axis (no
+    losses). The result is the first crossing, from below, of the available torque by the
+    required one (linear interpolation between samples); `nan` if the motor never runs short
+    in the range, and the lowest frequency if it cannot drive the wing at all.
+    """
+    f = np.asarray(frequency, dtype=float)
+    need = np.asarray(wing_torque, dtype=float)
+    ms, mt = np.asarray(motor_speed, dtype=float), np.asarray(motor_torque, dtype=float)
+    if f.ndim != 1 or f.size < 2 or need.shape != f.shape or np.any(np.diff(f) <= 0):
+        raise ConfigError("motor_match: frequency must be increasing with one wing torque each")
+    if ms.ndim != 1 or ms.size < 2 or mt.shape != ms.shape or np.any(np.diff(ms) <= 0):
+        raise ConfigError("motor_match: motor_speed must be increasing with one torque each")
+    if ratio <= 0:
+        raise ConfigError(f"motor_match: ratio must be positive, got {ratio!r}")
+    avail = ratio * np.interp(ratio * f, ms, mt, right=0.0)
+    margin = avail - need
+    if margin[0] < 0:
+        return float(f[0])
+    below = np.nonzero(margin < 0)[0]
+    if below.size == 0:
+        return float("nan")
+    i = below[0]
+    return float(f[i - 1] + (f[i] - f[i - 1]) * margin[i - 1] / (margin[i - 1] - margin[i]))

@@ -1,0 +1,97 @@
+"""Forces, power balance, section motion and motor matching (flapjax.loads)."""
+
+import equinox as eqx
+import jax.numpy as jnp
+import numpy as np
+import pytest
+
+import flapjax as fj
+from flapjax.aero import Rotational, Translational
+from flapjax.config import build_model, build_wing
+from flapjax.loads import loads, motor_match, rotor_coefficients, section_motion
+from flapjax.presets import PRESETS
+
+
+@pytest.fixture(scope="module")
+def paper():
+    cfg = PRESETS["schwab2019-air"]()
+    return build_model(cfg), build_wing(cfg)
+
+
+@pytest.mark.parametrize("aero", [
+    fj.NormalDrag(C=3.0, density=1.22, linearised=False),
+    fj.QuasiSteady(density=1.22, terms=(Translational(), Rotational())),
+], ids=["exact-drag", "quasi-steady"])
+def test_energy_balance(paper, aero):
+    """<P_in> = <P_aero> + <P_damp> over a period (module docstring of flapjax.loads); the
+    measured residual is 9e-9 (exact drag) and 1e-7 (quasi-steady) at 128 steps."""
+    model, wing = paper
+    sol = fj.steady_state(eqx.tree_at(lambda m: m.aero, model, aero))
+    m = loads(sol, wing=wing)["mean"]
+    assert m["aero_power"] > 0 and m["damping_power"] > 0
+    np.testing.assert_allclose(m["input_power"], m["aero_power"] + m["damping_power"],
+                               rtol=1e-6)
+
+
+def test_rigid_torque_averages_out_and_vacuum_power(paper):
+    model, wing = paper
+    vac = eqx.tree_at(lambda m: m.aero, model, fj.Vacuum())
+    sol = fj.steady_state(vac)
+    with_i, without = loads(sol, wing=wing), loads(sol)
+    assert np.max(np.abs(with_i["root_torque"] - without["root_torque"])) > 1e-6
+    np.testing.assert_allclose(with_i["mean"]["input_power"], without["mean"]["input_power"],
+                               rtol=1e-9)
+    np.testing.assert_allclose(with_i["mean"]["input_power"], with_i["mean"]["damping_power"],
+                               rtol=1e-6)
+    np.testing.assert_allclose(with_i["force"], 0.0, atol=0.0)
+
+
+def test_face_on_flapping_has_no_thrust_and_zero_mean_normal_force(paper):
+    model, _ = paper
+    L = loads(fj.steady_state(model))
+    # the plain plate does not twist, so the force stays along its normal (no thrust) ...
+    np.testing.assert_allclose(L["force_wing"][:, 0], 0.0, atol=1e-15)
+    # ... and the normal force of the symmetric stroke averages out
+    assert abs(L["mean"]["force_wing"][2]) < 1e-6 * np.max(np.abs(L["force_wing"][:, 2]))
+
+
+def test_section_motion_of_a_rigid_pitching_wing(paper):
+    """Rigid wing (vacuum, stiff): flapping amplitude = stroke amplitude, feathering = pitch
+    amplitude, and a cosine pitch on a sine stroke leads it by 90 deg."""
+    from flapjax.kinematics import Harmonic, StrokeDeviationPitch
+
+    model, _ = paper
+    kin = StrokeDeviationPitch(frequency=1.0, stroke=Harmonic(np.deg2rad(30)),
+                               pitch=Harmonic(np.deg2rad(45), cosine=True))
+    rigid = eqx.tree_at(lambda m: (m.kinematics, m.aero), model, (kin, fj.Vacuum()))
+    sm = section_motion(fj.steady_state(rigid), 0.025)
+    np.testing.assert_allclose(sm["flapping_amplitude_deg"], 30.0, rtol=1e-3)
+    np.testing.assert_allclose(sm["feathering_amplitude_deg"], 45.0, rtol=1e-9)
+    np.testing.assert_allclose(sm["feathering_lead_deg"], 90.0, atol=0.1)
+
+
+def test_motor_match_known_crossing():
+    f = np.linspace(10, 80, 71)
+    need = 1e-5 * f**2  # wing torque rising with f^2
+    speed = np.linspace(0, 200, 201)  # rev/s
+    torque = 0.05 - 2.5e-4 * speed  # linear motor curve, stall 0.05 N m
+    # crossing: 1e-5 f^2 = 0.05 - 2.5e-4 f (ratio 1): f = 61.2 Hz
+    root = (-2.5e-4 + np.sqrt(2.5e-4**2 + 4e-5 * 0.05)) / 2e-5
+    assert motor_match(f, need, speed, torque) == pytest.approx(root, rel=2e-3)
+    # a 2:1 reduction doubles the torque and the motor speed
+    r2 = motor_match(f, need, speed, torque, ratio=2.0)
+    root2 = (-1e-3 + np.sqrt(1e-3**2 + 4e-5 * 0.1)) / 2e-5
+    assert r2 == pytest.approx(root2, rel=2e-3)
+    assert np.isnan(motor_match(f, 1e-9 * f, speed, torque))
+    with pytest.raises(fj.ConfigError, match="increasing"):
+        motor_match(f[::-1], need, speed, torque)
+
+
+def test_rotor_coefficients_definitions():
+    out = rotor_coefficients(0.09, 0.03, density=1.22, area=0.01, frequency=10.0,
+                             stroke_amplitude=np.deg2rad(60), radius=0.16, input_power=3.0)
+    U = 2 * 10.0 * np.deg2rad(60) * 0.16  # 002_...txt: U = 2 f Phi R
+    np.testing.assert_allclose(out["C_l"], 0.09 / (0.5 * 1.22 * U**2 * 0.01))
+    np.testing.assert_allclose(out["P_f"], out["C_l"] / (out["C_l"] - out["C_d"]))
+    np.testing.assert_allclose(out["S_P"], 0.03)
+    assert jnp.isfinite(out["C_d"])
