@@ -122,50 +122,84 @@ def _pinned(node, extra) -> bool:
     return any(abs(node - float(e)) < 1e-12 for e in extra)
 
 
-def _assemble(wing: Wing, nodes) -> dict:
-    """Section properties at the Gauss points, interpolation rows and K, M on the mesh `nodes`."""
+TORSION = ("st-venant", "plate")
+
+
+def _layout(torsion: str):
+    """(DOFs per node, DOFs clamped at the root, positions of w, w', theta, theta' in a node)."""
+    if torsion == "st-venant":
+        return 3, 3, (0, 1, 2, None)
+    return 4, 4, (0, 1, 2, 3)
+
+
+def _assemble(wing: Wing, nodes, torsion: str = "st-venant") -> dict:
+    """Section properties at the Gauss points, interpolation rows and K, M on the mesh `nodes`.
+
+    `torsion="st-venant"`: linear twist elements, U = GJ theta'^2 / 2, theta' free at the root.
+    `torsion="plate"`: Hermite twist elements with the Kirchhoff-plate energy of
+    W = w + (x - x_ea) theta, U = [GJ theta'^2 + E Gamma theta''^2] / 2 with
+    E Gamma = sum_i (EI)_i [(x_i - x_ea)^2 + w_i^2/12] (each part's share of EI times its
+    chordwise second moment about the elastic axis; E t^3 c^3 / 144 for a plain plate), and the
+    warping restrained at the clamp (theta' = 0), so twist also bends the chordwise fibres:
+    W_yy = w'' + (x - x_ea) theta''.
+    """
     nodes = np.asarray(nodes, dtype=float)
+    nd, _, pos = _layout(torsion)
     ne = len(nodes) - 1
-    ndof = 3 * (ne + 1)
+    ndof = nd * (ne + 1)
     L = wing.span
     h_frac = np.diff(nodes)  # (E,)
     s = nodes[:-1, None] + h_frac[:, None] * _XI[None, :]  # (E, G)
     sec = wing.section(jnp.asarray(s))
     h = L * jnp.asarray(h_frac)[:, None]  # element length [m], (E, 1)
     wgt = h * jnp.asarray(_WI)[None, :]  # (E, G) [m]
+    G = len(_XI)
 
     N, dN, d2N = _hermite(_XI)  # (4, G)
-    z = np.zeros_like(_XI)
     scale = np.array([1.0, 0.0, 1.0, 0.0])[:, None]
-    # (E, G, 6) interpolation rows for the element DOFs (w_a, w'_a, th_a, w_b, w'_b, th_b).
-    def rows(Nw, Nt):
-        return jnp.stack([Nw[0], Nw[1], Nt[0], Nw[2], Nw[3], Nt[1]], axis=-1)
-
     hh = h[..., None]  # (E, 1, 1)
-    Nw = jnp.asarray(N * scale)[None] + jnp.asarray(N * (1 - scale))[None] * hh
-    Nw_pp = (jnp.asarray(d2N * scale)[None] + jnp.asarray(d2N * (1 - scale))[None] * hh) / hh**2
-    Nt = jnp.broadcast_to(jnp.asarray(np.stack([1 - _XI, _XI]))[None], (ne, 2, len(_XI)))
-    Nt_p = jnp.broadcast_to(jnp.asarray(np.stack([-1 + z, 1 + z]))[None], (ne, 2, len(_XI))) / hh
-    zero4 = jnp.zeros_like(Nw)
-    zero2 = jnp.zeros_like(Nt)
-    Bw = rows(jnp.swapaxes(Nw, 0, 1), jnp.swapaxes(zero2, 0, 1))
-    Bwpp = rows(jnp.swapaxes(Nw_pp, 0, 1), jnp.swapaxes(zero2, 0, 1))
-    Bt = rows(jnp.swapaxes(zero4, 0, 1), jnp.swapaxes(Nt, 0, 1))
-    Btp = rows(jnp.swapaxes(zero4, 0, 1), jnp.swapaxes(Nt_p, 0, 1))
+
+    def hermite(Nk, power):  # (E, 4, G): slopes scaled by h, derivatives by h^-power
+        return (jnp.asarray(Nk * scale)[None] + jnp.asarray(Nk * (1 - scale))[None] * hh) \
+            / hh**power
+
+    def rows(values, which):
+        """(E, G, 2 nd) rows: `values` (E, k, G) placed at the element DOFs of `which`."""
+        out = jnp.zeros((ne, G, 2 * nd))
+        for j, (node, dof) in enumerate(which):
+            out = out.at[:, :, node * nd + dof].set(values[:, j, :])
+        return out
+
+    wdofs = [(0, pos[0]), (0, pos[1]), (1, pos[0]), (1, pos[1])]
+    Bw = rows(hermite(N, 0), wdofs)
+    Bwpp = rows(hermite(d2N, 2), wdofs)
+    if torsion == "st-venant":
+        tdofs = [(0, pos[2]), (1, pos[2])]
+        lin = jnp.broadcast_to(jnp.asarray(np.stack([1 - _XI, _XI]))[None], (ne, 2, G))
+        dlin = jnp.broadcast_to(jnp.asarray(np.stack([-np.ones(G), np.ones(G)]))[None],
+                                (ne, 2, G)) / hh
+        Bt, Btp = rows(lin, tdofs), rows(dlin, tdofs)
+        Btpp = jnp.zeros_like(Bt)
+    else:
+        tdofs = [(0, pos[2]), (0, pos[3]), (1, pos[2]), (1, pos[3])]
+        Bt, Btp, Btpp = (rows(hermite(Nk, k), tdofs) for k, Nk in enumerate((N, dN, d2N)))
     e = sec.x_cg - sec.x_ea
 
     def outer(c, a, b):
         return jnp.einsum("eg,egi,egj->eij", wgt * c, a, b)
 
     Ke = outer(sec.EI, Bwpp, Bwpp) + outer(sec.GJ, Btp, Btp)
+    if torsion == "plate":
+        Ke = Ke + outer(sec.warping, Btpp, Btpp)
     Me = (outer(sec.mass_per_length, Bw, Bw)
           + outer(sec.mass_per_length * e, Bw, Bt) + outer(sec.mass_per_length * e, Bt, Bw)
           + outer(sec.polar_moment, Bt, Bt))
-    idx = 3 * np.arange(ne)[:, None] + np.arange(6)[None, :]
-    K = jnp.zeros((ndof, ndof)).at[idx[:, :, None], idx[:, None, :]].add(Ke)[3:, 3:]
-    M = jnp.zeros((ndof, ndof)).at[idx[:, :, None], idx[:, None, :]].add(Me)[3:, 3:]
+    idx = nd * np.arange(ne)[:, None] + np.arange(2 * nd)[None, :]
+    clamp = _layout(torsion)[1]
+    K = jnp.zeros((ndof, ndof)).at[idx[:, :, None], idx[:, None, :]].add(Ke)[clamp:, clamp:]
+    M = jnp.zeros((ndof, ndof)).at[idx[:, :, None], idx[:, None, :]].add(Me)[clamp:, clamp:]
     return dict(nodes=nodes, ne=ne, ndof=ndof, idx=idx, sec=sec, s=s, wgt=wgt, K=K, M=M,
-                Bw=Bw, Bwpp=Bwpp, Bt=Bt, Btp=Btp, e=e)
+                Bw=Bw, Bwpp=Bwpp, Bt=Bt, Btp=Btp, Btpp=Btpp, e=e, nd=nd, pos=pos, clamp=clamp)
 
 
 def beam_modes(
@@ -176,6 +210,7 @@ def beam_modes(
     natural_frequency_hz=None,
     damping_ratio=0.0,
     chord_points: int = 2,
+    torsion: str = "st-venant",
 ) -> Modes:
     """Modes of `wing` from the bending-torsion beam finite-element model (module docstring).
 
@@ -188,6 +223,10 @@ def beam_modes(
       natural frequencies (the FE shapes are kept) and set the modal damping.
     - `chord_points`: Gauss points across the chord at each spanwise point of the area
       quadrature (2 integrate the linear-in-x shapes of this model exactly).
+    - `torsion`: `"st-venant"` (default; beams and rods) or `"plate"`: the Kirchhoff-plate
+      twist energy with the warping restrained at the clamp (see `_assemble`), for plates,
+      whose twist then also bends the chordwise fibres and gives a left-right strain
+      difference at gauges off the elastic axis.
 
     **Returns:** `Modes` sampled at 4 Gauss points per element along the span times
     `chord_points` across the chord; modal strain at each gauge is the bending strain
@@ -198,12 +237,16 @@ def beam_modes(
     count = check_count(count)
     if not isinstance(chord_points, int) or chord_points < 1:
         raise ConfigError(f"modes.chord_points must be a positive integer, got {chord_points!r}")
+    if torsion not in TORSION:
+        raise ConfigError(f"modes.torsion must be one of {', '.join(TORSION)}, got {torsion!r}")
     nodes = beam_mesh(wing, elements)
-    if count > 3 * (len(nodes) - 1):
-        raise ConfigError(f"modes.count = {count} exceeds the {3 * (len(nodes) - 1)} beam DOFs; "
-                          "raise modes.elements")
+    nd = _layout(torsion)[0]
+    if count > nd * (len(nodes) - 1):
+        raise ConfigError(f"modes.count = {count} exceeds the {nd * (len(nodes) - 1)} beam "
+                          "DOFs; raise modes.elements")
     masks = _gauge_elements(wing, nodes)
-    modes, _ = _beam_core(wing, count, chord_points, tuple(float(v) for v in nodes), masks)
+    modes, _ = _beam_core(wing, count, chord_points, tuple(float(v) for v in nodes), masks,
+                          torsion)
     c_shape = concrete(modes.shape)
     if c_shape is not None:
         character = mode_character(modes.x, modes.y, modes.area, c_shape)
@@ -214,23 +257,24 @@ def beam_modes(
 
 
 @eqx.filter_jit
-def _beam_core(wing, count, chord_points, nodes, masks):
-    asm = _assemble(wing, nodes)
-    idx = asm["idx"]
+def _beam_core(wing, count, chord_points, nodes, masks, torsion="st-venant"):
+    asm = _assemble(wing, nodes, torsion)
+    idx, nd, pos, clamp = asm["idx"], asm["nd"], asm["pos"], asm["clamp"]
     sec, s, wgt, K, M = asm["sec"], asm["s"], asm["wgt"], asm["K"], asm["M"]
     Bw, Bwpp, Bt, Btp, e = asm["Bw"], asm["Bwpp"], asm["Bt"], asm["Btp"], asm["e"]
+    Btpp = asm["Btpp"]
     L = wing.span
     Lc = jnp.linalg.cholesky(M)
     A = jsl.solve_triangular(Lc, jsl.solve_triangular(Lc, K, lower=True).T, lower=True)
     lam, U = safe_eigh(0.5 * (A + A.T))
-    V = jsl.solve_triangular(Lc.T, U[:, :count], lower=False)  # (ndof-3, n)
+    V = jsl.solve_triangular(Lc.T, U[:, :count], lower=False)  # (free DOFs, n)
     lam = lam[:count]
-    d = jnp.concatenate([jnp.zeros((3, count)), V])  # full DOF vectors (ndof, n)
-    de = d[idx]  # (E, 6, n)
+    d = jnp.concatenate([jnp.zeros((clamp, count)), V])  # full DOF vectors (ndof, n)
+    de = d[idx]  # (E, 2 nd, n)
 
     # deterministic sign: W at the leading edge of the tip is positive.
     tip = wing.section(jnp.ones(1))
-    w_tip, th_tip = d[-3], d[-1]
+    w_tip, th_tip = d[-nd + pos[0]], d[-nd + pos[2]]
     sgn = jnp.where(w_tip + (tip.leading_edge[0] - tip.x_ea[0]) * th_tip >= 0, 1.0, -1.0)
     de = de * sgn
     w_tip, th_tip = w_tip * sgn, th_tip * sgn
@@ -239,6 +283,7 @@ def _beam_core(wing, count, chord_points, nodes, masks):
     th = jnp.einsum("egi,ein->egn", Bt, de)
     w_pp = jnp.einsum("egi,ein->egn", Bwpp, de)
     th_p = jnp.einsum("egi,ein->egn", Btp, de)
+    th_pp = jnp.einsum("egi,ein->egn", Btpp, de)
 
     # area quadrature: Gauss points along the span x chord_points across the chord.
     xc, wc = np.polynomial.legendre.leggauss(chord_points)
@@ -268,7 +313,9 @@ def _beam_core(wing, count, chord_points, nodes, masks):
             m = jnp.asarray(inside[g.name])[:, None]
             zg = (sec.thickness / 2 + g.grid_height) * (1.0 if g.side == "top" else -1.0)
             dist = zg - sec.z_na
-            return jnp.sum((m * wgt * -dist)[..., None] * w_pp, axis=(0, 1)) / g.length
+            # W_yy at the gauge's chordwise position: w'' + (x_g - x_ea) theta''
+            wyy = w_pp + (g.x - sec.x_ea)[..., None] * th_pp
+            return jnp.sum((m * wgt * -dist)[..., None] * wyy, axis=(0, 1)) / g.length
 
         def twist_rate(g):
             m = jnp.asarray(inside[g.name])[:, None]
@@ -290,14 +337,16 @@ def _beam_core(wing, count, chord_points, nodes, masks):
     return modes, d * sgn
 
 
-def beam_matrices(wing: Wing, elements: int = 40):
+def beam_matrices(wing: Wing, elements: int = 40, torsion: str = "st-venant"):
     """Stiffness and mass matrices (K, M) of the clamped beam (root DOFs removed), DOFs
-    (w, w', theta) per node from root to tip; the same assembly as `beam_modes`."""
-    asm = _assemble(wing, beam_mesh(wing, elements))
+    (w, w', theta) per node (and theta' with `torsion="plate"`) from root to tip; the same
+    assembly as `beam_modes`."""
+    asm = _assemble(wing, beam_mesh(wing, elements), torsion)
     return asm["K"], asm["M"]
 
 
-def beam_mode_table(wing: Wing, count: int = 1, *, elements: int = 40, chord_points: int = 3):
+def beam_mode_table(wing: Wing, count: int = 1, *, elements: int = 40, chord_points: int = 3,
+                    torsion: str = "st-venant"):
     """The beam modes of `wing` as a `ModeTable` (mass-normalised shapes at every node times
     `chord_points` equally spaced chordwise positions from trailing to leading edge, the FE
     frequencies and the modal strain at every gauge), e.g. to write with `write_mode_table`."""
@@ -306,9 +355,10 @@ def beam_mode_table(wing: Wing, count: int = 1, *, elements: int = 40, chord_poi
     count = check_count(count)
     nodes = beam_mesh(wing, elements)
     masks = _gauge_elements(wing, nodes)
-    modes, d = _beam_core(wing, count, 2, tuple(float(v) for v in nodes), masks)
+    modes, d = _beam_core(wing, count, 2, tuple(float(v) for v in nodes), masks, torsion)
     sec = wing.section(jnp.asarray(nodes))
-    w, th = np.asarray(d[0::3]), np.asarray(d[2::3])  # (nodes, n)
+    nd, _, pos = _layout(torsion)
+    w, th = np.asarray(d[pos[0]::nd]), np.asarray(d[pos[2]::nd])  # (nodes, n)
     c, le, xea = (np.asarray(v) for v in (sec.chord, sec.leading_edge, sec.x_ea))
     frac = np.linspace(0.0, 1.0, chord_points)
     x = (le - c)[:, None] + c[:, None] * frac[None, :]  # (nodes, C)

@@ -13,7 +13,8 @@ Schema (SI units unless the key names another unit)::
     [modes]       source = "cantilever" | "beam" | "table", count, natural_frequency_hz
                   (optional list), damping_ratio (number or list), quadrature_points,
                   elements (beam), chord_points, table (CSV path, relative to the config
-                  file), normalise = "apply" | "check" | "none" (table)
+                  file), normalise = "apply" | "check" | "none" (table),
+                  torsion = "st-venant" | "plate" (beam), mass_proportional_damping
     [kinematics]  type = "sinusoidal" | "stroke-deviation-pitch" | "flapping-rotor",
                   frequency_hz; sinusoidal: amplitude_deg, heave_amplitude (root heave [m],
                   003_...txt eq. 2); stroke-deviation-pitch: amplitude_deg (stroke),
@@ -73,7 +74,7 @@ SCHEMA: dict[str, dict[str, str]] = {
     "modes": {
         "source": STR, "count": INT, "natural_frequency_hz": LIST, "damping_ratio": NUMBERS,
         "quadrature_points": INT, "elements": INT, "chord_points": INT, "table": STR,
-        "normalise": STR, "mass_proportional_damping": NUMBER,
+        "normalise": STR, "mass_proportional_damping": NUMBER, "torsion": STR,
     },
     "kinematics": {
         "type": STR, "frequency_hz": NUMBER, "amplitude_deg": NUMBER, "heave_amplitude": NUMBER,
@@ -97,6 +98,7 @@ REQUIRED = {
 CHOICES = {
     ("modes", "source"): ("cantilever", "beam", "table"),
     ("modes", "normalise"): ("apply", "check", "none"),
+    ("modes", "torsion"): ("st-venant", "plate"),
     ("gauges", "side"): ("top", "bottom"),
     ("kinematics", "type"): ("sinusoidal", "stroke-deviation-pitch", "flapping-rotor"),
     ("kinematics", "stroke_shape"): ("sine", "triangular"),
@@ -327,6 +329,7 @@ def _build_modes(m, wing):
     if source == "beam":
         return beam_modes(wing, m["count"], elements=m.get("elements", 40),
                           chord_points=m.get("chord_points", 2),
+                          torsion=m.get("torsion", "st-venant"),
                           damping_ratio=m.get("damping_ratio", 0.0), **common)
     return table_modes(wing, m["table"], m["count"], normalise=m.get("normalise", "apply"),
                        damping_ratio=m.get("damping_ratio"),

@@ -145,7 +145,10 @@ def mohren2015_config(rotation: str | None = None, axis: str = "x") -> dict:
     - Kinematics: 15 deg at 10 Hz, sinusoidal (ch. 2.2). `rotation="constant"`: 3 rev/s about
       the thesis' `axis` ("x" or "y"; `MOHREN2015_AXES` maps them to wing axes); `"periodic"`:
       30 deg at 3 Hz (Fig. 2.2, Table 2.2). The response period is then 1 s.
-    - Modes: beam FE, 3 modes (first bending, first torsion, second bending). The release test
+    - Modes: beam FE with plate torsion (`torsion="plate"`: the twist also bends the chordwise
+      fibres, with the warping restrained at the clamp, so twist shows as a left-right strain
+      difference at the probes), 3 modes (first bending, first torsion, second bending). The
+      release test
       (ch. 4.3) measured 22.5 Hz (bending) and 122.5 Hz (twisting) and states that the computed
       (FE) eigenfrequencies are "quite a bit lower"; the beam gives 13.1 and 62 Hz.
     - Damping: mass-proportional, eta = 0.66 1/s (eq. 3.53), i.e. zeta_k = eta / (2 w_k).
@@ -156,7 +159,7 @@ def mohren2015_config(rotation: str | None = None, axis: str = "x") -> dict:
                  "density": 1180.0, "poisson_ratio": 0.35, "root_offset": 0.01},
         "gauges": [{"name": "left", "y": 5e-3, "length": 3e-3, "x": 8e-3},
                    {"name": "right", "y": 5e-3, "length": 3e-3, "x": -8e-3}],
-        "modes": {"source": "beam", "count": 3, "elements": 40,
+        "modes": {"source": "beam", "count": 3, "elements": 40, "torsion": "plate",
                   "mass_proportional_damping": 0.66},
         "kinematics": {"type": "sinusoidal", "frequency_hz": 10.0, "amplitude_deg": 15.0,
                        **_mohren_rotation(rotation, axis)},

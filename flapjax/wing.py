@@ -169,6 +169,7 @@ class Section(NamedTuple):
     z_na: Array  # neutral-axis height above the plate mid-plane [m]
     polar_moment: Array  # polar mass moment per length about the elastic axis [kg m]
     x2_moment: Array  # int x^2 dm per length [kg m]
+    warping: Array  # E Gamma: sum (EI)_i [(x_i - x_ea)^2 + w_i^2/12] [N m^4]
 
 
 def _torsion_constant_rect(w, h):
@@ -395,6 +396,11 @@ class Wing(eqx.Module):
         x_cg = sum(m * p[8] for m, p in zip(ms, parts, strict=True)) / mu
         ip = sum(m * (p[9] + (p[8] - x_ea) ** 2 + (p[7] - z_na) ** 2)
                  for m, p in zip(ms, parts, strict=True))
+        widths = [c] + [self._interp(la.thickness, s) if la.shape == "round"
+                        else (c if la.width is None else self._interp(la.width, s))
+                        for la in self.layers]
+        warping = sum(ei * ((p[8] - x_ea) ** 2 + wd**2 / 12)
+                      for ei, p, wd in zip(EIs, parts, widths, strict=True))
         # chordwise second moment: a part of width w about its centre adds m w^2/12 (rect) or
         # m d^2/16 (rod), plus m x^2.
         x2 = 0.0
@@ -408,7 +414,7 @@ class Wing(eqx.Module):
             x2 = x2 + m * (own + p[8] ** 2)
         return Section(chord=c, leading_edge=le, thickness=t, EI=EI, GJ=GJ,
                        mass_per_length=mu, x_cg=x_cg, x_ea=x_ea, z_na=z_na,
-                       polar_moment=ip, x2_moment=x2)
+                       polar_moment=ip, x2_moment=x2, warping=warping)
 
     # ---- uniform-plate shortcuts (the analytic cantilever) --------------------------------
     @property

@@ -283,8 +283,12 @@ def test_mohren2015_modes():
     assert f[0] < 22.5 and f[1] < 122.5
     np.testing.assert_allclose(f[1] / f[0], 122.5 / 22.5, rtol=0.2)  # ratio 4.7 vs 5.4
     np.testing.assert_allclose(float(wing.total_mass), 1.5e-4, rtol=0.01)
-    # symmetric probes read the same bending strain
-    np.testing.assert_allclose(m.gauge_strain[0], m.gauge_strain[1], rtol=1e-10, atol=1e-12)
+    # symmetric probes read the same bending strain and opposite strain from twist (plate
+    # torsion: the twist bends the chordwise fibres, W_yy = w'' + x theta'')
+    bend = [i for i, c in enumerate(m.character) if c == "bending"]
+    np.testing.assert_allclose(m.gauge_strain[0, bend], m.gauge_strain[1, bend], rtol=1e-8)
+    np.testing.assert_allclose(m.gauge_strain[0, 1], -m.gauge_strain[1, 1], rtol=1e-8)
+    assert abs(float(m.gauge_strain[0, 1])) > 1.0
     # mass-proportional damping eta = 0.66 1/s (eq. 3.53): zeta = eta / (2 w)
     np.testing.assert_allclose(m.damping_ratio * 2 * m.natural_frequency, 0.66, rtol=1e-12)
 
@@ -328,6 +332,53 @@ def test_bad_wing_input(kw, match):
 def test_bad_layer_extent():
     with pytest.raises(fj.ConfigError, match="start/end"):
         fj.Layer("rod", 1e-3, 1e11, 1500.0, start=0.5, end=0.2)
+
+
+def _vlasov_first_torsion(GJ, EG, Ip, L, guess):
+    """First root of the clamped (warping restrained) - free Vlasov bar,
+    E Gamma theta'''' - GJ theta'' = w^2 I_p theta, theta(0) = theta'(0) = 0,
+    theta''(L) = 0, GJ theta'(L) - E Gamma theta'''(L) = 0 (independent of flapjax)."""
+    from scipy.optimize import brentq
+
+    def det(w):
+        r = np.sqrt(GJ**2 + 4 * EG * w**2 * Ip)
+        a, b = np.sqrt((GJ + r) / (2 * EG)), np.sqrt((r - GJ) / (2 * EG))
+        ch, sh, c, s_ = np.cosh(a * L), np.sinh(a * L), np.cos(b * L), np.sin(b * L)
+        # theta = A (cosh ay - cos by) + B (sinh ay - (a/b) sin by) meets theta(0) = theta'(0) = 0
+        m = np.array([
+            [a**2 * ch + b**2 * c, a**2 * sh + a * b * s_],
+            [GJ * (a * sh + b * s_) - EG * (a**3 * sh - b**3 * s_),
+             GJ * (a * ch - a * c) - EG * (a**3 * ch + a * b**2 * c)],
+        ])
+        return np.linalg.det(m) / np.cosh(a * L) ** 2
+
+    ws = np.linspace(0.5 * guess, 1.5 * guess, 400)
+    vals = [det(w) for w in ws]
+    i = next(i for i in range(len(ws) - 1) if np.sign(vals[i]) != np.sign(vals[i + 1]))
+    return brentq(det, ws[i], ws[i + 1], xtol=1e-12)
+
+
+def test_plate_torsion():
+    """torsion="plate": Hermite twist with the plate's E Gamma = E t^3 c^3/144 and restrained
+    warping, against the exact clamped-free Vlasov bar solved in the test; bending modes are
+    unchanged by the option."""
+    w = plate(gauges=())
+    sv = fj.beam_modes(w, 4, elements=40)
+    pl = fj.beam_modes(w, 4, elements=40, torsion="plate")
+    ib = [i for i, c in enumerate(sv.character) if c == "bending"]
+    np.testing.assert_allclose(np.asarray(pl.natural_frequency)[ib],
+                               np.asarray(sv.natural_frequency)[ib], rtol=1e-9)
+    sec = w.section(jnp.array([0.5]))
+    E, t, c = 9.5e9, 0.17e-3, 0.02
+    np.testing.assert_allclose(float(sec.warping[0]), E * t**3 * c**3 / 144, rtol=1e-12)
+    GJ, EG, Ip = float(sec.GJ[0]), float(sec.warping[0]), float(sec.polar_moment[0])
+    ws = float(sv.natural_frequency[list(sv.character).index("torsion")])
+    wp = float(pl.natural_frequency[list(pl.character).index("torsion")])
+    exact = _vlasov_first_torsion(GJ, EG, Ip, 0.05, wp)
+    assert ws < wp
+    np.testing.assert_allclose(wp, exact, rtol=1e-4)
+    with pytest.raises(fj.ConfigError, match="torsion"):
+        fj.beam_modes(w, 1, torsion="vlasov")
 
 
 def test_cantilever_refuses_nonuniform_wing():

@@ -169,8 +169,9 @@ def test_symmetric_wing_does_not_twist_without_rotation(mohren):
     sol = fj.steady_state(mohren)
     twist = np.asarray(sol.output("twist"))
     tip = np.asarray(sol.output("tip"))
-    assert np.max(np.abs(twist)) < 1e-12 * np.max(np.abs(tip)) / 0.02
-    np.testing.assert_allclose(sol.output("left"), sol.output("right"), rtol=1e-12, atol=1e-12)
+    # round-off of the eigen-solve (modes orthogonal to ~1e-10): twist / (tip / chord) ~ 3e-10
+    assert np.max(np.abs(twist)) < 1e-8 * np.max(np.abs(tip)) / 0.02
+    np.testing.assert_allclose(sol.output("left"), sol.output("right"), rtol=1e-8, atol=1e-8)
 
 
 def test_periodic_rotation_twists_the_wing(mohren):
@@ -191,7 +192,7 @@ def test_periodic_rotation_twists_the_wing(mohren):
     neg = BodyRotation(flapping=mohren.kinematics, axis=(0.0, 1.0, 0.0), amplitude=-D(30),
                        frequency=3.0)
     twist_neg = np.asarray(fj.steady_state(_with_kinematics(mohren, neg)).output("twist"))
-    np.testing.assert_allclose(twist_neg, -twist, atol=1e-9 * np.max(np.abs(twist)))
+    np.testing.assert_allclose(twist_neg, -twist, atol=1e-6 * np.max(np.abs(twist)))
 
 
 def test_gravity_static_deflection():
@@ -243,3 +244,36 @@ def test_cli_steady_reports_sidebands():
     out = json.loads(r.stdout)
     assert out["period_s"] == pytest.approx(1.0)
     assert out["harmonics"]["left"]["1"] == pytest.approx(out["spectrum_hz"]["left"]["10"])
+
+
+def _difference_spectrum(model):
+    sol = fj.steady_state(model)
+    d = 1e-6 * (np.asarray(sol.output("left")) - np.asarray(sol.output("right")))  # strain
+    return 2 * np.abs(np.fft.rfft(d)) / d.size  # amplitude per 1 Hz bin (period 1 s)
+
+
+def test_mohren_table_5_1_periodic_rotations():
+    """004_...txt Table 5.1, analytic model: periodic Omega_Y gives a left-right strain
+    difference at f_r (1.34e-6), periodic Omega_X at f_f +- f_r (1.08e-6). flapjax (plate
+    torsion, the thesis' axes mapped by MOHREN2015_AXES): 3.3e-6 at f_r and 4.4e-7 at 7 and
+    13 Hz; order-of-magnitude agreement (within a factor 3) is what is asserted."""
+    from flapjax.presets import mohren2015
+
+    y = _difference_spectrum(mohren2015("periodic", "y"))
+    assert np.argmax(y) == 3
+    assert 1.34e-6 / 3 < y[3] < 1.34e-6 * 3
+    x = _difference_spectrum(mohren2015("periodic", "x"))
+    assert set(np.argsort(x)[::-1][:2]) == {7, 13}
+    assert 1.08e-6 / 3 < x[7] < 1.08e-6 * 3 and 1.08e-6 / 3 < x[13] < 1.08e-6 * 3
+
+
+def test_constant_rotation_gives_no_twist_in_the_modal_model():
+    """For flapping about x on a body turning at a constant rate, the twist forcing
+    -(W_z W_x - W'_y) S^x reduces to -W_bx W_z S^x, zero for rotation about one body axis:
+    the modal model has no left-right difference at f_f (Table 5.1: 4.15e-6 analytic, 7.30e-6
+    FE), see the README. The bending strain still changes (centrifugal softening)."""
+    from flapjax.presets import mohren2015
+
+    for axis in ("x", "y"):
+        d = _difference_spectrum(mohren2015("constant", axis))
+        assert np.max(d) < 1e-11  # round-off: 6e-13, against 1e-6 for periodic rotation
