@@ -6,6 +6,9 @@ Definitions (wing axes x chordwise, y spanwise, z normal; inertial axes X, Y, Z 
   $n \approx (-W_{,x}, 0, 1)$ (the spanwise slope is dropped: it tilts the force along the span
   and produces no lift or thrust), so $F_w = \int p\,(-W_{,x}, 0, 1)\,dA$ in wing axes and
   $F = R(t)F_w$ in inertial axes. Lift is $F_Z$; the horizontal components are drag or thrust.
+- Aerodynamic moment about the wing-frame origin (on the flapping axis), inertial axes:
+  $M = R\int p\,r\times n\,dA$ with $r = (x, y, 0)$; $M_Z$ is the yaw torque that turns a
+  flapping-wing rotor.
 - Aerodynamic power, the rate of work of the wing on the air:
   $P_{aero} = -\int p\,u_n\,dA$ with $u_n$ the normal velocity of each point (rigid + elastic).
 - Structural damping power $P_{damp} = \sum_k 2\zeta_k\omega_k\dot q_k^2$.
@@ -30,6 +33,7 @@ $C_d = \bar d/(\tfrac12\rho\bar U^2 S)$ with $\bar U = 2f\Phi R$; $P_f = \bar C_
 
 from __future__ import annotations
 
+import equinox as eqx
 import jax
 import jax.numpy as jnp
 import numpy as np
@@ -61,9 +65,13 @@ def _instant(model, t, z, zdot, rigid_inertia):
     fw = jnp.stack([-jnp.sum(md.area * p * slope), jnp.zeros(()), jnp.sum(md.area * p)])
     R = model.kinematics.rotation(t)
     un = rigid_normal_velocity(md, mo) + qd @ md.shape
+    # moment about the wing-frame origin: r x n with r = (x, y, 0), n = (-W_x, 0, 1)
+    mw = jnp.stack([jnp.sum(md.area * p * md.y), -jnp.sum(md.area * p * md.x),
+                    jnp.sum(md.area * p * md.y * slope)])
     out = {
         "force_wing": fw,
         "force": R @ fw,
+        "moment": R @ mw,
         "aero_power": -jnp.sum(md.area * p * un),
         "damping_power": jnp.sum(2 * md.damping_ratio * md.natural_frequency * qd**2),
         "aero_moment_x": jnp.sum(md.area * p * md.y),
@@ -78,9 +86,17 @@ def _instant(model, t, z, zdot, rigid_inertia):
     return out
 
 
+@eqx.filter_jit
+def _series(model, t, z, ixx):
+    system = model.reduced()
+    zdot = jax.vmap(lambda ti, zi: system.vector_field(ti, zi))(t, z)
+    return jax.vmap(lambda ti, zi, zd: _instant(model, ti, zi, zd, ixx))(t, z, zdot)
+
+
 def loads(sol, *, wing=None) -> dict:
     """Time series over the period of a `SteadyState` (one model, not a batch): `t` [s],
-    `force` (N, 3) and `force_wing` (N, 3) [N], `aero_power`, `damping_power` [W], and for
+    `force` (N, 3) and `force_wing` (N, 3) [N], `moment` (N, 3) [N m], `aero_power`,
+    `damping_power` [W], and for
     single-axis flapping `root_torque` [N m] and `input_power` [W]; `mean` holds the cycle
     averages. `wing` (the `Wing`) supplies $I_{xx}$ for the rigid part of the torque (which
     averages out; without it the torque is the elastic part and the aerodynamic moment)."""
@@ -94,10 +110,7 @@ def loads(sol, *, wing=None) -> dict:
         sec = wing.section(jnp.asarray(s))
         y = wing.root_offset + wing.span * jnp.asarray(s)
         ixx = wing.span * jnp.sum(0.5 * jnp.asarray(wg) * sec.mass_per_length * y**2)
-    system = model.reduced()
-    zdot = jax.vmap(lambda t, z: system.vector_field(t, z))(sol.t, sol.z)
-    series = jax.vmap(lambda t, z, zd: _instant(model, t, z, zd, ixx))(sol.t, sol.z, zdot)
-    series = {k: np.asarray(v) for k, v in series.items()}
+    series = {k: np.asarray(v) for k, v in _series(model, sol.t, sol.z, ixx).items()}
     series["t"] = np.asarray(sol.t)
     series["mean"] = {k: v.mean(axis=0) for k, v in series.items() if k != "t"}
     return series

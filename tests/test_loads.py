@@ -95,3 +95,30 @@ def test_rotor_coefficients_definitions():
     np.testing.assert_allclose(out["P_f"], out["C_l"] / (out["C_l"] - out["C_d"]))
     np.testing.assert_allclose(out["S_P"], 0.03)
     assert jnp.isfinite(out["C_d"])
+
+
+@pytest.mark.slow
+def test_resonant_wing_thrust_peaks_near_first_natural_frequency():
+    """003_...txt sect. 3.2: thrust of model 2 peaks near its first natural frequency (35.9 gf
+    at 57.9 Hz measured, 33.9 gf at 60 Hz computed). flapjax (beam modes, quasi-steady air,
+    arm 30 mm): the peak lies within 15 % of the first spanwise-bending frequency in air
+    (78.7 Hz with the strip added mass); its magnitude (3.6 gf) is ten times below the
+    paper's, whose feathering comes from a chordwise plate mode the beam model lacks."""
+    cfg = PRESETS["resonant_wing_model2"]()
+    cfg["wing"]["root_offset"] = 0.03
+    cfg["aero"] = {"model": "quasi-steady", "density": 1.22}
+    cfg["modes"].update(count=2, elements=10)
+    model, wing = build_model(cfg), build_wing(cfg)
+    Ma = np.asarray(model.aero.added_mass_matrix(model.modes))
+    K = np.diag(np.asarray(model.modes.natural_frequency) ** 2)
+    f_air = np.sqrt(np.min(np.linalg.eigvals(np.linalg.solve(np.eye(2) + Ma, K)).real)) / (
+        2 * np.pi)
+    fs = np.arange(40.0, 101.0, 10.0)
+    thrust = []
+    for f in fs:
+        m = eqx.tree_at(lambda x: x.kinematics.frequency, model, jnp.asarray(f))
+        L = loads(fj.steady_state(m, steps_per_period=320), wing=wing)
+        thrust.append(L["mean"]["force"][0])
+    thrust = np.asarray(thrust)
+    assert np.all(thrust[:4] > 0) and thrust.max() > 5 * thrust[0]
+    assert abs(fs[np.argmax(thrust)] / f_air - 1) < 0.15  # 70 Hz against 78.7 Hz
