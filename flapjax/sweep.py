@@ -101,6 +101,13 @@ def resolve(model, name: str) -> Axis:
         raise ConfigError(f"sweep path {name!r} is derived from the wing when the modes are "
                           "built; change the wing and rebuild the model instead")
     index = int(name[name.index("[") + 1 : -1]) if "[" in name else None
+    from .kinematics import BodyRotation
+
+    if isinstance(model.kinematics, BodyRotation) and model.kinematics.cycles > 1 and (
+            path in ("kinematics.frequency", "kinematics.rate", "kinematics.flapping.frequency")):
+        raise ConfigError(f"sweep path {name!r}: with a body rotation the response period "
+                          "1/gcd(f_f, f_r) is fixed when the model is built; rebuild the model "
+                          "for each frequency instead")
     try:
         leaf = _get(model, path)
     except AttributeError:

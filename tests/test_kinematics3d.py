@@ -277,3 +277,13 @@ def test_constant_rotation_gives_no_twist_in_the_modal_model():
     for axis in ("x", "y"):
         d = _difference_spectrum(mohren2015("constant", axis))
         assert np.max(d) < 1e-11  # round-off: 6e-13, against 1e-6 for periodic rotation
+
+
+def test_sweep_refuses_body_rotation_frequencies():
+    from flapjax.presets import mohren2015
+    from flapjax.sweep import sweep
+
+    m = mohren2015("periodic", "y")
+    for path in ("kinematics.frequency_hz", "kinematics.flapping.frequency"):
+        with pytest.raises(fj.ConfigError, match="1/gcd"):
+            sweep(m, {path: [2.0, 3.0]})
