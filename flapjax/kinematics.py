@@ -526,15 +526,22 @@ def flapping_rotor(frequency, stroke_amplitude, rotation_rate, *, pitch_down=ROT
     $\phi = \tfrac12\Phi\cos(2\pi f t)$ (`stroke_amplitude` $\Phi$ [rad], peak to peak), the
     passive pitch `RotorPitch` ($\alpha_d$ = -10 deg, $\alpha_u$ = 30 deg in sect. 2.2;
     `pitch_duration` $\Delta t_r$ not given there, 0.2 assumed) about the span axis, and the rotor
-    turning at `rotation_rate` [rad/s] about the vertical axis (the wing-frame z at rest). A
-    positive rate moves the wing trailing edge first; pass a negative rate for the leading
-    edge to lead. The wing-frame motion, the lift (Z) and the yaw torque repeat every flapping
-    cycle (a turn about Z changes neither, gravity included), so the response period is one
-    flapping period (`cycles=1`) whatever the rotation rate."""
+    turning at `rotation_rate` [rad/s] about the vertical axis (the wing-frame z at rest).
+
+    Conventions of the rotor (as in `002_...txt`): a positive `rotation_rate` moves the wing
+    leading edge first, and a positive pitch is nose-up (leading edge above the trailing edge),
+    so that the downstroke's nose-down -10 deg and the upstroke's nose-up 30 deg both push the
+    wing forward (the passive rotation) and the pitch against the rotor's own flow gives lift.
+    In wing axes (leading edge at +x, pitch about +y moves it down) both signs flip. The
+    wing-frame motion, the lift (Z) and the yaw torque repeat every flapping cycle (a turn
+    about Z changes neither, gravity included), so the response period is one flapping period
+    (`cycles=1`) whatever the rotation rate."""
     flap = StrokeDeviationPitch(
         frequency=frequency,
         stroke=Harmonic(amplitude=0.5 * jnp.asarray(stroke_amplitude), cosine=True,
                         reversals=(0.0, 0.5)),
-        pitch=RotorPitch(down=pitch_down, up=pitch_up, duration=pitch_duration),
+        pitch=RotorPitch(down=-jnp.asarray(pitch_down), up=-jnp.asarray(pitch_up),
+                         duration=pitch_duration),
     )
-    return BodyRotation(flapping=flap, axis=(0.0, 0.0, 1.0), rate=rotation_rate, cycles=1)
+    return BodyRotation(flapping=flap, axis=(0.0, 0.0, 1.0), rate=-jnp.asarray(rotation_rate),
+                        cycles=1)
