@@ -215,8 +215,7 @@ def gauge_strain_rows(wing: Wing, curvature_fn, twist_rate_fn) -> Array:
             t = wing.section(jnp.atleast_1d(g.y / wing.span)).thickness[0]
             zg = (t / 2 + g.grid_height) * (1.0 if g.side == "top" else -1.0)
             rows.append(c**2 * eps + s * c * (-2.0 * zg * twist_rate_fn(g)))
-    n = None
-    return jnp.stack(rows) if rows else n
+    return jnp.stack(rows)
 
 
 def cantilever_modes(
