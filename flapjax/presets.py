@@ -211,11 +211,12 @@ def resonant_wing_config(model: int = 2) -> dict:
       the leading edge.
     - The beam model has spanwise bending and torsion only: the chordwise-bending plate modes of
       sect. 3.1 (54.3 Hz FE, 84 Hz measured for model 1) are outside it.
-    - Kinematics: flapping 10 deg at the arm (sect. 2.1) at 50 Hz (model 1) / 60 Hz (model 2),
-      the frequencies of the thrust peaks (sect. 3.2). The base heave of eq. 2 and the 30 mm arm
-      are the kinematics issue.
-    - Damping 2 % per mode (not given); aerodynamics normal drag C = 3.0 in air (the paper uses
-      CFD; the quasi-steady model is the kinematics issue).
+    - Kinematics (sect. 2.1): the rod is clamped on a 30 mm arm oscillated by 10 deg about the
+      flapping axis, i.e. root_offset = 30 mm with sinusoidal flapping, the base motion
+      $(R_r + \phi_0 Z)\sin\omega t$ of eq. 2 with $R_r = 30\,\mathrm{mm}\cdot\phi_0$; at
+      50 Hz (model 1) / 60 Hz (model 2), the frequencies of the thrust peaks (sect. 3.2).
+    - Damping 2 % per mode (not given); aerodynamics quasi-steady strip theory in air (the
+      paper uses CFD), with its added mass (the natural frequencies are the vacuum FE ones).
     """
     if model not in RESONANT_WING:
         raise ConfigError(f"resonant wing model must be 1 or 2, got {model!r}")
@@ -224,7 +225,7 @@ def resonant_wing_config(model: int = 2) -> dict:
     s0 = 0.010 / 0.110
     return {
         "wing": {
-            "span": 0.110, "stations": [0.0, s0 - 1e-6, s0, s0 + 0.5 * (1 - s0), 1.0],
+            "span": 0.110, "root_offset": 0.030, "stations": [0.0, s0 - 1e-6, s0, s0 + 0.5 * (1 - s0), 1.0],
             "chord": [d, d, 0.036 * k, 0.030 * k, 0.012 * k], "leading_edge": 0.0,
             "thickness": t, "youngs_modulus": 1.11e6, "density": 31.66, "poisson_ratio": 0.3,
             "layers": [{"name": "rod", "shape": "round", "thickness": d, "x": -d / 2,
@@ -234,7 +235,7 @@ def resonant_wing_config(model: int = 2) -> dict:
         "modes": {"source": "beam", "count": 4, "elements": 40, "damping_ratio": 0.02},
         "kinematics": {"type": "sinusoidal", "frequency_hz": 50.0 if model == 1 else 60.0,
                        "amplitude_deg": 10.0},
-        "aero": {"model": "normal-drag", "C": 3.0, "density": 1.22, "coupling": "two-way"},
+        "aero": {"model": "quasi-steady", "density": 1.22, "coupling": "two-way"},
     }
 
 
@@ -267,8 +268,13 @@ def pan2024_config() -> dict:
       cut from 0.3 mm carbon sheet (assumed): EI = 1.8e-3 N m^2 at the root, the order of the
       equivalent stiffness of the FW-A/FW-B wings implied by their 19-77 mm tip deflections at
       10 Hz (sect. 3.4). The chordwise sub-beams (d = 1 and 0.6 mm rods) are left out.
-    - Kinematics: sinusoidal flapping +-30 deg at 10 Hz (sect. 2.2); the passive pitch and the
-      rotor rotation are the kinematics issue. Aerodynamics: normal drag C = 3.0 in air.
+    - Kinematics: the flapping-wing rotor of eqs. 1-2 (`flapping_rotor`): flapping +-30 deg
+      (Phi = 60 deg) at 10 Hz, passive pitch -10 deg (downstroke) / 30 deg (upstroke) with a
+      turn of 0.2 of the period (assumed), the rotor turning leading edge first at 4 rev/s
+      (assumed: the passive speed, where the mean yaw torque vanishes, is not solved for).
+    - Aerodynamics: quasi-steady strip theory in air.
+    - Two modes (21.7 Hz bending, 89.4 Hz coupled): with the third (136 Hz) the Newton solve of
+      the quasi-steady rotor does not converge (open issue).
     - Damping 2 % per mode (not given).
     """
     e_root, e_tip, h = 3.5e-3, 1.5e-3, 0.3e-3
@@ -283,9 +289,11 @@ def pan2024_config() -> dict:
                         "x": [-w / 2 for w in widths], "youngs_modulus": 230e9, "density": 1490.0,
                         "poisson_ratio": 0.3, "side": "top"}],
         },
-        "modes": {"source": "beam", "count": 3, "elements": 40, "damping_ratio": 0.02},
-        "kinematics": {"type": "sinusoidal", "frequency_hz": 10.0, "amplitude_deg": 30.0},
-        "aero": {"model": "normal-drag", "C": 3.0, "density": 1.22, "coupling": "two-way"},
+        "modes": {"source": "beam", "count": 2, "elements": 40, "damping_ratio": 0.02},
+        "kinematics": {"type": "flapping-rotor", "frequency_hz": 10.0, "amplitude_deg": 60.0,
+                       "rotation_hz": 4.0, "pitch_down_deg": -10.0, "pitch_up_deg": 30.0,
+                       "pitch_duration": 0.2},
+        "aero": {"model": "quasi-steady", "density": 1.22, "coupling": "two-way"},
     }
 
 
