@@ -187,7 +187,6 @@ class _Interpolant:
             self.kind = "grid"
             self.us, self.uxi, self.grid = us, uxi, grid
             self.cs = CubicSpline(us, grid, axis=0)
-            self.CubicSpline = CubicSpline
         else:
             try:
                 self.f = CloughTocher2DInterpolator(np.column_stack([s, xi]), values)
@@ -198,6 +197,8 @@ class _Interpolant:
         self.lo, self.hi = (us[0], uxi[0]), (us[-1], uxi[-1])
 
     def __call__(self, s, xi):
+        from scipy.interpolate import CubicSpline
+
         s, xi = np.asarray(s, float), np.asarray(xi, float)
         if self.kind == "span":
             out = self.f(s)
@@ -206,7 +207,7 @@ class _Interpolant:
             cols = self.cs(s)  # (P, nxi, n)
             out = np.empty((s.size, self.values.shape[1]))
             for p in range(s.size):
-                out[p] = self.CubicSpline(self.uxi, cols[p], axis=0)(xi[p]) \
+                out[p] = CubicSpline(self.uxi, cols[p], axis=0)(xi[p]) \
                     if self.uxi.size > 1 else cols[p, 0]
             outside = ((s < self.lo[0] - 1e-9) | (s > self.hi[0] + 1e-9)
                        | (xi < self.lo[1] - 1e-9) | (xi > self.hi[1] + 1e-9))

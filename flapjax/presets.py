@@ -213,7 +213,7 @@ def resonant_wing_config(model: int = 2) -> dict:
       sect. 3.1 (54.3 Hz FE, 84 Hz measured for model 1) are outside it.
     - Kinematics (sect. 2.1): the rod is clamped on a 30 mm arm oscillated by 10 deg about the
       flapping axis, i.e. root_offset = 30 mm with sinusoidal flapping, the base motion
-      $(R_r + \phi_0 Z)\sin\omega t$ of eq. 2 with $R_r = 30\,\mathrm{mm}\cdot\phi_0$; at
+      $(R_r + \\phi_0 Z)\\sin\\omega t$ of eq. 2 with $R_r = 30\\,\\mathrm{mm}\\cdot\\phi_0$; at
       50 Hz (model 1) / 60 Hz (model 2), the frequencies of the thrust peaks (sect. 3.2).
     - Damping 2 % per mode (not given); aerodynamics quasi-steady strip theory in air (the
       paper uses CFD), with its added mass (the natural frequencies are the vacuum FE ones).
@@ -225,7 +225,8 @@ def resonant_wing_config(model: int = 2) -> dict:
     s0 = 0.010 / 0.110
     return {
         "wing": {
-            "span": 0.110, "root_offset": 0.030, "stations": [0.0, s0 - 1e-6, s0, s0 + 0.5 * (1 - s0), 1.0],
+            "span": 0.110, "root_offset": 0.030,
+            "stations": [0.0, s0 - 1e-6, s0, s0 + 0.5 * (1 - s0), 1.0],
             "chord": [d, d, 0.036 * k, 0.030 * k, 0.012 * k], "leading_edge": 0.0,
             "thickness": t, "youngs_modulus": 1.11e6, "density": 31.66, "poisson_ratio": 0.3,
             "layers": [{"name": "rod", "shape": "round", "thickness": d, "x": -d / 2,

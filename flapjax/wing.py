@@ -396,6 +396,7 @@ class Wing(eqx.Module):
         x_cg = sum(m * p[8] for m, p in zip(ms, parts, strict=True)) / mu
         ip = sum(m * (p[9] + (p[8] - x_ea) ** 2 + (p[7] - z_na) ** 2)
                  for m, p in zip(ms, parts, strict=True))
+        # chordwise width of each part (the diameter of a rod)
         widths = [c] + [self._interp(la.thickness, s) if la.shape == "round"
                         else (c if la.width is None else self._interp(la.width, s))
                         for la in self.layers]
@@ -403,15 +404,9 @@ class Wing(eqx.Module):
                       for ei, p, wd in zip(EIs, parts, widths, strict=True))
         # chordwise second moment: a part of width w about its centre adds m w^2/12 (rect) or
         # m d^2/16 (rod), plus m x^2.
-        x2 = 0.0
-        for m, p, la in zip(ms, parts, (None, *self.layers), strict=True):
-            if la is not None and la.shape == "round":
-                own = self._interp(la.thickness, s) ** 2 / 16
-            elif la is None or la.width is None:
-                own = c**2 / 12
-            else:
-                own = self._interp(la.width, s) ** 2 / 12
-            x2 = x2 + m * (own + p[8] ** 2)
+        rods = [False] + [la.shape == "round" for la in self.layers]
+        x2 = sum(m * (wd**2 / (16 if rod else 12) + p[8] ** 2)
+                 for m, p, wd, rod in zip(ms, parts, widths, rods, strict=True))
         return Section(chord=c, leading_edge=le, thickness=t, EI=EI, GJ=GJ,
                        mass_per_length=mu, x_cg=x_cg, x_ea=x_ea, z_na=z_na,
                        polar_moment=ip, x2_moment=x2, warping=warping)
