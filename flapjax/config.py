@@ -24,7 +24,8 @@ Schema (SI units unless the key names another unit)::
                   (002_...txt eqs. 1-2): amplitude_deg (Phi, peak to peak), rotation_hz,
                   pitch_down_deg, pitch_up_deg, pitch_duration
     [kinematics.body_rotation]  axis = [x, y, z], rate_hz (constant, rev/s) or
-                  amplitude_deg and frequency_hz (periodic)
+                  amplitude_deg and frequency_hz (periodic); frame = "inertial" (exact,
+                  default) | "wing" (body rate fixed in wing axes, 004_...txt eq. 3.20)
     [aero]        model = "vacuum" | "normal-drag" | "quasi-steady", C, density,
                   coupling = "two-way" | "one-way", linearised (normal-drag),
                   terms = ["translational", "rotational", "added-mass"] (quasi-steady)
@@ -55,7 +56,7 @@ TABLE = "table"
 STRS = "list of strings"
 QS_TERMS = ("translational", "rotational", "added-mass")
 BODY_ROTATION_SCHEMA = {"axis": LIST, "rate_hz": NUMBER, "amplitude_deg": NUMBER,
-                        "frequency_hz": NUMBER}
+                        "frequency_hz": NUMBER, "frame": STR}
 LAYER_SCHEMA = {
     "name": STR, "thickness": NUMBERS, "youngs_modulus": NUMBER, "density": NUMBER,
     "width": NUMBERS, "x": NUMBERS, "start": NUMBER, "end": NUMBER, "shear_modulus": NUMBER,
@@ -377,13 +378,14 @@ def build_kinematics(k: dict):
         if len(axis) != 3:
             raise ConfigError(f"kinematics.body_rotation.axis must have 3 values, got {axis!r}")
         if "rate_hz" in b:
-            kin = K.BodyRotation(flapping=kin, axis=axis, rate=2 * np.pi * b["rate_hz"])
+            kin = K.BodyRotation(flapping=kin, axis=axis, rate=2 * np.pi * b["rate_hz"],
+                                 frame=b.get("frame", "inertial"))
         else:
             if "amplitude_deg" not in b or "frequency_hz" not in b:
                 raise ConfigError("kinematics.body_rotation needs rate_hz, or amplitude_deg "
                                   "and frequency_hz")
             kin = K.BodyRotation(flapping=kin, axis=axis, amplitude=d(b["amplitude_deg"]),
-                                 frequency=b["frequency_hz"])
+                                 frequency=b["frequency_hz"], frame=b.get("frame", "inertial"))
     return kin
 
 

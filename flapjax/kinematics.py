@@ -399,6 +399,16 @@ class BodyRotation(AbstractKinematics):
     eqs. 2.12-2.13; the rate is $\Theta 2\pi f_r\cos(2\pi f_r t)$, printed with a sine in eq. 2.13).
     The wing-frame angular velocity is $R_{flap}^T\Omega_b + \Omega_{flap}$ (from `jax.jvp`).
 
+    `frame="wing"` instead holds the body rate fixed in wing axes,
+    $\Omega = \Omega_{flap} + \dot\theta_b\,\hat a$ and $\dot\Omega = \dot\Omega_{flap} +
+    \ddot\theta_b\,\hat a$ with $\hat a$ = `axis` read in wing axes: the approximation of the
+    Euler-Lagrange model of `004_...txt` eq. 3.20, $\bar\omega = [\dot\phi, 0, \Omega_x]$, which
+    ignores that the flapping turns the body-rate vector out of the wing's normal. It is there to
+    compare with the thesis' analytic numbers (Table 5.1), not for physics: with the exact
+    composition (`"inertial"`, the default) the twist forcing of a constant single-axis rotation
+    cancels identically (Euler term against the gyroscopic term), see `constant-rotation` in the
+    README. The rotation R(t) (gravity, outputs) is the exact one in both frames.
+
     The period is $1/\gcd(f_f, f_r)$ with $f_r = \Omega/2\pi$ for a constant rate (the body
     orientation, hence gravity, repeats then; `004_...txt`: 10 Hz and 3 Hz give 1 s): `cycles`
     flapping periods, fixed (static) when the kinematics is built from concrete frequencies
@@ -413,9 +423,14 @@ class BodyRotation(AbstractKinematics):
     # static: flapping cycles per period of the response (f_f / gcd(f_f, f_r)), fixed when
     # the model is built so that the period is known inside compiled functions.
     cycles: int = eqx.field(static=True)
+    frame: str = eqx.field(static=True)
 
     def __init__(self, flapping, axis=(1.0, 0.0, 0.0), rate=None, amplitude=None,
-                 frequency=None, cycles=None):
+                 frequency=None, cycles=None, frame="inertial"):
+        if frame not in ("inertial", "wing"):
+            raise ConfigError(f"kinematics.body_rotation.frame must be inertial or wing, "
+                              f"got {frame!r}")
+        self.frame = frame
         self.flapping = flapping
         self.axis = _f(axis)
         self.rate = None if rate is None else _f(rate)
@@ -465,6 +480,19 @@ class BodyRotation(AbstractKinematics):
 
     def origin(self, t):
         return rot_axis(self.axis, self.body_angle(t)) @ self.flapping.origin(t)
+
+    def motion(self, t) -> FrameMotion:
+        if self.frame == "inertial":
+            return motion_from_rotation(self, t)
+        flap = self.flapping.motion(t)
+
+        def rate(t):
+            return jax.jvp(self.body_angle, (t,), (jnp.ones_like(t),))[1]
+
+        th_d, th_dd = jax.jvp(rate, (t,), (jnp.ones_like(t),))
+        a = self.axis / jnp.linalg.norm(self.axis)
+        return FrameMotion(omega=flap.omega + th_d * a, omega_dot=flap.omega_dot + th_dd * a,
+                           velocity=flap.velocity, acceleration=flap.acceleration)
 
     @property
     def translating(self):

@@ -129,7 +129,8 @@ schwab2019.__doc__ += "\n" + (schwab2019_config.__doc__ or "")
 MOHREN2015_AXES = {"x": [0.0, 0.0, 1.0], "y": [0.0, 1.0, 0.0]}
 
 
-def mohren2015_config(rotation: str | None = None, axis: str = "x") -> dict:
+def mohren2015_config(rotation: str | None = None, axis: str = "x",
+                      frame: str = "inertial") -> dict:
     """Config dict of the flapping acrylic plate of Mohren (2015), `004_d85614fd45cd03be.txt`.
 
     Sources and assumptions:
@@ -145,6 +146,9 @@ def mohren2015_config(rotation: str | None = None, axis: str = "x") -> dict:
     - Kinematics: 15 deg at 10 Hz, sinusoidal (ch. 2.2). `rotation="constant"`: 3 rev/s about
       the thesis' `axis` ("x" or "y"; `MOHREN2015_AXES` maps them to wing axes); `"periodic"`:
       30 deg at 3 Hz (Fig. 2.2, Table 2.2). The response period is then 1 s.
+      `frame="wing"` holds the body rate fixed in wing axes, the approximation of the
+      thesis' Euler-Lagrange model (eq. 3.20; see `BodyRotation`), for comparison with its
+      analytic column of Table 5.1.
     - Modes: beam FE with plate torsion (`torsion="plate"`: the twist also bends the chordwise
       fibres, with the warping restrained at the clamp, so twist shows as a left-right strain
       difference at the probes), 3 modes (first bending, first torsion, second bending). The
@@ -162,29 +166,30 @@ def mohren2015_config(rotation: str | None = None, axis: str = "x") -> dict:
         "modes": {"source": "beam", "count": 3, "elements": 40, "torsion": "plate",
                   "mass_proportional_damping": 0.66},
         "kinematics": {"type": "sinusoidal", "frequency_hz": 10.0, "amplitude_deg": 15.0,
-                       **_mohren_rotation(rotation, axis)},
+                       **_mohren_rotation(rotation, axis, frame)},
         "aero": {"model": "vacuum"},
     }
 
 
-def _mohren_rotation(rotation, axis) -> dict:
+def _mohren_rotation(rotation, axis, frame="inertial") -> dict:
     if rotation is None:
         return {}
+    extra = {} if frame == "inertial" else {"frame": frame}
     if axis not in MOHREN2015_AXES:
         raise ConfigError(f"mohren2015 axis must be x or y, got {axis!r}")
     if rotation == "constant":
-        return {"body_rotation": {"axis": MOHREN2015_AXES[axis], "rate_hz": 3.0}}
+        return {"body_rotation": {"axis": MOHREN2015_AXES[axis], "rate_hz": 3.0, **extra}}
     if rotation == "periodic":
         return {"body_rotation": {"axis": MOHREN2015_AXES[axis], "amplitude_deg": 30.0,
-                                  "frequency_hz": 3.0}}
+                                  "frequency_hz": 3.0, **extra}}
     raise ConfigError(f"mohren2015 rotation must be None, constant or periodic, got {rotation!r}")
 
 
-def mohren2015(rotation: str | None = None, axis: str = "x"):
+def mohren2015(rotation: str | None = None, axis: str = "x", frame: str = "inertial"):
     """The flapping plate of `004_...txt` as a `FlappingWing` (see `mohren2015_config`)."""
     from .config import build_model
 
-    return build_model(mohren2015_config(rotation, axis))
+    return build_model(mohren2015_config(rotation, axis, frame))
 
 
 #: `003_...txt` sect. 2: CFRP rod diameter and EPP plate thickness of the two models [m].
@@ -317,6 +322,7 @@ PRESETS = {
     "mohren2015-constant-y": lambda: mohren2015_config("constant", "y"),
     "mohren2015-periodic-x": lambda: mohren2015_config("periodic", "x"),
     "mohren2015-periodic-y": lambda: mohren2015_config("periodic", "y"),
+    "mohren2015-constant-x-thesis": lambda: mohren2015_config("constant", "x", "wing"),
     "resonant_wing_model1": lambda: resonant_wing_config(1),
     "resonant_wing_model2": lambda: resonant_wing_config(2),
     "pan2024_dw_a": pan2024_config,

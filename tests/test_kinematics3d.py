@@ -279,6 +279,33 @@ def test_constant_rotation_gives_no_twist_in_the_modal_model():
         assert np.max(d) < 1e-11  # round-off: 6e-13, against 1e-6 for periodic rotation
 
 
+def test_constant_rotation_in_the_thesis_frame_table_5_1():
+    """With the body rate held fixed in wing axes (the Euler-Lagrange model's eq. 3.20 of
+    004_...txt, omega = [phi', 0, Omega_x]), the forcing Omega_x phi' S^x of eq. 3.45 is left
+    uncancelled. Table 5.1, constant Omega_X: 4.15e-6 (analytic) and 7.30e-6 (FE) at f_f;
+    flapjax gives 5.6e-6 at 10 Hz, asserted within a factor 2 of the analytic value, with the
+    sign flipping with the rotation direction. For constant Omega_Y the thesis (ch. 5.1) states
+    its analytic model has no response; so does flapjax in this frame (round-off)."""
+    from flapjax.presets import mohren2015
+
+    model = mohren2015("constant", "x", frame="wing")
+    m = model.kinematics.motion(jnp.asarray(0.013))
+    phi_d = jax.grad(model.kinematics.flapping.angle)(jnp.asarray(0.013))
+    np.testing.assert_allclose(m.omega, [phi_d, 0.0, 6 * np.pi], rtol=1e-12, atol=1e-12)
+
+    def spectrum(model):
+        sol = fj.steady_state(model)
+        d = 1e-6 * (np.asarray(sol.output("left")) - np.asarray(sol.output("right")))
+        return 2 * np.fft.rfft(d) / d.size
+
+    c = spectrum(model)
+    assert np.argmax(np.abs(c)) == 10
+    assert 4.15e-6 / 2 < abs(c[10]) < 4.15e-6 * 2
+    back = eqx.tree_at(lambda m: m.kinematics.rate, model, -model.kinematics.rate)
+    np.testing.assert_allclose(spectrum(back)[10], -c[10], rtol=1e-6)
+    assert np.max(np.abs(spectrum(mohren2015("constant", "y", frame="wing")))) < 1e-11
+
+
 def test_sweep_refuses_body_rotation_frequencies():
     from flapjax.presets import mohren2015
     from flapjax.sweep import sweep
