@@ -77,6 +77,14 @@ def _parser() -> argparse.ArgumentParser:
                     help="override a config key, e.g. wing.thickness=0.2e-3 (repeatable)")
     mo.add_argument("--json", action="store_true", help="machine-readable output")
     mo.add_argument("--plot", metavar="FILE.png", help="draw the mode shapes")
+    op = sub.add_parser("optimize", help="gradient-based design of the wing's stiffness")
+    op.add_argument("config", help="TOML file or preset name ([modes] source = beam)")
+    op.add_argument("--design", required=True, metavar="DESIGN.toml",
+                    help="design variables, objective, constraints (flapjax.design.load_design)")
+    op.add_argument("--set", action="append", default=[], metavar="PATH=VALUE")
+    op.add_argument("--json", action="store_true", help="print one JSON summary object")
+    op.add_argument("--plot", metavar="FILE.png", help="draw the design and its history")
+    op.add_argument("--quiet", action="store_true", help="no progress lines")
     r = sub.add_parser("ringdown", help="natural frequency and damping of free decays")
     _record_flags(r)
     r.add_argument("--start", type=float, help="segment start [s]; default: find the decays")
@@ -127,6 +135,8 @@ def main(argv=None) -> int:
             return _fit(args)
         if args.command == "modes":
             return _modes(args)
+        if args.command == "optimize":
+            return _optimize(args)
         return _steady(args)
     except ConfigError as e:
         print(f"flapjax: error: {e}", file=sys.stderr)
@@ -199,6 +209,38 @@ def _steady(args) -> int:
               file=sys.stderr)
         return EXIT_SOLVE_FAILED
     return 0
+
+
+def _optimize(args) -> int:
+    from . import plot
+    from .config import apply_set, load_config, validate
+    from .design import load_design, optimize
+
+    if args.plot:
+        plot.check_writable(args.plot, image=True)
+    cfg = load_config(args.config)
+    validate(cfg)
+    for assignment in args.set:
+        cfg = apply_set(cfg, assignment)
+    validate(cfg)
+    problem, objective, constraints, kwargs = load_design(args.design, cfg)
+    res = optimize(problem, objective, constraints, progress=not args.quiet, **kwargs)
+    if args.plot:
+        plot.save(plot.design(res, title=f"{args.config}: {res.objective_label}"), args.plot)
+    out = res.summary()
+    if args.json:
+        print(json.dumps(_finite(out)))
+    else:
+        print(f"{out['objective']}: {out['baseline']:.6g} -> {out['optimum']:.6g} "
+              f"({100 * out['improvement']:+.2f} %), {out['steps']} steps, "
+              f"{'converged' if out['converged'] else 'not converged'}")
+        for name, v in out["variables"].items():
+            print(f"  {name:28s} {v['initial']:.4g} -> {v['optimum']:.4g}  "
+                  f"(d objective / d variable {v['sensitivity']:.3g})")
+        for name, c in out["constraints"].items():
+            vals = ", ".join(f"{x:.4g}" for x in c["value"])
+            print(f"  {name}: {vals} {'ok' if c['satisfied'] else 'VIOLATED'}")
+    return 0 if res.feasible else 1
 
 
 def _modes(args) -> int:

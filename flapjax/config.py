@@ -391,12 +391,18 @@ def build_kinematics(k: dict):
 
 def build_model(cfg: dict):
     """Validate a config dict and build the `FlappingWing` it describes."""
-    from .aero import NormalDrag, Vacuum
     from .model import FlappingWing
 
     validate(cfg)
     modes = build_modes(cfg)
     kin = build_kinematics(cfg["kinematics"])
+    return FlappingWing(modes=modes, kinematics=kin, aero=build_aero(cfg))
+
+
+def build_aero(cfg: dict):
+    """The aerodynamic model of a validated config dict's [aero] table."""
+    from .aero import NormalDrag, Vacuum
+
     a = cfg["aero"]
     if a["model"] == "vacuum":
         aero = Vacuum()
@@ -413,7 +419,7 @@ def build_model(cfg: dict):
             C=a["C"], density=a["density"], coupling=a.get("coupling", "two-way"),
             linearised=a.get("linearised", True),
         )
-    return FlappingWing(modes=modes, kinematics=kin, aero=aero)
+    return aero
 
 
 def solver_options(cfg: dict) -> dict:

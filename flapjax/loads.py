@@ -9,6 +9,11 @@ Definitions (wing axes x chordwise, y spanwise, z normal; inertial axes X, Y, Z 
 - Aerodynamic moment about the wing-frame origin (on the flapping axis), inertial axes:
   $M = R\int p\,r\times n\,dA$ with $r = (x, y, 0)$; $M_Z$ is the yaw torque that turns a
   flapping-wing rotor.
+- On a rotating body (`BodyRotation`) the force in body axes, `force_body` $= R_{flap}F_w$,
+  and for a constant rate the rotor drag $d = -F_{body}\cdot\hat v$ with $\hat v =
+  \mathrm{sign}(\Omega)\,\hat a\times\hat y$ the direction in which the span axis travels
+  (`002_...txt` eq. 3: "d is the horizontal drag force"; negative d is thrust that drives the
+  rotor).
 - Aerodynamic power, the rate of work of the wing on the air:
   $P_{aero} = -\int p\,u_n\,dA$ with $u_n$ the normal velocity of each point (rigid + elastic).
 - Structural damping power $P_{damp} = \sum_k 2\zeta_k\omega_k\dot q_k^2$.
@@ -40,6 +45,7 @@ import numpy as np
 
 from ._checks import ConfigError
 from .aero import NormalDrag, QuasiSteady, Vacuum, rigid_normal_velocity
+from .kinematics import BodyRotation
 
 
 def pressure(model, motion, q, qdot):
@@ -76,6 +82,14 @@ def _instant(model, t, z, zdot, rigid_inertia):
         "damping_power": jnp.sum(2 * md.damping_ratio * md.natural_frequency * qd**2),
         "aero_moment_x": jnp.sum(md.area * p * md.y),
     }
+    kin = model.kinematics
+    if isinstance(kin, BodyRotation):
+        out["force_body"] = kin.flapping.rotation(t) @ fw
+        if kin.rate is not None:
+            # direction of travel of the span axis (body y) as the rotor turns
+            v = jnp.sign(kin.rate) * jnp.cross(kin.axis / jnp.linalg.norm(kin.axis),
+                                               jnp.array([0.0, 1.0, 0.0]))
+            out["rotor_drag"] = -jnp.sum(out["force_body"] * v)
     if model.kinematics.single_axis:
         ad, add = mo.omega[0], mo.omega_dot[0]
         hdot = (add * (rigid_inertia + q @ q) + 2 * ad * (q @ qd)
@@ -96,10 +110,11 @@ def _series(model, t, z, ixx):
 def loads(sol, *, wing=None) -> dict:
     """Time series over the period of a `SteadyState` (one model, not a batch): `t` [s],
     `force` (N, 3) and `force_wing` (N, 3) [N], `moment` (N, 3) [N m], `aero_power`,
-    `damping_power` [W], and for
-    single-axis flapping `root_torque` [N m] and `input_power` [W]; `mean` holds the cycle
-    averages. `wing` (the `Wing`) supplies $I_{xx}$ for the rigid part of the torque (which
-    averages out; without it the torque is the elastic part and the aerodynamic moment)."""
+    `damping_power` [W], on a rotating body `force_body` (N, 3) [N] and, for a constant rate,
+    `rotor_drag` [N] (module docstring); for single-axis flapping `root_torque` [N m] and
+    `input_power` [W]; `mean` holds the cycle averages. `wing` (the `Wing`) supplies $I_{xx}$
+    for the rigid part of the torque (which averages out; without it the torque is the
+    elastic part and the aerodynamic moment)."""
     if sol.batched:
         raise ConfigError("loads takes one steady state, not a batch")
     model = sol.model

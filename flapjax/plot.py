@@ -130,6 +130,33 @@ def mode_shapes(modes, wing=None, *, title: str | None = None):
     return fig
 
 
+def design(result, *, title: str | None = None):
+    """The optimal spanwise distribution against the baseline, and the objective's history."""
+    plt = _plt()
+    fig, (a1, a2) = plt.subplots(1, 2, figsize=(9.0, 3.6), layout="constrained")
+    par = result.problem.parametrisation
+    s = np.linspace(0.0, 1.0, 101)
+    stations = par.stations if par.stations is not None else (0.0, 1.0)
+    for values, label, style in ((result.initial, "baseline", "--"),
+                                 (result.values, "optimum", "-")):
+        wing = result.problem.wing(np.asarray(values))
+        field = np.asarray(par._field(wing), dtype=float)
+        ws = np.asarray(wing.stations, dtype=float)
+        a1.plot(s, np.interp(s, ws, field) if field.size > 1 else np.full_like(s, field),
+                style, label=label)
+    if par.stations is not None:
+        a1.plot(stations, result.values, "o", color="C1")
+    a1.set_xlabel("span fraction [-]")
+    a1.set_ylabel(f"{par.target} [SI]")
+    a1.legend()
+    a2.plot(np.arange(1, len(result.history["objective"]) + 1), result.history["objective"])
+    a2.set_xlabel("step")
+    a2.set_ylabel(result.objective_label)
+    if title:
+        fig.suptitle(title)
+    return fig
+
+
 def save(fig, path) -> None:
     """Write a figure atomically (temporary file, then rename) and close it."""
     import os

@@ -328,6 +328,15 @@ def _steady(model, *, steps_per_period, solver, adjoint, max_newton, rtol, throw
         steps_per_period = auto_steps(model)
     steps = _check_steps(probe, steps_per_period)
     solver = default_solver() if solver is None else solver
+    return _steady_core(model, steps=steps, solver=solver, adjoint=adjoint,
+                        max_newton=max_newton, rtol=rtol, throw=throw, batched=batched)
+
+
+@eqx.filter_jit
+def _steady_core(model, *, steps, solver, adjoint, max_newton, rtol, throw, batched):
+    # One compiled function per model structure and settings: without the jit the Newton
+    # `while_loop` closes over new Python functions on every call and recompiles each time.
+    probe = _unbatch_probe(model) if batched else model
     lift = eqx.filter_vmap if batched else (lambda f: f)
     systems = lift(lambda m: m.reduced())(model)
     n2 = probe.state_size

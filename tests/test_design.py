@@ -1,0 +1,151 @@
+"""Design optimisation (flapjax.design): gradients against finite differences, a problem with a
+known optimum, the worked objectives and the design-file errors."""
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+import pytest
+
+import flapjax as fj
+from flapjax.config import to_toml
+from flapjax.design import Constraint, DesignProblem, Objective, Spanwise, load_design, optimize
+from flapjax.presets import PRESETS
+
+ROOT = Path(__file__).resolve().parents[1]
+BETA1 = 1.875104068711961  # first root of 1 + cos(bL) cosh(bL) = 0
+
+
+def plain_plate_config(**wing):
+    return {
+        "wing": {"span": 0.05, "chord": 0.02, "thickness": 1e-4, "youngs_modulus": 3e9,
+                 "density": 1180.0, **wing},
+        "modes": {"source": "beam", "count": 1, "elements": 12, "damping_ratio": 0.02},
+        "kinematics": {"frequency_hz": 10.0, "amplitude_deg": 30.0},
+        "aero": {"model": "vacuum"},
+    }
+
+
+def test_known_optimum_uniform_plate():
+    """Place f1 at 20 Hz with a mass penalty: J(h) = (f1/f_t - 1)^2 + w m/m0 over the uniform
+    thickness h. For a uniform cantilever f1 = k h with k = beta1^2 sqrt(E/(12 rho))/(2 pi L^2)
+    and m = rho c L h, so dJ/dh = 0 gives h* = (f_t/k)(1 - w f_t/(2 k h0)). Asserted to 1e-3."""
+    cfg = plain_plate_config()
+    ft, w, h0, L = 20.0, 0.1, 1e-4, 0.05
+    k = BETA1**2 * np.sqrt(3e9 / (12 * 1180.0)) / (2 * np.pi * L**2)
+    h_star = ft / k * (1 - w * ft / (2 * k * h0))
+    m0 = 1180.0 * 0.02 * L * h0
+
+    def objective(ev):
+        f1 = ev.modes.natural_frequency[0] / (2 * jnp.pi)
+        return (f1 / ft - 1) ** 2 + w * ev.wing.total_mass / m0
+
+    problem = DesignProblem(cfg, Spanwise("thickness", None, 3e-5, 5e-4))
+    res = optimize(problem, Objective(objective), steps=300, learning_rate=0.1, progress=False)
+    assert res.values[0] == pytest.approx(h_star, rel=1e-3)
+    assert res.improvement > 0
+    assert abs(res.sensitivity[0]) < 1e-3 * abs(res.baseline_objective) / h0
+
+
+@pytest.fixture(scope="module")
+def paper_problem():
+    cfg = PRESETS["schwab2019-air-beam"]()
+    cfg["modes"].update(elements=10, count=2)
+    cfg["modes"]["damping_ratio"] = [0.0129, 0.02]
+    return DesignProblem(cfg, Spanwise("thickness", (0.0, 0.5, 1.0), 5e-5, 5e-4),
+                         steps_per_period=64)
+
+
+def test_design_gradient_matches_finite_differences(paper_problem):
+    """d(3w strain)/d(thickness at 3 stations) through the beam eigen-solve and the two-way
+    (nonlinear drag) periodic solve, against central differences (relative step 1e-4)."""
+    obj = Objective("harmonic", sensor="gauge", order=3)
+    v0 = jnp.asarray(paper_problem.initial())
+    f = jax.jit(lambda v: obj.value(paper_problem.evaluate(v)))
+    g = np.asarray(jax.grad(f)(v0))
+    for i in range(3):
+        h = 1e-4 * float(v0[i])
+        e = jnp.zeros(3).at[i].set(h)
+        fd = (float(f(v0 + e)) - float(f(v0 - e))) / (2 * h)
+        assert g[i] == pytest.approx(fd, rel=1e-4), i
+
+
+def test_frequency_and_mass_outputs_against_hand_values():
+    cfg = plain_plate_config()
+    problem = DesignProblem(cfg, Spanwise("thickness", (0.0, 1.0), 3e-5, 5e-4))
+    ev = problem.evaluate(jnp.asarray([1e-4, 1e-4]))
+    k = BETA1**2 * np.sqrt(3e9 / (12 * 1180.0)) / (2 * np.pi * 0.05**2)
+    f1 = float(Objective("natural_frequency", mode=1).value(ev))
+    assert f1 == pytest.approx(k * 1e-4, rel=1e-6)
+    assert float(Objective("frequency_ratio", mode=1).value(ev)) == pytest.approx(f1 / 10.0)
+    # linear taper 2e-4 -> 1e-4: mass = rho c L (mean thickness)
+    ev = problem.evaluate(jnp.asarray([2e-4, 1e-4]))
+    assert float(Objective("mass").value(ev)) == pytest.approx(1180 * 0.02 * 0.05 * 1.5e-4,
+                                                               rel=1e-9)
+
+
+def test_constrained_design_meets_its_constraint():
+    """Minimise mass with f1 >= 15 Hz on a linear taper: the constraint is active at the
+    optimum (the optimiser may not trade it away) and the mass falls."""
+    cfg = plain_plate_config()
+    problem = DesignProblem(cfg, Spanwise("thickness", (0.0, 1.0), 3e-5, 5e-4))
+    res = optimize(problem, Objective("mass"),
+                   [Constraint("natural_frequency", lower=15.0, mode=1)],
+                   steps=300, learning_rate=0.1, progress=False)
+    f1 = res.constraints["15 <= natural_frequency (mode=1)"]["value"][0]
+    assert res.feasible and f1 == pytest.approx(15.0, rel=3e-3)
+    assert res.improvement > 0
+    assert res.values[0] > res.values[1]  # thicker at the root
+
+
+def test_design_file_errors(tmp_path):
+    cfg = plain_plate_config()
+    good = {"design": {"variable": "thickness", "lower": 3e-5, "upper": 5e-4},
+            "objective": {"output": "mass"}}
+    problem, obj, cons, kw = load_design(good, cfg)
+    assert obj.name == "mass" and kw["steps"] == 100
+    bad = [
+        ({"design": {"variable": "stiffness", "lower": 1, "upper": 2}}, "stiffness"),
+        ({"design": {"variable": "thickness", "lower": 5e-4, "upper": 3e-5}}, "reversed"),
+        ({"objective": {"output": "lift_per_watt"}}, "lift_per_watt"),
+        ({"objective": {"output": "harmonic", "sensr": "g"}}, "sensr"),
+        ({"design": {"variable": "layers.rod.thickness", "lower": 1e-4, "upper": 1e-3}},
+         "no layer 'rod'"),
+        ({"optimizer": {"name": "newton"}}, "optimizer.name"),
+    ]
+    for change, match in bad:
+        d = {k: dict(v) for k, v in good.items()}
+        for k, v in change.items():
+            d[k] = v
+        with pytest.raises(fj.ConfigError, match=match):
+            load_design(d, cfg)
+    # the command line: one line on stderr, exit status 2
+    (tmp_path / "c.toml").write_text(to_toml(cfg))
+    (tmp_path / "d.toml").write_text('[design]\nvariable = "thickness"\nlower = 5e-4\n'
+                                     'upper = 3e-5\n[objective]\noutput = "mass"\n')
+    r = subprocess.run([sys.executable, "-m", "flapjax", "optimize", str(tmp_path / "c.toml"),
+                        "--design", str(tmp_path / "d.toml")], capture_output=True, text=True,
+                       cwd=ROOT)
+    assert r.returncode == 2
+    assert len(r.stderr.strip().splitlines()) == 1 and "reversed" in r.stderr
+
+
+def test_cli_optimize_json_and_plot(tmp_path):
+    cfg = plain_plate_config()
+    (tmp_path / "c.toml").write_text(to_toml(cfg))
+    (tmp_path / "d.toml").write_text(
+        '[design]\nvariable = "thickness"\nstations = [0, 1]\nlower = 3e-5\nupper = 5e-4\n'
+        '[objective]\noutput = "mass"\n[[constraints]]\noutput = "natural_frequency"\n'
+        'mode = 1\nlower = 8.0\n[optimizer]\nsteps = 100\nlearning_rate = 0.05\n')
+    r = subprocess.run([sys.executable, "-m", "flapjax", "optimize", str(tmp_path / "c.toml"),
+                        "--design", str(tmp_path / "d.toml"), "--json", "--plot",
+                        str(tmp_path / "d.png")], capture_output=True, text=True, cwd=ROOT)
+    assert r.returncode == 0, r.stderr
+    out = json.loads(r.stdout)
+    assert set(out["variables"]) == {"thickness@0", "thickness@1"}
+    assert out["optimum"] < out["baseline"]
+    assert (tmp_path / "d.png").stat().st_size > 1000
