@@ -141,7 +141,8 @@ class Spanwise(eqx.Module):
         return getattr(_layer(wing, parts[1]), parts[2])
 
     def initial(self, wing) -> np.ndarray:
-        """The wing's current values at the control stations (inside the bounds)."""
+        """The wing's current values at the control stations, at least 2 % of the range
+        inside the bounds."""
         field = np.asarray(self._field(wing), dtype=float)
         if field.ndim == 0 or field.size == 1:
             v = np.full(self.size, float(field.reshape(-1)[0]))
@@ -150,7 +151,8 @@ class Spanwise(eqx.Module):
         else:
             v = np.interp(self.stations, np.asarray(wing.stations), field)
         lo, hi = self.bounds()
-        return np.clip(v, lo + 1e-6 * (hi - lo), hi - 1e-6 * (hi - lo))
+        # a start on a bound would saturate the sigmoid (no gradient): keep 2 % inside
+        return np.clip(v, lo + 0.02 * (hi - lo), hi - 0.02 * (hi - lo))
 
     def apply(self, wing, v):
         """The wing with the designed property `v` (one value per control station)."""
@@ -279,6 +281,8 @@ class DesignProblem:
         parametrisation._field(wing)  # the target exists
         stations = parametrisation.stations or (0.0, 1.0)
         self.base_wing = _on_stations(wing, stations)
+        with jax.ensure_compile_time_eval():
+            self._quadrature_y = np.asarray(self.modes_of(self.base_wing).y)
         points = operating_points or [{}]
         self.operating_points = []
         self.kinematics = []
@@ -298,6 +302,11 @@ class DesignProblem:
     @property
     def names(self):
         return self.parametrisation.names
+
+    @property
+    def quadrature_y(self) -> np.ndarray:
+        """Spanwise positions [m] of the modes' area quadrature (the same at every design)."""
+        return self._quadrature_y
 
     def initial(self):
         return self.parametrisation.initial(self.base_wing)
@@ -371,13 +380,31 @@ def _mean_force(ev, axis="z", frame="inertial"):
 
 
 def _power(ev):
-    """Mean power the drive delivers = aerodynamic + structural dissipation [W]."""
+    r"""Mean power the drives supply, $\langle P_{aero} + P_{damp}\rangle$ [W]: the
+    aerodynamic plus structural dissipation over a period (`loads`).
+
+    On a body turning at an imposed constant rate (a flapping-wing rotor held at its rotation
+    speed) this is the power of both drives, flapping and rotation; the rotation drive's share
+    is $-\langle M\cdot\hat a\rangle\Omega$, zero for a free rotor turning at its passive
+    speed, where it is the flapping motor's power of `002_...txt` eq. 5."""
     return _per_point(ev, lambda i: jnp.mean(ev.series[i]["aero_power"]
                                              + ev.series[i]["damping_power"]))
 
 
+def _yaw(ev):
+    from .kinematics import BodyRotation
+
+    def f(i):
+        kin = ev.models[i].kinematics
+        if not isinstance(kin, BodyRotation):
+            raise ConfigError("yaw_moment needs a body rotation")
+        return jnp.mean(ev.series[i]["moment"] @ (kin.axis / jnp.linalg.norm(kin.axis)))
+    return _per_point(ev, f)
+
+
 def _lift_per_power(ev, axis="z"):
-    """Mean force along the inertial `axis` per mean power [N/W] (S_P of `002_...txt` eq. 5)."""
+    """Mean force along the inertial `axis` per mean drive power [N/W] (S_P of `002_...txt`
+    eq. 5; see `power`)."""
     lift, power = _mean_force(ev, axis), _power(ev)
     return lift / power
 
@@ -397,10 +424,10 @@ def _feathering(ev, y, which):
     md = ev.modes
     if md.shape_dx is None:
         raise ConfigError("feathering needs modes with a chordwise slope (beam modes)")
-    ys = jnp.asarray(md.y)
     # the twist W_x of each mode at the station y [m]: linear interpolation between the
-    # quadrature's spanwise points (the slope is constant across the chord in the beam model)
-    yu, idx = np.unique(np.round(np.asarray(ys), 12), return_index=True)
+    # quadrature's spanwise points (the slope is constant across the chord in the beam model);
+    # the points do not move with the design (same span and mesh), so take them concrete
+    yu, idx = np.unique(np.round(ev.problem.quadrature_y, 12), return_index=True)
     if not (yu[0] <= y <= yu[-1]):
         raise ConfigError(f"feathering station y = {y:g} m is off the wing [{yu[0]:g}, "
                           f"{yu[-1]:g}] m")
@@ -438,6 +465,8 @@ OUTPUTS: dict[str, tuple[Callable, tuple[str, ...], str, str]] = {
     "tip_deflection": (_tip_deflection, (), "m", "peak-to-peak tip deflection"),
     "mean_force": (_mean_force, ("axis", "frame"), "N", "cycle-averaged aerodynamic force"),
     "power": (_power, (), "W", "cycle-averaged drive power (aerodynamic + damping)"),
+    "yaw_moment": (lambda ev: _yaw(ev), (), "N m",
+                   "mean aerodynamic moment about a body-rotation axis (0: passive rotor)"),
     "lift_per_power": (_lift_per_power, ("axis",), "N/W", "mean force / mean power"),
     "peak_torque": (_peak_torque, (), "N m", "peak root torque (single-axis flapping)"),
     "feathering_amplitude": (lambda ev, y: _feathering(ev, y, "amplitude"), ("y",), "deg",
@@ -492,9 +521,16 @@ class Constraint:
         self.fn = _output(output, options) if isinstance(output, str) else output
         self.lower, self.upper, self.options = lower, upper, options
 
+    @property
+    def bounds(self):
+        return [b for b in (self.lower, self.upper) if b is not None]
+
     def violations(self, ev):
         """Normalised violations (> 0 violated) of each bound at each point."""
-        v = jnp.atleast_1d(self.fn(ev))
+        return self.violations_of(self.fn(ev))
+
+    def violations_of(self, value):
+        v = jnp.atleast_1d(value)
         g = []
         if self.lower is not None:
             g.append((self.lower - v) / max(abs(self.lower), 1e-30))
@@ -599,46 +635,57 @@ def optimize(problem: DesignProblem, objective: Objective, constraints=(), *, op
     def raw(values):
         ev = problem.evaluate(values)
         J = objective.value(ev)
-        g = (jnp.concatenate([c.violations(ev) for c in constraints]) if constraints
-             else jnp.zeros(0))
-        return J, g
+        vals = tuple(jnp.atleast_1d(c.fn(ev)) for c in constraints)
+        g = (jnp.concatenate([c.violations_of(v) for c, v in zip(constraints, vals,
+                                                                  strict=True)])
+             if constraints else jnp.zeros(0))
+        return J, g, vals
 
-    raw_jit = eqx.filter_jit(raw)
-    J0, g0 = raw_jit(jnp.asarray(v0))
+    # One compiled forward pass with two pullbacks serves every step: the gradient of the
+    # merit function (cotangents sign/|J0| on J and dL/dg = max(0, lam + mu g) on g) and the
+    # objective's own gradient (the sensitivity). It is kept on the problem, so further runs
+    # with the same objective and constraints (other starts) reuse the compiled function.
+    key = (id(objective), tuple(id(c) for c in constraints))
+    cache = problem.__dict__.setdefault("_compiled", {})
+    if key not in cache:  # the objects are kept with it, so their ids stay theirs
+        cache[key] = (eqx.filter_jit(_pullbacks(raw, sign)), objective, constraints)
+    evaluate = cache[key][0]
+
+    n_g = sum(len(c.bounds) * len(problem.kinematics) for c in constraints)
+    lam = jnp.zeros(n_g)
+    mu = jnp.asarray(float(penalty))
+    J0, g0, _, _, _ = evaluate(jnp.asarray(v0), lam, mu, jnp.asarray(1.0))
     J0 = float(J0)
     if not math.isfinite(J0):
         raise ConfigError("the objective is not finite at the initial design")
-    scale = max(abs(J0), 1e-30)
+    scale = jnp.asarray(max(abs(J0), 1e-30))
 
     if optimizer is None:
         optimizer = optax.adam(optax.cosine_decay_schedule(learning_rate, steps, alpha=0.01))
 
-    def merit(xi, lam, mu):
-        J, g = raw(param.to_physical(xi))
-        al = jnp.sum((jnp.maximum(0.0, lam + mu * g) ** 2 - lam**2) / (2 * mu))
-        return sign * J / scale + al, (J, g)
-
     @eqx.filter_jit
-    def step(xi, state, lam, mu):
-        (_, (J, g)), grad = jax.value_and_grad(merit, has_aux=True)(xi, lam, mu)
-        # optax mixes int step counters with floats: trace it under standard promotion
+    def update(xi, state, g_merit):
+        # chain rule through v = l + (u - l) sigmoid(xi); optax mixes int step counters with
+        # floats, so trace it under standard promotion
+        _, dv = jax.jvp(param.to_physical, (xi,), (jnp.ones_like(xi),))
+        grad = g_merit * dv
         with jax.numpy_dtype_promotion("standard"):
             updates, state = optimizer.update(grad, state, xi)
             new = optax.apply_updates(xi, updates)
-        return new, state, J, g, jnp.all(jnp.isfinite(grad)), param.to_physical(xi)
+        return new, state, jnp.all(jnp.isfinite(grad))
 
     xi = param.to_unconstrained(v0)
     with jax.numpy_dtype_promotion("standard"):
         state = optimizer.init(xi)
-    lam = jnp.zeros(g0.shape)
-    mu = jnp.asarray(float(penalty))
     hist = {"objective": [], "max_violation": [], "values": []}
     report = max(1, steps // 10)
     prev_violation = np.inf
     converged = False
     last = np.asarray(param.to_physical(xi))
     for k in range(steps):
-        xi_next, state, J, g, finite, v = step(xi, state, lam, mu)
+        v = param.to_physical(xi)
+        J, g, _, g_merit, _ = evaluate(v, lam, mu, scale)
+        xi_next, state, finite = update(xi, state, g_merit)
         if not bool(finite):
             raise FloatingPointError(f"design step {k}: non-finite gradient (the solve failed "
                                      "at this design; narrow the bounds or lower the rate)")
@@ -663,16 +710,15 @@ def optimize(problem: DesignProblem, objective: Objective, constraints=(), *, op
             converged = moved < xtol and hist["max_violation"][-1] < ctol
 
     v_final = np.asarray(param.to_physical(xi))
-    J, g = raw_jit(jnp.asarray(v_final))
-    sens = np.asarray(jax.grad(lambda v: objective.value(problem.evaluate(v)))(
-        jnp.asarray(v_final)))
-    ev = problem.evaluate(jnp.asarray(v_final))
+    J, g, vals, _, sens = evaluate(jnp.asarray(v_final), lam, mu, scale)
+    sens = np.asarray(sens)
     cons = {}
-    for c in constraints:
-        val = np.atleast_1d(np.asarray(c.fn(ev)))
-        ok = bool(np.all(np.asarray(c.violations(ev)) <= ctol))
-        cons[c.label()] = {"value": val, "lower": c.lower, "upper": c.upper, "satisfied": ok}
+    for c, val in zip(constraints, vals, strict=True):
+        ok = bool(np.all(np.asarray(c.violations_of(val)) <= ctol))
+        cons[c.label()] = {"value": np.asarray(val), "lower": c.lower, "upper": c.upper,
+                           "satisfied": ok}
     J = float(J)
+    scale = float(scale)
     improvement = sign * (J0 - J) / scale
     result = DesignResult(
         names=param.names, values=v_final, initial=np.asarray(v0), objective=J,
@@ -686,6 +732,17 @@ def optimize(problem: DesignProblem, objective: Objective, constraints=(), *, op
               f"{'feasible' if result.feasible else 'CONSTRAINTS VIOLATED'}, "
               f"{result.seconds:.1f} s", file=sys.stderr, flush=True)
     return result
+
+
+def _pullbacks(raw, sign):
+    def evaluate(values, lam, mu, scale):
+        (J, g, vals), pullback = jax.vjp(raw, values)
+        zero_vals = jax.tree.map(jnp.zeros_like, vals)
+        w = jnp.maximum(0.0, lam + mu * g)
+        (g_merit,) = pullback((sign / scale, w, zero_vals))
+        (g_obj,) = pullback((jnp.ones_like(J), jnp.zeros_like(g), zero_vals))
+        return J, g, vals, g_merit, g_obj
+    return evaluate
 
 
 # ---- design files ----------------------------------------------------------------------------
