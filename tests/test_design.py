@@ -82,6 +82,14 @@ def test_frequency_and_mass_outputs_against_hand_values():
     f1 = float(Objective("natural_frequency", mode=1).value(ev))
     assert f1 == pytest.approx(k * 1e-4, rel=1e-6)
     assert float(Objective("frequency_ratio", mode=1).value(ev)) == pytest.approx(f1 / 10.0)
+    # robust objectives: averaged over the operating points, constraints at each
+    robust = DesignProblem(cfg, Spanwise("thickness", (0.0, 1.0), 3e-5, 5e-4),
+                           operating_points=[{"frequency_hz": 5.0}, {"frequency_hz": 20.0}])
+    ev2 = robust.evaluate(jnp.asarray([1e-4, 1e-4]))
+    ratio = Objective("frequency_ratio", mode=1)
+    assert float(ratio.value(ev2)) == pytest.approx(f1 * (1 / 5 + 1 / 20) / 2, rel=1e-9)
+    g = Constraint("frequency_ratio", lower=1.0, mode=1).violations(ev2)
+    np.testing.assert_allclose(g, [1 - f1 / 5, 1 - f1 / 20], rtol=1e-9)
     # linear taper 2e-4 -> 1e-4: mass = rho c L (mean thickness)
     ev = problem.evaluate(jnp.asarray([2e-4, 1e-4]))
     assert float(Objective("mass").value(ev)) == pytest.approx(1180 * 0.02 * 0.05 * 1.5e-4,
