@@ -238,20 +238,12 @@ class Evaluation:
 
     @property
     def series(self):
-        from .loads import _series
+        from .loads import _series, rigid_inertia
 
         if self._series is None:
-            ixx = _rigid_ixx(self.wing)
+            ixx = rigid_inertia(self.wing)
             self._series = [_series(s.model, s.t, s.z, ixx) for s in self.solutions]
         return self._series
-
-
-def _rigid_ixx(wing):
-    xg, wg = np.polynomial.legendre.leggauss(32)
-    s = jnp.asarray(0.5 * (xg + 1))
-    sec = wing.section(s)
-    y = wing.root_offset + wing.span * s
-    return wing.span * jnp.sum(0.5 * jnp.asarray(wg) * sec.mass_per_length * y**2)
 
 
 class DesignProblem:

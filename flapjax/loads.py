@@ -107,6 +107,16 @@ def _series(model, t, z, ixx):
     return jax.vmap(lambda ti, zi, zd: _instant(model, ti, zi, zd, ixx))(t, z, zdot)
 
 
+def rigid_inertia(wing, points: int = 64):
+    r"""$I_{xx} = \int y^2\,dm$ of the wing about the flapping axis [kg m^2], by
+    `points`-point Gauss-Legendre quadrature along the span."""
+    xg, wg = np.polynomial.legendre.leggauss(points)
+    s = jnp.asarray(0.5 * (xg + 1))
+    sec = wing.section(s)
+    y = wing.root_offset + wing.span * s
+    return wing.span * jnp.sum(0.5 * jnp.asarray(wg) * sec.mass_per_length * y**2)
+
+
 def loads(sol, *, wing=None) -> dict:
     """Time series over the period of a `SteadyState` (one model, not a batch): `t` [s],
     `force` (N, 3) and `force_wing` (N, 3) [N], `moment` (N, 3) [N m], `aero_power`,
@@ -118,13 +128,7 @@ def loads(sol, *, wing=None) -> dict:
     if sol.batched:
         raise ConfigError("loads takes one steady state, not a batch")
     model = sol.model
-    ixx = 0.0
-    if wing is not None:
-        xg, wg = np.polynomial.legendre.leggauss(64)
-        s = 0.5 * (xg + 1)
-        sec = wing.section(jnp.asarray(s))
-        y = wing.root_offset + wing.span * jnp.asarray(s)
-        ixx = wing.span * jnp.sum(0.5 * jnp.asarray(wg) * sec.mass_per_length * y**2)
+    ixx = 0.0 if wing is None else rigid_inertia(wing)
     series = {k: np.asarray(v) for k, v in _series(model, sol.t, sol.z, ixx).items()}
     series["t"] = np.asarray(sol.t)
     series["mean"] = {k: v.mean(axis=0) for k, v in series.items() if k != "t"}
