@@ -245,15 +245,30 @@ class Translational(AbstractStripTerm):
     r"""Translational (leading-edge-vortex) force normal to the wing, `004_...txt` eq. 1.9 per
     strip: $F' = -\mathrm{sgn}(v_z)\tfrac12\rho c U^2\sqrt{C_L^2(\alpha) + C_D^2(\alpha)}$,
     at the centre of pressure `center_of_pressure(alpha)` (fraction of the chord from the
-    leading edge). Any coefficient functions of alpha [rad] may replace the defaults."""
+    leading edge). Any coefficient functions of alpha [rad] may replace the defaults.
+
+    `sign_width` [m/s] (default 0: eq. 1.9 as printed) replaces $\mathrm{sgn}(v_z)$ by
+    $\tanh(v_z/w)$. Eq. 1.9 keeps $|F'| = 0.39\,\tfrac12\rho c U^2$ at $\alpha = 0$ (the
+    $C_D(0)$ of eq. 1.11), so the force jumps when $v_z$ changes sign; a two-way wing can then
+    chatter about $v_z = 0$ and the periodic solve does not converge (the flapping rotor
+    above 6 rev/s). A width of a few cm/s, small against the section speeds, removes it.
+    Static (a setting, not a fitted parameter)."""
 
     lift: Callable = eqx.field(static=True, default=dickinson_lift)
     drag: Callable = eqx.field(static=True, default=dickinson_drag)
     center_of_pressure: Callable = eqx.field(static=True, default=dickinson_center_of_pressure)
+    sign_width: float = eqx.field(static=True, default=0.0)
 
     def normal_force(self, s, density):
         cn = jnp.sqrt(self.lift(s.alpha) ** 2 + self.drag(s.alpha) ** 2)
-        f = -jnp.sign(s.vz) * 0.5 * density * s.chord * s.speed**2 * cn
+        if self.sign_width > 0:
+            # eq. 1.9 keeps |F| = 0.39 q c at alpha = 0 (C_D(0) of eq. 1.11), so the force
+            # jumps when v_z changes sign; a two-way wing can then chatter about v_z = 0 and
+            # the periodic solve does not converge. tanh(v_z / width) smooths the jump.
+            sgn = jnp.tanh(s.vz / self.sign_width)
+        else:
+            sgn = jnp.sign(s.vz)
+        f = -sgn * 0.5 * density * s.chord * s.speed**2 * cn
         return f, s.x_le - self.center_of_pressure(s.alpha) * s.chord
 
 

@@ -28,7 +28,8 @@ Schema (SI units unless the key names another unit)::
                   default) | "wing" (body rate fixed in wing axes, 004_...txt eq. 3.20)
     [aero]        model = "vacuum" | "normal-drag" | "quasi-steady", C, density,
                   coupling = "two-way" | "one-way", linearised (normal-drag),
-                  terms = ["translational", "rotational", "added-mass"] (quasi-steady)
+                  terms = ["translational", "rotational", "added-mass"] (quasi-steady),
+                  sign_width [m/s] (quasi-steady: smooths sgn(v_z) of eq. 1.9 as tanh)
     [solver]      steps_per_period (optional, default 128)
 
 Every error is a `ConfigError` with a one-line message naming the key and the value.
@@ -86,7 +87,7 @@ SCHEMA: dict[str, dict[str, str]] = {
         "pitch_duration": NUMBER, "body_rotation": TABLE,
     },
     "aero": {"model": STR, "C": NUMBER, "density": NUMBER, "coupling": STR, "linearised": BOOL,
-             "terms": STRS},
+             "terms": STRS, "sign_width": NUMBER},
     "solver": {"steps_per_period": INT},
 }
 REQUIRED = {
@@ -409,8 +410,11 @@ def build_aero(cfg: dict):
     elif a["model"] == "quasi-steady":
         from .aero import AddedMass, QuasiSteady, Rotational, Translational
 
-        make = {"translational": Translational, "rotational": Rotational,
-                "added-mass": AddedMass}
+        width = a.get("sign_width", 0.0)
+        if width < 0:
+            raise ConfigError(f"aero.sign_width must be non-negative, got {width!r}")
+        make = {"translational": lambda: Translational(sign_width=float(width)),
+                "rotational": Rotational, "added-mass": AddedMass}
         terms = tuple(make[t]() for t in a.get("terms", list(QS_TERMS)))
         aero = QuasiSteady(density=a["density"], terms=terms,
                            coupling=a.get("coupling", "two-way"))

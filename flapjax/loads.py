@@ -221,3 +221,52 @@ def motor_match(frequency, wing_torque, motor_speed, motor_torque, *, ratio=1.0)
         return float("nan")
     i = below[0]
     return float(f[i - 1] + (f[i] - f[i - 1]) * margin[i - 1] / (margin[i - 1] - margin[i]))
+
+
+def passive_rotation_rate(model, bracket, *, steps_per_period=None, xtol=1e-4, wing=None):
+    r"""Rotation rate [rad/s] of a free flapping-wing rotor: the rate $\Omega$ at which the
+    cycle-averaged aerodynamic moment about the rotation axis vanishes,
+    $\langle M\cdot\hat a\rangle(\Omega) = 0$ (the mean inertial torque of a periodic motion is
+    zero, so a rotor on a frictionless bearing settles there; `002_...txt` sect. 2.2).
+
+    `model` has `BodyRotation` kinematics at a constant rate (its `rate` is replaced); `bracket`
+    = (low, high) rates [rad/s] with the same sign convention, between which the mean moment
+    changes sign. Brent's method on steady states (one compiled solve serves every rate: the
+    rate is an array leaf). Without gravity the response in wing axes has the flapping period
+    at any rate, which is what `flapping_rotor` builds (`cycles = 1`).
+
+    **Returns:** dict with `rate` [rad/s], `rev_per_s`, `moment` (the residual mean moment
+    [N m]) and `evaluations`.
+    """
+    from scipy.optimize import brentq
+
+    from .kinematics import BodyRotation
+    from .solve import steady_state
+
+    kin = model.kinematics
+    if not isinstance(kin, BodyRotation) or kin.rate is None:
+        raise ConfigError("passive_rotation_rate needs BodyRotation kinematics at a constant rate")
+    if model.gravity is not None and kin.cycles != 1:
+        raise ConfigError("passive_rotation_rate: with gravity the period depends on the rate")
+    axis = np.asarray(kin.axis) / np.linalg.norm(np.asarray(kin.axis))
+    ixx = 0.0 if wing is None else rigid_inertia(wing)
+    opts = {} if steps_per_period is None else {"steps_per_period": steps_per_period}
+    calls = []
+
+    def mean_moment(rate):
+        m = eqx.tree_at(lambda mm: mm.kinematics.rate, model, jnp.asarray(float(rate)))
+        sol = steady_state(m, **opts)
+        series = _series(m, sol.t, sol.z, ixx)
+        value = float(np.mean(np.asarray(series["moment"]) @ axis))
+        calls.append((float(rate), value))
+        return value
+
+    lo, hi = (float(b) for b in bracket)
+    m_lo, m_hi = mean_moment(lo), mean_moment(hi)
+    if np.sign(m_lo) == np.sign(m_hi):
+        raise ConfigError(f"passive_rotation_rate: the mean yaw moment has the same sign at both "
+                          f"ends of the bracket ({m_lo:.3g} and {m_hi:.3g} N m at {lo:g} and "
+                          f"{hi:g} rad/s); widen it")
+    rate = brentq(mean_moment, lo, hi, xtol=xtol)
+    return {"rate": rate, "rev_per_s": abs(rate) / (2 * np.pi), "moment": calls[-1][1],
+            "evaluations": len(calls)}

@@ -15,8 +15,12 @@ $z(t) = z(t; z_b) + Z(t)\,\delta$.
 
 - Models affine in the state (vacuum, linearised or one-way drag): with $z_b = 0$ this is exact,
   one augmented pass gives the orbit, and it is an explicit differentiable formula.
-- Nonlinear models (exact two-way drag): Newton iterations (with `stop_gradient`, never
-  differentiated) converge $z_b \to z^*$; one final augmented pass from $z^*$ gives the orbit.
+- Nonlinear models (exact two-way drag, quasi-steady): Newton iterations (with
+  `stop_gradient`, never differentiated) converge $z_b \to z^*$, safeguarded: where a Newton
+  step did not reduce the defect $|\Phi(z) - z|$ (a nonsmooth vector field, such as the
+  sign changes of the quasi-steady forces, can make Newton cycle) the next step is the
+  fixed-point step $z \leftarrow \Phi(z)$, which contracts by the largest Floquet multiplier
+  for a stable orbit; one final augmented pass from $z^*$ gives the orbit.
   Because $\Phi(z^*) - z^* \approx 0$, the derivative of $z^* + \delta$ with respect to any
   parameter $\theta$ is $(I - M)^{-1}\partial\Phi/\partial\theta$: the implicit function theorem,
   not an unrolled Newton loop.
@@ -351,24 +355,39 @@ def _steady_core(model, *, steps, solver, adjoint, max_newton, rtol, throw, batc
     else:
         frozen = jax.tree.map(jax.lax.stop_gradient, systems)
 
-        def newton_update(z, zT, MT):
-            dz = _solve(jnp.eye(n2) - MT, zT - z)
-            return z + dz, jnp.linalg.norm(dz) / (jnp.linalg.norm(z + dz) + 1e-300)
+        def newton_update(z, zT, MT, z_prev, zT_prev, d_prev, picked):
+            # Safeguarded Newton. The defect |Phi(z) - z| of a Newton iterate must be below
+            # that of the last accepted iterate; where it is not (a nonsmooth vector field can
+            # make Newton cycle) the iterate is rejected and the fixed-point step
+            # z <- Phi(z_prev) is taken from the last accepted one instead. That step is
+            # accepted unconditionally (`picked`), so the iteration cannot stall; it contracts
+            # by the largest Floquet multiplier near a stable orbit.
+            d = jnp.linalg.norm(zT - z) / (jnp.linalg.norm(zT) + 1e-300)
+            accept = (d < d_prev) | picked
+            z_newton = z + _solve(jnp.eye(n2) - MT, zT - z)
+            z_next = jnp.where(accept, z_newton, zT_prev)
+            # converged: the relative Newton correction is below rtol, or, for a rejected
+            # iterate at round-off level, its defect is
+            corr = jnp.linalg.norm(z_newton - z) / (jnp.linalg.norm(z_newton) + 1e-300)
+            res = jnp.where(accept, corr, d)
+            keep = lambda a, b: jnp.where(accept, a, b)  # noqa: E731
+            return z_next, res, keep(z, z_prev), keep(zT, zT_prev), keep(d, d_prev), ~accept
 
         def cond(c):
-            _, res, k = c
+            res, k = c[1], c[-1]
             return (k < max_newton) & jnp.any(res > rtol)
 
         def body(c):
-            z, _, k = c
+            z, _, z_prev, zT_prev, d_prev, picked, k = c
             (zT,), (MT,) = _augmented_period(
                 frozen, z, adjoint=adjoint, save_steps=False, **aug
             )
-            z, res = lift(newton_update)(z, zT, MT)
-            return z, res, k + 1
+            out = lift(newton_update)(z, zT, MT, z_prev, zT_prev, d_prev, picked)
+            return (*out, k + 1)
 
-        z_base, res, k = jax.lax.while_loop(
-            cond, body, (z0, jnp.full(shape, jnp.inf), jnp.array(0))
+        inf = jnp.full(shape, jnp.inf)
+        z_base, res, *_, k = jax.lax.while_loop(
+            cond, body, (z0, inf, z0, z0, inf, jnp.zeros(shape, dtype=bool), jnp.array(0))
         )
         newton_steps = jnp.broadcast_to(k + 1, shape)
         newton_ok = res <= rtol
@@ -410,7 +429,7 @@ def steady_state(
     steps_per_period: int | None = None,
     solver=None,
     adjoint=None,
-    max_newton: int = 20,
+    max_newton: int = 40,
     rtol: float = 1e-12,
     throw: bool = True,
 ) -> SteadyState:
@@ -445,7 +464,7 @@ def steady_state_batch(
     steps_per_period: int | None = None,
     solver=None,
     adjoint=None,
-    max_newton: int = 20,
+    max_newton: int = 40,
     rtol: float = 1e-12,
     throw: bool = False,
 ) -> SteadyState:

@@ -122,3 +122,41 @@ def test_resonant_wing_thrust_peaks_near_first_natural_frequency():
     thrust = np.asarray(thrust)
     assert np.all(thrust[:3] > 0) and thrust.max() > 1.5 * thrust[0]
     assert abs(fs[np.argmax(thrust)] / f_air - 1) < 0.15  # 70 Hz against 78.7 Hz
+
+
+def test_sign_width_smooths_only_near_zero_normal_velocity():
+    """tanh(v_z / w) replaces sgn(v_z) of eq. 1.9: equal to it to 1e-12 where |v_z| >> w, and
+    odd and continuous through v_z = 0."""
+    from flapjax.aero import StripState
+
+    vz = jnp.array([-2.0, -1e-3, 0.0, 1e-3, 2.0])
+    s = StripState(vx=jnp.ones(5), vz=vz, speed=jnp.sqrt(1 + vz**2),
+                   alpha=jnp.arctan2(jnp.abs(vz), 1.0), pitch_rate=jnp.zeros(5),
+                   accel_mid=jnp.zeros(5), chord=jnp.full(5, 0.02), x_le=jnp.zeros(5),
+                   x_mid=jnp.full(5, -0.01), axis_fraction=jnp.zeros(5))
+    exact = np.asarray(Translational().normal_force(s, 1.2)[0])
+    smooth = np.asarray(Translational(sign_width=0.05).normal_force(s, 1.2)[0])
+    np.testing.assert_allclose(smooth[[0, 4]], exact[[0, 4]], rtol=1e-12)
+    assert smooth[2] == 0.0 and exact[1] == -exact[3] != 0.0
+    assert abs(smooth[1]) < 0.03 * abs(exact[1])  # tanh(0.02) ~ 0.02
+
+
+def test_passive_rotation_rate_zeroes_the_mean_yaw_moment():
+    """A free rotor settles where <M . a> = 0 (002_...txt): flapjax's Brent search on steady
+    states, checked by a steady solve at the returned rate. The paper measures 45 rad/s for the
+    RW wings at 10.5 Hz (sect. 3.3.3); the coarse quasi-steady model here gives the same order."""
+    from flapjax.loads import passive_rotation_rate
+
+    cfg = PRESETS["pan2024_dw_a"]()
+    cfg["modes"].update(elements=6)
+    cfg["aero"]["sign_width"] = 0.05
+    model, wing = build_model(cfg), build_wing(cfg)
+    r = passive_rotation_rate(model, (-2 * np.pi * 5, -2 * np.pi * 10), steps_per_period=80,
+                              wing=wing, xtol=1e-6)
+    m = eqx.tree_at(lambda x: x.kinematics.rate, model, jnp.asarray(r["rate"]))
+    mean = loads(fj.steady_state(m, steps_per_period=80), wing=wing)["mean"]
+    at4 = abs(loads(fj.steady_state(model, steps_per_period=80), wing=wing)["mean"]["moment"][2])
+    assert abs(mean["moment"][2]) < 1e-5 * at4
+    assert 20.0 < abs(r["rate"]) < 90.0
+    with pytest.raises(fj.ConfigError, match="same sign"):
+        passive_rotation_rate(model, (-2 * np.pi * 1, -2 * np.pi * 3), steps_per_period=80)
