@@ -425,14 +425,22 @@ def _feathering(ev, y, which):
                           f"{yu[-1]:g}] m")
     twist = jnp.stack([jnp.interp(y, jnp.asarray(yu), md.shape_dx[k, idx])
                        for k in range(md.count)])
+    # the section's flapping angle includes its bending, W(0, y) / y (as `section_motion`,
+    # 003_...txt sect. 4); W at x = 0 of each point's strip is W - x W_x
+    w0 = md.shape - jnp.asarray(md.x) * md.shape_dx
+    bend = jnp.stack([jnp.interp(y, jnp.asarray(yu), w0[k, idx]) for k in range(md.count)])
 
     def f(i):
         sol = ev.solutions[i]
         n = md.count
         feather = sol.z[:, :n] @ twist
         kin = ev.models[i].kinematics
-        flap = jax.vmap(kin.angle)(sol.t) if hasattr(kin, "angle") else jnp.sin(
-            2 * jnp.pi * sol.t / kin.period)
+        if not hasattr(kin, "angle"):
+            kin = getattr(kin, "flapping", None)
+        if not hasattr(kin, "angle"):
+            raise ConfigError("feathering outputs need single-axis flapping (the phase is "
+                              "taken against its angle)")
+        flap = jax.vmap(kin.angle)(sol.t) + sol.z[:, :n] @ bend / y
         ct = harmonic_coefficients(feather, (1,))[0]
         cf = harmonic_coefficients(flap, (1,))[0]
         if which == "amplitude":
@@ -464,7 +472,7 @@ OUTPUTS: dict[str, tuple[Callable, tuple[str, ...], str, str]] = {
     "feathering_amplitude": (lambda ev, y: _feathering(ev, y, "amplitude"), ("y",), "deg",
                              "elastic feathering amplitude at span station y [m]"),
     "feathering_lead": (lambda ev, y: _feathering(ev, y, "lead"), ("y",), "deg",
-                        "phase of the feathering ahead of the flapping at y [m]"),
+                        "phase of the feathering ahead of the section's flapping at y [m]"),
     "floquet": (_floquet, (), "-", "largest Floquet multiplier modulus (< 1: stable)"),
 }
 

@@ -157,3 +157,23 @@ def test_cli_optimize_json_and_plot(tmp_path):
     assert set(out["variables"]) == {"thickness@0", "thickness@1"}
     assert out["optimum"] < out["baseline"]
     assert (tmp_path / "d.png").stat().st_size > 1000
+
+
+def test_feathering_outputs_match_section_motion():
+    """The differentiable feathering amplitude and lead of `flapjax.design` against the numpy
+    `loads.section_motion` of the same steady state (model 2 of 003_...txt, whose leading-edge
+    rod puts the flexural axis forward so that bending twists the plate)."""
+    from flapjax.loads import section_motion
+
+    cfg = PRESETS["resonant_wing_model2"]()
+    cfg["modes"].update(count=2, elements=8)
+    problem = DesignProblem(cfg, Spanwise("layers.rod.thickness", None, 0.5e-3, 1.3e-3),
+                            steps_per_period=64)
+    ev = problem.evaluate(jnp.asarray(problem.initial()))
+    y = 0.03 + 0.055
+    ref = section_motion(ev.solutions[0], y)
+    amp = float(Objective("feathering_amplitude", y=y).value(ev))
+    lead = float(Objective("feathering_lead", y=y).value(ev))
+    assert amp > 0.5  # degrees: a real twist, not round-off
+    assert amp == pytest.approx(ref["feathering_amplitude_deg"], rel=1e-9)
+    assert lead == pytest.approx(ref["feathering_lead_deg"], rel=1e-9)
