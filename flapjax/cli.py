@@ -143,15 +143,22 @@ def main(argv=None) -> int:
         return EXIT_BAD_INPUT
 
 
-def _load_model(args):
-    """(config dict, model) from CONFIG and the --set overrides, validated before and after."""
-    from .config import apply_set, build_model, load_config, validate
+def _load_config(args) -> dict:
+    """The config dict of CONFIG with the --set overrides, validated before and after."""
+    from .config import apply_set, load_config, validate
 
     cfg = load_config(args.config)
     validate(cfg)
     for assignment in args.set:
         cfg = apply_set(cfg, assignment)
-    validate(cfg)
+    return validate(cfg)
+
+
+def _load_model(args):
+    """(config dict, model) from CONFIG and the --set overrides."""
+    from .config import build_model
+
+    cfg = _load_config(args)
     return cfg, build_model(cfg)
 
 
@@ -213,16 +220,11 @@ def _steady(args) -> int:
 
 def _optimize(args) -> int:
     from . import plot
-    from .config import apply_set, load_config, validate
     from .design import load_design, optimize
 
     if args.plot:
         plot.check_writable(args.plot, image=True)
-    cfg = load_config(args.config)
-    validate(cfg)
-    for assignment in args.set:
-        cfg = apply_set(cfg, assignment)
-    validate(cfg)
+    cfg = _load_config(args)
     problem, objective, constraints, kwargs = load_design(args.design, cfg)
     res = optimize(problem, objective, constraints, progress=not args.quiet, **kwargs)
     if args.plot:
@@ -247,15 +249,11 @@ def _modes(args) -> int:
     import numpy as np
 
     from . import plot
-    from .config import apply_set, build_modes, build_wing, load_config, validate
+    from .config import build_modes, build_wing
 
     if args.plot:
         plot.check_writable(args.plot, image=True)
-    cfg = load_config(args.config)
-    validate(cfg)
-    for assignment in args.set:
-        cfg = apply_set(cfg, assignment)
-    validate(cfg)
+    cfg = _load_config(args)
     wing = build_wing(cfg)
     modes = build_modes(cfg, wing)
     f = np.asarray(modes.natural_frequency) / (2 * np.pi)
