@@ -15,7 +15,7 @@ CHILD = r"""
 import json, resource, sys, time
 import numpy as np
 import flapjax as fj
-from flapjax.sweep import sweep
+from flapjax.sweeps import sweep
 n = int(sys.argv[1]); chunk = None if sys.argv[2] == "default" else int(sys.argv[2])
 nf = int(round(np.sqrt(n)))
 model = fj.presets.schwab2019("air", "two-way")

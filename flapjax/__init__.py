@@ -5,21 +5,33 @@ Importing flapjax turns on float64 in JAX (`jax_enable_x64`).
 
 import jax as _jax
 
+# float64 before any flapjax module creates an array (the modules below build constants).
 _jax.config.update("jax_enable_x64", True)
 
-from . import plot, presets  # noqa: E402
-from ._checks import ConfigError  # noqa: E402
+from . import config, design, modes, plot, presets  # noqa: E402
+from ._version import __version__  # noqa: E402
 from .aero import AbstractAero, NormalDrag, QuasiSteady, Vacuum  # noqa: E402
-from .beam import beam_matrices, beam_mode_table, beam_modes  # noqa: E402
-from .calibrate import calibrate  # noqa: E402
+from .calibration import calibrate  # noqa: E402
+from .errors import ConfigError, FlapjaxError, InputError, SolveError  # noqa: E402
 from .kinematics import (  # noqa: E402
     AbstractKinematics,
     AbstractSingleAxis,
     Sinusoidal,
     motion_from_rotation,
-)  # noqa: E402
+)
 from .model import FlappingWing  # noqa: E402
-from .modetable import ModeTable, read_mode_table, table_modes, write_mode_table  # noqa: E402
+from .modes import (  # noqa: E402
+    Modes,
+    ModeTable,
+    beam_matrices,
+    beam_mode_table,
+    beam_modes,
+    cantilever_modes,
+    mode_character,
+    read_mode_table,
+    table_modes,
+    write_mode_table,
+)
 from .signal import harmonic_coefficients, peak_to_peak  # noqa: E402
 from .solve import (  # noqa: E402
     SteadyState,
@@ -29,27 +41,27 @@ from .solve import (  # noqa: E402
     stack_models,
     steady_state,
     steady_state_batch,
-)  # noqa: E402
-from .structure import Modes, cantilever_modes, mode_character  # noqa: E402
-from .sweep import load as sweep_load  # noqa: E402
-from .sweep import save as sweep_save  # noqa: E402
-from .sweep import sweep  # noqa: E402
+)
+from .sweeps import load as sweep_load  # noqa: E402
+from .sweeps import save as sweep_save  # noqa: E402
+from .sweeps import sweep  # noqa: E402
 from .wing import Layer, StrainGauge, Wing  # noqa: E402
-
-__version__ = "0.1.0"
 
 __all__ = [
     "AbstractAero",
     "AbstractKinematics",
     "AbstractSingleAxis",
     "ConfigError",
+    "FlapjaxError",
     "FlappingWing",
+    "InputError",
     "Layer",
     "ModeTable",
     "Modes",
     "NormalDrag",
     "QuasiSteady",
     "Sinusoidal",
+    "SolveError",
     "SteadyState",
     "StrainGauge",
     "Transient",
@@ -61,14 +73,17 @@ __all__ = [
     "beam_modes",
     "calibrate",
     "cantilever_modes",
+    "config",
+    "design",
     "floquet",
     "harmonic_coefficients",
     "mode_character",
+    "modes",
     "motion_from_rotation",
     "peak_to_peak",
-    "read_mode_table",
     "plot",
     "presets",
+    "read_mode_table",
     "simulate",
     "stack_models",
     "steady_state",

@@ -9,9 +9,7 @@ from __future__ import annotations
 
 import numpy as np
 
-
-class ConfigError(ValueError):
-    """Bad input: a config key, a parameter value or a file. The message is one line."""
+from .errors import InputError
 
 
 def concrete(x):
@@ -25,19 +23,19 @@ def concrete(x):
 def check_positive(name: str, value) -> None:
     v = concrete(value)
     if v is not None and not (np.all(np.isfinite(v)) and np.all(v > 0)):
-        raise ConfigError(f"{name} must be positive and finite, got {_fmt(v)}")
+        raise InputError(f"{name} must be positive and finite, got {_fmt(v)}")
 
 
 def check_nonnegative(name: str, value) -> None:
     v = concrete(value)
     if v is not None and not (np.all(np.isfinite(v)) and np.all(v >= 0)):
-        raise ConfigError(f"{name} must be non-negative and finite, got {_fmt(v)}")
+        raise InputError(f"{name} must be non-negative and finite, got {_fmt(v)}")
 
 
 def check_finite(name: str, value) -> None:
     v = concrete(value)
     if v is not None and not np.all(np.isfinite(v)):
-        raise ConfigError(f"{name} must be finite, got {_fmt(v)}")
+        raise InputError(f"{name} must be finite, got {_fmt(v)}")
 
 
 def _fmt(v) -> str:

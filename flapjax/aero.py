@@ -19,9 +19,10 @@ import equinox as eqx
 import jax.numpy as jnp
 from jaxtyping import Array, Float
 
-from ._checks import ConfigError, check_nonnegative
+from ._checks import check_nonnegative
+from .errors import InputError
 from .kinematics import FrameMotion
-from .structure import Modes
+from .modes import Modes
 
 
 def _f(x) -> Array:
@@ -93,11 +94,11 @@ class NormalDrag(AbstractAero):
         check_nonnegative("aero.C", self.C)
         check_nonnegative("aero.density", self.density)
         if self.coupling not in ("two-way", "one-way"):
-            raise ConfigError(
+            raise InputError(
                 f"aero.coupling must be 'two-way' or 'one-way', got {self.coupling!r}"
             )
         if not isinstance(self.linearised, bool):
-            raise ConfigError(f"aero.linearised must be true or false, got {self.linearised!r}")
+            raise InputError(f"aero.linearised must be true or false, got {self.linearised!r}")
 
     @property
     def drag_coefficient(self):
@@ -207,7 +208,7 @@ class StripState(eqx.Module):
 def strip_state(modes: Modes, motion: FrameMotion, q, qdot, two_way: bool) -> StripState:
     """Per-point section kinematics (see `StripState`) for the strip-theory terms."""
     if modes.chord is None or modes.leading_edge is None:
-        raise ConfigError("quasi-steady aerodynamics needs modes with chord and leading-edge "
+        raise InputError("quasi-steady aerodynamics needs modes with chord and leading-edge "
                           "data (cantilever, beam or table modes built by flapjax)")
     w, wd, v0, a0 = motion.omega, motion.omega_dot, motion.velocity, motion.acceleration
     y, c, le = modes.y, modes.chord, modes.leading_edge
@@ -318,7 +319,7 @@ class QuasiSteady(AbstractAero):
     def __check_init__(self):
         check_nonnegative("aero.density", self.density)
         if self.coupling not in ("two-way", "one-way"):
-            raise ConfigError(
+            raise InputError(
                 f"aero.coupling must be 'two-way' or 'one-way', got {self.coupling!r}")
 
     @property

@@ -11,12 +11,34 @@ import argparse
 import csv
 import io
 import json
+import math
 import os
 import sys
 import time
 from pathlib import Path
 
-from ._checks import ConfigError
+import numpy as np
+
+from . import plot
+from .calibration import calibrate, read_table
+from .config import (
+    apply_set,
+    build_model,
+    build_modes,
+    build_wing,
+    load_config,
+    solver_options,
+    validate,
+)
+from .data import Bridge, read_csv
+from .design import load_design, optimize
+from .errors import InputError
+from .presets import SCHWAB2019_PAPER
+from .ringdown import find_decays, fit_ringdown
+from .signal import sidebands, windowed_harmonics
+from .solve import STATUS, steady_state
+from .study import paper_study
+from .sweeps import resolve, save, sweep
 
 EXIT_BAD_INPUT = 2
 EXIT_SOLVE_FAILED = 1
@@ -111,7 +133,6 @@ def _record_flags(p) -> None:
 
 
 def _read_microstrain(args):
-    from .data import Bridge, read_csv
 
     bridge = Bridge(bridge=args.bridge, gauge_factor=args.gauge_factor, excitation=args.excitation,
                     adc_bits=args.adc_bits, vref=args.vref, gain=args.gain, offset=args.offset)
@@ -138,14 +159,13 @@ def main(argv=None) -> int:
         if args.command == "optimize":
             return _optimize(args)
         return _steady(args)
-    except ConfigError as e:
+    except InputError as e:
         print(f"flapjax: error: {e}", file=sys.stderr)
         return EXIT_BAD_INPUT
 
 
 def _load_config(args) -> dict:
     """The config dict of CONFIG with the --set overrides, validated before and after."""
-    from .config import apply_set, load_config, validate
 
     cfg = load_config(args.config)
     validate(cfg)
@@ -156,20 +176,16 @@ def _load_config(args) -> dict:
 
 def _load_model(args):
     """(config dict, model) from CONFIG and the --set overrides."""
-    from .config import build_model
 
     cfg = _load_config(args)
     return cfg, build_model(cfg)
 
 
 def _steady(args) -> int:
-    from .config import solver_options
 
     cfg, model = _load_model(args)
 
-    import numpy as np
 
-    from .solve import STATUS, steady_state
 
     sol = steady_state(model, throw=False, **solver_options(cfg))
     k = cfg["kinematics"]
@@ -219,8 +235,6 @@ def _steady(args) -> int:
 
 
 def _optimize(args) -> int:
-    from . import plot
-    from .design import load_design, optimize
 
     if args.plot:
         plot.check_writable(args.plot, image=True)
@@ -246,10 +260,7 @@ def _optimize(args) -> int:
 
 
 def _modes(args) -> int:
-    import numpy as np
 
-    from . import plot
-    from .config import build_modes, build_wing
 
     if args.plot:
         plot.check_writable(args.plot, image=True)
@@ -297,7 +308,6 @@ def _modes(args) -> int:
 
 def _finite(obj):
     """Replace non-finite floats by None, so that --json output is valid JSON."""
-    import math
 
     if isinstance(obj, float):
         return obj if math.isfinite(obj) else None
@@ -310,10 +320,9 @@ def _finite(obj):
 
 def parse_grid(text: str):
     """`PATH=START:STOP:NUM` or `PATH=V1,V2,...` -> (path, numpy array)."""
-    import numpy as np
 
     if "=" not in text:
-        raise ConfigError(f"--grid expects PATH=START:STOP:NUM, got {text!r}")
+        raise InputError(f"--grid expects PATH=START:STOP:NUM, got {text!r}")
     path, spec = (x.strip() for x in text.split("=", 1))
     try:
         if ":" in spec:
@@ -325,22 +334,19 @@ def parse_grid(text: str):
         else:
             values = np.array([float(v) for v in spec.split(",")])
     except ValueError:
-        raise ConfigError(
+        raise InputError(
             f"--grid {text!r}: expected PATH=START:STOP:NUM (NUM a positive integer) or "
             "PATH=V1,V2,..."
         ) from None
     if not np.all(np.isfinite(values)):
-        raise ConfigError(f"--grid {text!r}: values must be finite")
+        raise InputError(f"--grid {text!r}: values must be finite")
     return path, values
 
 
 def _sweep(args) -> int:
-    from .config import solver_options
-    from .sweep import resolve
 
     if not args.grid:
-        raise ConfigError("flapjax sweep needs at least one --grid PATH=START:STOP:NUM")
-    from . import plot
+        raise InputError("flapjax sweep needs at least one --grid PATH=START:STOP:NUM")
 
     if args.out:
         plot.check_writable(args.out)
@@ -349,20 +355,18 @@ def _sweep(args) -> int:
     try:
         orders = tuple(int(k) for k in args.orders.split(","))
     except ValueError:
-        raise ConfigError(f"--orders must be integers like 1,3, got {args.orders!r}") from None
+        raise InputError(f"--orders must be integers like 1,3, got {args.orders!r}") from None
     cfg, model = _load_model(args)
     grid = {}
     for g in args.grid:
         path, values = parse_grid(g)
         if path in grid:
-            raise ConfigError(f"--grid {path} is given twice")
+            raise InputError(f"--grid {path} is given twice")
         grid[path] = values
     for name in grid:
         resolve(model, name)  # unknown path: one-line error before any work
 
-    import numpy as np
 
-    from .sweep import save, sweep
 
     t0 = time.perf_counter()
     ds = sweep(model, grid, orders=orders, mode="zip" if args.zip else "product",
@@ -400,19 +404,17 @@ def _sweep(args) -> int:
 
 
 def _harmonics(args) -> int:
-    import numpy as np
 
-    from .signal import sidebands, windowed_harmonics
 
     try:
         orders = tuple(int(k) for k in args.orders.split(","))
         if any(k < 1 for k in orders):
             raise ValueError
     except ValueError:
-        raise ConfigError(f"--orders must be positive integers like 1,2,3, got {args.orders!r}")\
+        raise InputError(f"--orders must be positive integers like 1,2,3, got {args.orders!r}")\
             from None
     if args.window <= 0:
-        raise ConfigError(f"--window must be positive, got {args.window!r}")
+        raise InputError(f"--window must be positive, got {args.window!r}")
     rec, micro = _read_microstrain(args)
     try:
         table = windowed_harmonics(rec.t, micro, orders=orders, window_s=args.window,
@@ -423,7 +425,7 @@ def _harmonics(args) -> int:
             sb = sidebands(rec.t, micro, table.mean_frequency, args.sidebands,
                            window_s=args.window, start_s=args.start, stop_s=args.stop)
     except ValueError as e:
-        raise ConfigError(str(e)) from None
+        raise InputError(str(e)) from None
     dt = np.diff(rec.t)
     gaps = rec.gaps(5 * float(np.median(dt)))
     result = table.as_dict()
@@ -465,25 +467,21 @@ def _harmonics(args) -> int:
 
 
 def _fit(args) -> int:
-    from . import plot
-    from .calibrate import calibrate, read_table
-    from .sweep import resolve
 
     if args.plot:
         plot.check_writable(args.plot, image=True)
     if args.steps < 0:
-        raise ConfigError(f"--steps must be non-negative, got {args.steps}")
+        raise InputError(f"--steps must be non-negative, got {args.steps}")
     cfg, model = _load_model(args)
     names = [p.strip() for p in args.params.split(",") if p.strip()]
     if not names:
-        raise ConfigError("--params names no parameter")
+        raise InputError("--params names no parameter")
     for n in names:
         resolve(model, n)
     data = read_table(args.data)
     res = calibrate(model, data, names, steps=args.steps)
     out = res.as_dict()
     if args.plot:
-        import numpy as np
 
         fig, ax = plot._figure()
         for k in sorted(set(data.order)):
@@ -510,7 +508,6 @@ def _fit(args) -> int:
 
 
 def _ringdown(args) -> int:
-    from .ringdown import find_decays, fit_ringdown
 
     rec, micro = _read_microstrain(args)
     if args.start is not None or args.stop is not None:
@@ -519,9 +516,9 @@ def _ringdown(args) -> int:
         try:
             segments = find_decays(rec.t, micro)
         except ValueError as e:
-            raise ConfigError(str(e)) from None
+            raise InputError(str(e)) from None
         if not segments:
-            raise ConfigError(f"no free decay found in channel {args.channel!r}; "
+            raise InputError(f"no free decay found in channel {args.channel!r}; "
                               "give --start and --stop")
     fits = [fit_ringdown(rec.t, micro, start=a, stop=b, quadratic=args.quadratic).as_dict()
             for a, b in segments]
@@ -542,7 +539,6 @@ def _ringdown(args) -> int:
 
 
 def _lines_all_orders(ds, x):
-    from . import plot
 
     fig, ax = plot._figure()
     for order in ds["order"].values:
@@ -554,13 +550,9 @@ def _lines_all_orders(ds, x):
 
 def _demo(out: Path) -> int:
     if out.exists() and not out.is_dir():
-        raise ConfigError(f"--out {str(out)!r} exists and is not a folder")
+        raise InputError(f"--out {str(out)!r} exists and is not a folder")
     t0 = time.perf_counter()
-    import numpy as np
 
-    from . import plot
-    from .presets import SCHWAB2019_PAPER
-    from .study import paper_study
 
     print("flapjax demo: paper wing of Schwab, Reid & Jankauski (2019), A = 45 deg, "
           "frequency 5-15 Hz", flush=True)

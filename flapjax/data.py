@@ -31,7 +31,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ._checks import ConfigError
+from .errors import InputError
 
 TIME_UNITS = {"s": 1.0, "ms": 1e-3, "us": 1e-6, "ns": 1e-9}
 BRIDGES = ("quarter", "half", "full")
@@ -55,13 +55,13 @@ class Bridge:
 
     def __post_init__(self):
         if self.bridge not in BRIDGES:
-            raise ConfigError(f"bridge must be one of {', '.join(BRIDGES)}, got {self.bridge!r}")
+            raise InputError(f"bridge must be one of {', '.join(BRIDGES)}, got {self.bridge!r}")
         for name in ("gauge_factor", "excitation", "vref", "gain"):
             v = getattr(self, name)
             if not (isinstance(v, (int, float)) and math.isfinite(v) and v > 0):
-                raise ConfigError(f"{name} must be positive, got {v!r}")
+                raise InputError(f"{name} must be positive, got {v!r}")
         if not (isinstance(self.adc_bits, int) and 1 <= self.adc_bits <= 32):
-            raise ConfigError(f"adc_bits must be an integer in 1..32, got {self.adc_bits!r}")
+            raise InputError(f"adc_bits must be an integer in 1..32, got {self.adc_bits!r}")
 
     @property
     def full_scale(self) -> int:
@@ -108,11 +108,11 @@ class Record:
 
     def channel(self, name: str) -> np.ndarray:
         if name not in self.channels:
-            raise ConfigError(f"unknown channel {name!r} in {self.path or 'record'} "
+            raise InputError(f"unknown channel {name!r} in {self.path or 'record'} "
                               f"(columns: {', '.join(self.channels)})")
         x = self.channels[name]
         if np.ptp(x) == 0:
-            raise ConfigError(f"channel {name!r} is constant ({x[0]:g}): not connected?")
+            raise InputError(f"channel {name!r} is constant ({x[0]:g}): not connected?")
         return x
 
     def strain(self, name: str, bridge: Bridge | None = None) -> np.ndarray:
@@ -142,43 +142,43 @@ def read_csv(path, *, time_column: str = "micros", time_unit: str = "us",
       a time stamp that goes backwards is an error unless it is a wrap of this modulus, which
       is then unwrapped and noted.
 
-    Rows that cannot be parsed and time stamps that go backwards raise `ConfigError` naming the
+    Rows that cannot be parsed and time stamps that go backwards raise `InputError` naming the
     row (1-based line number in the file). Constant channels are noted.
     """
     path = Path(path)
     if time_unit not in TIME_UNITS:
-        raise ConfigError(f"time unit must be one of {', '.join(TIME_UNITS)}, got {time_unit!r}")
+        raise InputError(f"time unit must be one of {', '.join(TIME_UNITS)}, got {time_unit!r}")
     if units not in ("counts", "microstrain"):
-        raise ConfigError(f"units must be counts or microstrain, got {units!r}")
+        raise InputError(f"units must be counts or microstrain, got {units!r}")
     try:
         fh = open(path, newline="")
     except OSError as e:
-        raise ConfigError(f"{path}: cannot read: {e.strerror}") from None
+        raise InputError(f"{path}: cannot read: {e.strerror}") from None
     with fh:
         reader = csv.reader(fh)
         header = next(reader, None)
         if not header:
-            raise ConfigError(f"{path}: empty file")
+            raise InputError(f"{path}: empty file")
         header = [h.strip() for h in header]
         if time_column not in header:
-            raise ConfigError(f"{path}: no time column {time_column!r} (columns: "
+            raise InputError(f"{path}: no time column {time_column!r} (columns: "
                               f"{', '.join(header)})")
         rows = []
         for line, row in enumerate(reader, start=2):
             if not row or all(not c.strip() for c in row):
                 continue
             if len(row) != len(header):
-                raise ConfigError(f"{path}:{line}: {len(row)} fields, expected {len(header)}")
+                raise InputError(f"{path}:{line}: {len(row)} fields, expected {len(header)}")
             try:
                 rows.append([float(c) for c in row])
             except ValueError:
-                raise ConfigError(f"{path}:{line}: non-numeric value in {row!r}") from None
+                raise InputError(f"{path}:{line}: non-numeric value in {row!r}") from None
     if len(rows) < 2:
-        raise ConfigError(f"{path}: fewer than two data rows")
+        raise InputError(f"{path}: fewer than two data rows")
     data = np.asarray(rows)
     if not np.all(np.isfinite(data)):
         line = int(np.nonzero(~np.all(np.isfinite(data), axis=1))[0][0]) + 2
-        raise ConfigError(f"{path}:{line}: non-finite value")
+        raise InputError(f"{path}:{line}: non-finite value")
     ti = header.index(time_column)
     raw = data[:, ti]
     notes = []
@@ -193,7 +193,7 @@ def read_csv(path, *, time_column: str = "micros", time_unit: str = "us",
         if back.size:
             i = int(back[0])
             kind = "wraps around" if steps[i] < -0.5 * np.max(raw) else "goes backwards"
-            raise ConfigError(f"{path}:{i + 3}: time stamp {data[i + 1, ti]:g} {kind} "
+            raise InputError(f"{path}:{i + 3}: time stamp {data[i + 1, ti]:g} {kind} "
                               f"(previous {data[i, ti]:g})")
     t = raw * TIME_UNITS[time_unit]
     channels = {h: data[:, k] for k, h in enumerate(header) if k != ti}
@@ -214,7 +214,7 @@ def resample(t, x, rate_hz: float, *, max_gap_s: float | None = None):
     t = np.asarray(t, dtype=float)
     x = np.asarray(x, dtype=float)
     if not (rate_hz > 0 and math.isfinite(rate_hz)):
-        raise ConfigError(f"resampling rate must be positive, got {rate_hz!r}")
+        raise InputError(f"resampling rate must be positive, got {rate_hz!r}")
     dt = np.diff(t)
     if max_gap_s is None:
         max_gap_s = 5 * float(np.median(dt))

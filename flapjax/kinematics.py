@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import abc
 import math
+from fractions import Fraction
 
 import equinox as eqx
 import jax
@@ -18,7 +19,8 @@ import jax.numpy as jnp
 import numpy as np
 from jaxtyping import Array, Float
 
-from ._checks import ConfigError, check_nonnegative, check_positive, concrete
+from ._checks import check_nonnegative, check_positive, concrete
+from .errors import InputError
 
 
 def _f(x) -> Array:
@@ -269,7 +271,7 @@ class TriangularStroke(AbstractShape):
     def __check_init__(self):
         k = concrete(self.sharpness)
         if k is not None and not (0.0 < float(k) < 1.0):
-            raise ConfigError(f"kinematics sharpness K must lie in (0, 1), got {float(k):g}")
+            raise InputError(f"kinematics sharpness K must lie in (0, 1), got {float(k):g}")
 
     def __call__(self, phase):
         k = self.sharpness
@@ -317,7 +319,7 @@ class RotorPitch(AbstractShape):
     def __check_init__(self):
         d = concrete(self.duration)
         if d is not None and not (0.0 < float(d) <= 0.5):
-            raise ConfigError(f"kinematics pitch duration must lie in (0, 0.5], got {float(d):g}")
+            raise InputError(f"kinematics pitch duration must lie in (0, 0.5], got {float(d):g}")
 
     def __call__(self, phase):
         p = jnp.mod(phase, 1.0)
@@ -383,7 +385,6 @@ class StrokeDeviationPitch(AbstractKinematics):
 
 
 def _rational_gcd(a: float, b: float) -> float:
-    from fractions import Fraction
 
     fa, fb = Fraction(a).limit_denominator(10_000), Fraction(b).limit_denominator(10_000)
     num = math.gcd(fa.numerator * fb.denominator, fb.numerator * fa.denominator)
@@ -428,7 +429,7 @@ class BodyRotation(AbstractKinematics):
     def __init__(self, flapping, axis=(1.0, 0.0, 0.0), rate=None, amplitude=None,
                  frequency=None, cycles=None, frame="inertial"):
         if frame not in ("inertial", "wing"):
-            raise ConfigError(f"kinematics.body_rotation.frame must be inertial or wing, "
+            raise InputError(f"kinematics.body_rotation.frame must be inertial or wing, "
                               f"got {frame!r}")
         self.frame = frame
         self.flapping = flapping
@@ -437,10 +438,10 @@ class BodyRotation(AbstractKinematics):
         self.amplitude = None if amplitude is None else _f(amplitude)
         self.frequency = None if frequency is None else _f(frequency)
         if (self.rate is None) == (self.amplitude is None and self.frequency is None):
-            raise ConfigError("kinematics.body_rotation needs either rate (constant) or "
+            raise InputError("kinematics.body_rotation needs either rate (constant) or "
                               "amplitude and frequency (periodic)")
         if self.rate is None and (self.amplitude is None or self.frequency is None):
-            raise ConfigError("kinematics.body_rotation periodic needs amplitude and frequency")
+            raise InputError("kinematics.body_rotation periodic needs amplitude and frequency")
         check_positive("kinematics.body_rotation.frequency",
                        1.0 if self.frequency is None else self.frequency)
         if cycles is None:
@@ -448,7 +449,7 @@ class BodyRotation(AbstractKinematics):
             fr = concrete(abs(self.rate) / (2 * np.pi) if self.rate is not None
                           else self.frequency)
             if ff is None or fr is None:
-                raise ConfigError("a body rotation needs concrete frequencies (its period, "
+                raise InputError("a body rotation needs concrete frequencies (its period, "
                                   "1/gcd(f_f, f_r), sets the solve)")
             cycles = 1 if float(fr) == 0.0 else int(round(float(ff) / _rational_gcd(
                 float(ff), float(fr))))
@@ -458,16 +459,16 @@ class BodyRotation(AbstractKinematics):
         constant = self.rate is not None
         periodic = self.amplitude is not None or self.frequency is not None
         if constant == periodic:
-            raise ConfigError("kinematics.body_rotation needs either rate (constant) or "
+            raise InputError("kinematics.body_rotation needs either rate (constant) or "
                               "amplitude and frequency (periodic)")
         if periodic:
             if self.amplitude is None or self.frequency is None:
-                raise ConfigError("kinematics.body_rotation periodic needs amplitude and frequency")
+                raise InputError("kinematics.body_rotation periodic needs amplitude and frequency")
             check_positive("kinematics.body_rotation.frequency", self.frequency)
         ax = concrete(self.axis)
         if ax is not None and (ax.shape != (3,) or not np.all(np.isfinite(ax))
                                or np.linalg.norm(ax) == 0):
-            raise ConfigError(f"kinematics.body_rotation.axis must be a non-zero 3-vector, "
+            raise InputError(f"kinematics.body_rotation.axis must be a non-zero 3-vector, "
                               f"got {ax.tolist()}")
 
     def body_angle(self, t):

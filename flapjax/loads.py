@@ -42,10 +42,13 @@ import equinox as eqx
 import jax
 import jax.numpy as jnp
 import numpy as np
+from scipy.optimize import brentq
 
-from ._checks import ConfigError
 from .aero import NormalDrag, QuasiSteady, Vacuum, rigid_normal_velocity
+from .errors import InputError
 from .kinematics import BodyRotation
+from .signal import harmonic_coefficients
+from .solve import steady_state
 
 
 def pressure(model, motion, q, qdot):
@@ -57,7 +60,7 @@ def pressure(model, motion, q, qdot):
         return aero.pressure(model.modes, motion, q, qdot)
     if isinstance(aero, NormalDrag):
         return aero.pressure(model.modes, motion, qdot)
-    raise ConfigError(f"loads are not available for the aero model {type(aero).__name__}")
+    raise InputError(f"loads are not available for the aero model {type(aero).__name__}")
 
 
 def _instant(model, t, z, zdot, rigid_inertia):
@@ -126,7 +129,7 @@ def loads(sol, *, wing=None) -> dict:
     for the rigid part of the torque (which averages out; without it the torque is the
     elastic part and the aerodynamic moment)."""
     if sol.batched:
-        raise ConfigError("loads takes one steady state, not a batch")
+        raise InputError("loads takes one steady state, not a batch")
     model = sol.model
     ixx = 0.0 if wing is None else rigid_inertia(wing)
     series = {k: np.asarray(v) for k, v in _series(model, sol.t, sol.z, ixx).items()}
@@ -139,7 +142,6 @@ def section_motion(sol, y) -> dict:
     """Flapping and feathering of the section at the distance `y` [m] from the flapping axis
     (module docstring): time series `flapping`, `feathering` [rad], and the amplitude [deg]
     and phase of the fundamental, `feathering_lead_deg` (feathering ahead of flapping)."""
-    from .signal import harmonic_coefficients
 
     model = sol.model
     md = model.modes
@@ -150,7 +152,7 @@ def section_motion(sol, y) -> dict:
     w0 = np.asarray(md.shape) - x * dx  # W at x = 0 of each point's strip
     ys, idx = np.unique(np.round(yy, 12), return_index=True)
     if not (ys[0] <= y <= ys[-1]):
-        raise ConfigError(f"section y = {y:g} m lies outside the wing's quadrature "
+        raise InputError(f"section y = {y:g} m lies outside the wing's quadrature "
                           f"[{ys[0]:g}, {ys[-1]:g}] m")
     shape_y = np.array([np.interp(y, ys, w0[k, idx]) for k in range(n)])
     twist_y = np.array([np.interp(y, ys, dx[k, idx]) for k in range(n)])
@@ -207,11 +209,11 @@ def motor_match(frequency, wing_torque, motor_speed, motor_torque, *, ratio=1.0)
     need = np.asarray(wing_torque, dtype=float)
     ms, mt = np.asarray(motor_speed, dtype=float), np.asarray(motor_torque, dtype=float)
     if f.ndim != 1 or f.size < 2 or need.shape != f.shape or np.any(np.diff(f) <= 0):
-        raise ConfigError("motor_match: frequency must be increasing with one wing torque each")
+        raise InputError("motor_match: frequency must be increasing with one wing torque each")
     if ms.ndim != 1 or ms.size < 2 or mt.shape != ms.shape or np.any(np.diff(ms) <= 0):
-        raise ConfigError("motor_match: motor_speed must be increasing with one torque each")
+        raise InputError("motor_match: motor_speed must be increasing with one torque each")
     if ratio <= 0:
-        raise ConfigError(f"motor_match: ratio must be positive, got {ratio!r}")
+        raise InputError(f"motor_match: ratio must be positive, got {ratio!r}")
     avail = ratio * np.interp(ratio * f, ms, mt, right=0.0)
     margin = avail - need
     if margin[0] < 0:
@@ -238,16 +240,13 @@ def passive_rotation_rate(model, bracket, *, steps_per_period=None, xtol=1e-4, w
     **Returns:** dict with `rate` [rad/s], `rev_per_s`, `moment` (the residual mean moment
     [N m]) and `evaluations`.
     """
-    from scipy.optimize import brentq
 
-    from .kinematics import BodyRotation
-    from .solve import steady_state
 
     kin = model.kinematics
     if not isinstance(kin, BodyRotation) or kin.rate is None:
-        raise ConfigError("passive_rotation_rate needs BodyRotation kinematics at a constant rate")
+        raise InputError("passive_rotation_rate needs BodyRotation kinematics at a constant rate")
     if model.gravity is not None and kin.cycles != 1:
-        raise ConfigError("passive_rotation_rate: with gravity the period depends on the rate")
+        raise InputError("passive_rotation_rate: with gravity the period depends on the rate")
     axis = np.asarray(kin.axis) / np.linalg.norm(np.asarray(kin.axis))
     ixx = 0.0 if wing is None else rigid_inertia(wing)
     opts = {} if steps_per_period is None else {"steps_per_period": steps_per_period}
@@ -264,7 +263,7 @@ def passive_rotation_rate(model, bracket, *, steps_per_period=None, xtol=1e-4, w
     lo, hi = (float(b) for b in bracket)
     m_lo, m_hi = mean_moment(lo), mean_moment(hi)
     if np.sign(m_lo) == np.sign(m_hi):
-        raise ConfigError(f"passive_rotation_rate: the mean yaw moment has the same sign at both "
+        raise InputError(f"passive_rotation_rate: the mean yaw moment has the same sign at both "
                           f"ends of the bracket ({m_lo:.3g} and {m_hi:.3g} N m at {lo:g} and "
                           f"{hi:g} rad/s); widen it")
     rate = brentq(mean_moment, lo, hi, xtol=xtol)

@@ -32,7 +32,7 @@ from jaxtyping import Array, Float
 
 from .aero import AbstractAero
 from .kinematics import AbstractKinematics
-from .structure import Modes
+from .modes import Modes
 
 
 class FlappingWing(eqx.Module):

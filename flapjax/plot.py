@@ -2,7 +2,12 @@
 
 from __future__ import annotations
 
+import os
+from pathlib import Path
+
 import numpy as np
+
+from .errors import InputError
 
 
 def _plt():
@@ -84,7 +89,6 @@ def mode_shapes(modes, wing=None, *, title: str | None = None):
     At each spanwise station the chordwise samples are fitted by a polynomial (degree up to 2;
     exact for the beam shapes, linear along the chord) and drawn across the chord of `wing`
     (default: the span of the samples)."""
-    import numpy as np
 
     n = min(modes.count, 6)
     cols = min(n, 3)
@@ -159,8 +163,6 @@ def design(result, *, title: str | None = None):
 
 def save(fig, path) -> None:
     """Write a figure atomically (temporary file, then rename) and close it."""
-    import os
-    from pathlib import Path
 
     path = Path(path)
     tmp = path.with_name(f".{path.stem}.tmp{path.suffix}")
@@ -173,24 +175,22 @@ def save(fig, path) -> None:
 
 
 def check_writable(path, *, image: bool = False) -> None:
-    """Raise `ConfigError` now if `path` cannot be written (missing folder, unknown image type),
+    """Raise `InputError` now if `path` cannot be written (missing folder, unknown image type),
     so that a long computation does not end in a failed write."""
-    from pathlib import Path
 
-    from ._checks import ConfigError
 
     path = Path(path)
     if path.is_dir():
-        raise ConfigError(f"{path} is a folder")
+        raise InputError(f"{path} is a folder")
     if not path.parent.is_dir():
-        raise ConfigError(f"{path}: folder {str(path.parent)!r} does not exist")
+        raise InputError(f"{path}: folder {str(path.parent)!r} does not exist")
     if image:
         plt = _plt()
         fig = plt.figure()
         kinds = fig.canvas.get_supported_filetypes()
         plt.close(fig)
         if path.suffix.lstrip(".").lower() not in kinds:
-            raise ConfigError(f"{path}: unsupported image type {path.suffix!r} "
+            raise InputError(f"{path}: unsupported image type {path.suffix!r} "
                               f"(use one of {', '.join(sorted(kinds))})")
 
 

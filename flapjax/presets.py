@@ -1,109 +1,28 @@
-"""Published wings and experiments as ready-made models."""
+"""Published wings and experiments as ready-made models.
+
+The config data (sources, assumptions) live in `flapjax.config.published`; the functions here
+build the `FlappingWing` of each, one way: config data -> `flapjax.config.build_model`.
+"""
 
 from __future__ import annotations
 
-import copy
+from .config import build_model
+from .config.published import (
+    CONFIGS,
+    DESCRIPTIONS,
+    MOHREN2015_AXES,
+    POLYIMIDE_DENSITY,
+    RESONANT_WING,
+    SCHWAB2019_GAUGE,
+    SCHWAB2019_PAPER,
+    mohren2015_config,
+    pan2024_config,
+    resonant_wing_config,
+    schwab2019_config,
+)
 
-from ._checks import ConfigError
-
-SCHWAB2019_PAPER = {
-    # Table 3 of 000_458aeb0ddcb5d5c1.txt, in-air, 10 Hz, 45 deg, peak-to-peak microstrain.
-    "one-way": {1: 351.0, 3: 111.0},
-    "two-way": {1: 350.0, 3: 69.0},
-    "experiment": {1: 305.0, 3: 64.5},
-}
-
-
-#: Table 1 of `000_...txt`: the strain gauge (polyimide carrier) on the paper wing.
-SCHWAB2019_GAUGE = {"length": 5.65e-3, "width": 6.35e-3, "thickness": 0.13e-3,
-                    "youngs_modulus": 2.5e9}
-#: polyimide density [kg/m^3] (not in the paper; the value of the film in `002_...txt` sect. 2.1).
-POLYIMIDE_DENSITY = 1420.0
-
-
-def schwab2019_config(medium: str = "air", coupling: str = "two-way",
-                      structure: str = "cantilever") -> dict:
-    """Config dict of the paper wing of Schwab, Reid & Jankauski (2019), `000_...txt`.
-
-    Sources and assumptions:
-
-    - Wing (Table 1): free length 5 cm, width 2 cm, thickness 0.17 mm, E = 9.5 GPa.
-    - Mass: Table 1 gives the *total* mass 0.21 g. We take it as the mass of the free part
-      (with the gauge). Check: 0.21 g over 5 x 2 cm of 0.17 mm card is 1235 kg/m^3, and with it
-      the analytic cantilever gives w1 = 30.5 Hz, between the FEA 31.5 Hz and the measured
-      30.23 Hz; the clamped part of the card is therefore not in the 0.21 g, or is small.
-    - Natural frequency and damping (Table 2): w1 = 29.06 Hz, zeta1 = 1.29 % in air;
-      30.23 Hz, 0.89 % in vacuum. One mode, as in the paper. The measured w1 already contains
-      the gauge's local stiffening and, in air, the added mass.
-    - Gauge: "near the wing base" (the paper gives no position). Assumed: the gauge backing
-      (L_g = 5.65 mm, Table 1) starts at the clamp, so its centre is at y = 2.825 mm from the
-      clamped root and the strain is averaged over the full 5.65 mm. The gauge's stiffening of the
-      section (t_g = 0.13 mm, E_g = 2.5 GPa) is *not* modelled in the modal strain: plain
-      section, t/2 x curvature; the stiffened section would move the neutral axis and lower the
-      curvature under the gauge (the structure issue adds composite sections).
-    - Root offset: the paper's frame (Fig. 1) puts the rotation axis at the clamp; we take
-      root_offset = 0 (the wing root on the flapping axis).
-    - Kinematics: A = 45 deg, f = 10 Hz, sinusoidal (section "Rotation Stage").
-    - `structure="beam"`: beam finite elements (40 elements, `flapjax.beam_modes`) with the
-      gauge as a bonded patch (Table 1: 5.65 x 6.35 mm, 0.13 mm, E = 2.5 GPa; density 1420
-      kg/m^3 of polyimide, assumed), centred on the chord from the clamp, on the top surface;
-      the grid on the bonded surface (`grid_height = 0`). The card's density is the 0.21 g less
-      the patch's 6.6 mg over the 5 x 2 cm x 0.17 mm plate (1204 kg/m^3). The FE first natural
-      frequency is then 33.5 Hz (the paper's ABAQUS model: 31.5 Hz); the measured Table 2 value
-      replaces it for the dynamics, as in the paper (the plain plate gives 30.5 Hz). Beam
-      theory spreads the patch over the whole section (plane sections across the chord), which
-      overstates its stiffening of the 20 mm plate by a 6.35 mm patch. The patch moves the
-      neutral axis up by
-      9 um and stiffens the section by 60 %, which lowers the modal strain at the gauge.
-    - Aerodynamics: C = 3.0, rho_f = 1.22 kg/m^3 in air and 0 in vacuum (section "Model-Theory
-      Comparison"; the chamber at 500 mTorr has 0.05 % of ambient density, neglected).
-    """
-    if medium not in ("air", "vacuum"):
-        raise ConfigError(f"medium must be 'air' or 'vacuum', got {medium!r}")
-    if coupling not in ("two-way", "one-way"):
-        raise ConfigError(f"coupling must be 'two-way' or 'one-way', got {coupling!r}")
-    if structure not in ("cantilever", "beam"):
-        raise ConfigError(f"structure must be 'cantilever' or 'beam', got {structure!r}")
-    air = medium == "air"
-    cfg = {
-        "wing": {
-            "span": 0.05,
-            "chord": 0.02,
-            "thickness": 0.17e-3,
-            "youngs_modulus": 9.5e9,
-            "mass": 0.21e-3,
-            "root_offset": 0.0,
-        },
-        "gauges": [{"name": "gauge", "y": 5.65e-3 / 2, "length": 5.65e-3}],
-        "modes": {
-            "source": "cantilever",
-            "count": 1,
-            "natural_frequency_hz": [29.06 if air else 30.23],
-            "damping_ratio": [0.0129 if air else 0.0089],
-        },
-        "kinematics": {"type": "sinusoidal", "frequency_hz": 10.0, "amplitude_deg": 45.0},
-        "aero": {
-            "model": "normal-drag",
-            "C": 3.0,
-            "density": 1.22 if air else 0.0,
-            "coupling": coupling,
-            "linearised": True,
-        },
-    }
-    if structure == "beam":
-        g = SCHWAB2019_GAUGE
-        patch_mass = POLYIMIDE_DENSITY * g["length"] * g["width"] * g["thickness"]
-        w = cfg["wing"]
-        del w["mass"]
-        w["density"] = (0.21e-3 - patch_mass) / (w["span"] * w["chord"] * w["thickness"])
-        w["layers"] = [{
-            "name": "gauge", "thickness": g["thickness"], "width": g["width"],
-            "youngs_modulus": g["youngs_modulus"], "density": POLYIMIDE_DENSITY,
-            "start": 0.0, "end": g["length"] / w["span"], "side": "top",
-        }]
-        cfg["modes"]["source"] = "beam"
-        cfg["modes"]["elements"] = 40
-    return copy.deepcopy(cfg)
+#: preset names accepted wherever a CONFIG is expected (command line): name -> config dict.
+PRESETS = CONFIGS
 
 
 def schwab2019(medium: str = "air", coupling: str = "two-way", structure: str = "cantilever"):
@@ -116,214 +35,34 @@ def schwab2019(medium: str = "air", coupling: str = "two-way", structure: str = 
     - `structure`: `"cantilever"` (analytic plain plate) or `"beam"` (beam FE with the gauge
       patch).
     """
-    from .config import build_model
-
     return build_model(schwab2019_config(medium, coupling, structure))
 
 
 schwab2019.__doc__ += "\n" + (schwab2019_config.__doc__ or "")
 
-#: body-rotation axes of `004_...txt` in flapjax wing axes at mid-stroke. Inferred from Table 5.1
-#: (analytic): periodic Omega_Y twists the wing at f_r and periodic Omega_X at f_f +- f_r, which
-#: the modal equations give for rotation about the span axis y and the wing normal z.
-MOHREN2015_AXES = {"x": [0.0, 0.0, 1.0], "y": [0.0, 1.0, 0.0]}
-
-
-def mohren2015_config(rotation: str | None = None, axis: str = "x",
-                      frame: str = "inertial") -> dict:
-    """Config dict of the flapping acrylic plate of Mohren (2015), `004_d85614fd45cd03be.txt`.
-
-    Sources and assumptions:
-
-    - Plate (Table 2.1): 50 x 20 x 0.127 mm, E = 3 GPa, rho = 1180 kg/m^3. The table's
-      m = 1.5e-5 kg disagrees with its own dimensions and density (1.50e-4 kg) and with the
-      1.5e-4 kg of the inertial-force estimate of ch. 2.1; we use the density. Poisson's ratio
-      0.35 (acrylic; not given).
-    - Gauges (ch. 2.2, Fig. 2.5): two probes 5 mm from the root and 2 mm from each edge,
-      symmetric about the span axis: `left` at x = +8 mm, `right` at x = -8 mm, grid length
-      3 mm (the OMEGA 3 mm gauges of ch. 4.2), spanwise, on the top surface.
-    - Root offset 10 mm from the flapping axis ("a radial offset of 10 mm", ch. 2.2).
-    - Kinematics: 15 deg at 10 Hz, sinusoidal (ch. 2.2). `rotation="constant"`: 3 rev/s about
-      the thesis' `axis` ("x" or "y"; `MOHREN2015_AXES` maps them to wing axes); `"periodic"`:
-      30 deg at 3 Hz (Fig. 2.2, Table 2.2). The response period is then 1 s.
-      `frame="wing"` holds the body rate fixed in wing axes, the approximation of the
-      thesis' Euler-Lagrange model (eq. 3.20; see `BodyRotation`), for comparison with its
-      analytic column of Table 5.1.
-    - Modes: beam FE with plate torsion (`torsion="plate"`: the twist also bends the chordwise
-      fibres, with the warping restrained at the clamp, so twist shows as a left-right strain
-      difference at the probes), 3 modes (first bending, first torsion, second bending). The
-      release test
-      (ch. 4.3) measured 22.5 Hz (bending) and 122.5 Hz (twisting) and states that the computed
-      (FE) eigenfrequencies are "quite a bit lower"; the beam gives 13.1 and 62 Hz.
-    - Damping: mass-proportional, eta = 0.66 1/s (eq. 3.53), i.e. zeta_k = eta / (2 w_k).
-    - Aerodynamics: none, as the Euler-Lagrange model of ch. 3.1 (Q_i = 0, eq. 3.54).
-    """
-    return {
-        "wing": {"span": 0.05, "chord": 0.02, "thickness": 0.127e-3, "youngs_modulus": 3.0e9,
-                 "density": 1180.0, "poisson_ratio": 0.35, "root_offset": 0.01},
-        "gauges": [{"name": "left", "y": 5e-3, "length": 3e-3, "x": 8e-3},
-                   {"name": "right", "y": 5e-3, "length": 3e-3, "x": -8e-3}],
-        "modes": {"source": "beam", "count": 3, "elements": 40, "torsion": "plate",
-                  "mass_proportional_damping": 0.66},
-        "kinematics": {"type": "sinusoidal", "frequency_hz": 10.0, "amplitude_deg": 15.0,
-                       **_mohren_rotation(rotation, axis, frame)},
-        "aero": {"model": "vacuum"},
-    }
-
-
-def _mohren_rotation(rotation, axis, frame="inertial") -> dict:
-    if rotation is None:
-        return {}
-    extra = {} if frame == "inertial" else {"frame": frame}
-    if axis not in MOHREN2015_AXES:
-        raise ConfigError(f"mohren2015 axis must be x or y, got {axis!r}")
-    if rotation == "constant":
-        return {"body_rotation": {"axis": MOHREN2015_AXES[axis], "rate_hz": 3.0, **extra}}
-    if rotation == "periodic":
-        return {"body_rotation": {"axis": MOHREN2015_AXES[axis], "amplitude_deg": 30.0,
-                                  "frequency_hz": 3.0, **extra}}
-    raise ConfigError(f"mohren2015 rotation must be None, constant or periodic, got {rotation!r}")
-
-
 def mohren2015(rotation: str | None = None, axis: str = "x", frame: str = "inertial"):
     """The flapping plate of `004_...txt` as a `FlappingWing` (see `mohren2015_config`)."""
-    from .config import build_model
-
     return build_model(mohren2015_config(rotation, axis, frame))
-
-
-#: `003_...txt` sect. 2: CFRP rod diameter and EPP plate thickness of the two models [m].
-RESONANT_WING = {1: {"rod": 1.0e-3, "plate": 1.5e-3, "chord_scale": 1.0},
-                 2: {"rod": 1.2e-3, "plate": 2.0e-3, "chord_scale": 1.2}}
-
-
-def resonant_wing_config(model: int = 2) -> dict:
-    """Config dict of the resonant-type elastic flapping wing, `003_216a003558f2dc3b.txt`.
-
-    Sources and assumptions:
-
-    - Materials (sect. 2.2): CFRP E = 108.5 GPa, rho = 1500 kg/m^3; EPP foam E = 1.11 MPa,
-      rho = 31.66 kg/m^3; Poisson's ratio 0.3 (shear moduli from it, as an isotropic FE model).
-    - Rod diameter 1.0 mm (model 1) / 1.2 mm (model 2); plate 1.5 / 2.0 mm (sect. 2.1).
-    - Rod clamped 10 mm from the plate (sect. 2.1); the free length is 110 mm, the semi-span of
-      "the best wing we developed" (sect. 1): a 10 mm bare rod and a 100 mm plate (assumed).
-      The bare segment is a 1 mm-wide strip of EPP under the rod (its stiffness and mass are
-      below 0.1 % of the rod's).
-    - Planform (the paper gives only Fig. 3, a dragonfly hind wing): a straight leading edge
-      along the rod and a chord tapering linearly from 36 mm at the plate root to 30 mm at
-      mid-span and 12 mm at the tip (model 1, mean chord about 27 mm, aspect ratio about 4);
-      model 2 is "expanded 1.2 times to chord direction". The rod lies on the top surface at
-      the leading edge.
-    - The beam model has spanwise bending and torsion only: the chordwise-bending plate modes of
-      sect. 3.1 (54.3 Hz FE, 84 Hz measured for model 1) are outside it.
-    - Kinematics (sect. 2.1): the rod is clamped on a 30 mm arm oscillated by 10 deg about the
-      flapping axis, i.e. root_offset = 30 mm with sinusoidal flapping, the base motion
-      $(R_r + \\phi_0 Z)\\sin\\omega t$ of eq. 2 with $R_r = 30\\,\\mathrm{mm}\\cdot\\phi_0$; at
-      50 Hz (model 1) / 60 Hz (model 2), the frequencies of the thrust peaks (sect. 3.2).
-    - Damping 2 % per mode (not given); aerodynamics quasi-steady strip theory in air (the
-      paper uses CFD), with its added mass (the natural frequencies are the vacuum FE ones).
-    """
-    if model not in RESONANT_WING:
-        raise ConfigError(f"resonant wing model must be 1 or 2, got {model!r}")
-    p = RESONANT_WING[model]
-    d, t, k = p["rod"], p["plate"], p["chord_scale"]
-    s0 = 0.010 / 0.110
-    return {
-        "wing": {
-            "span": 0.110, "root_offset": 0.030,
-            "stations": [0.0, s0 - 1e-6, s0, s0 + 0.5 * (1 - s0), 1.0],
-            "chord": [d, d, 0.036 * k, 0.030 * k, 0.012 * k], "leading_edge": 0.0,
-            "thickness": t, "youngs_modulus": 1.11e6, "density": 31.66, "poisson_ratio": 0.3,
-            "layers": [{"name": "rod", "shape": "round", "thickness": d, "x": -d / 2,
-                        "youngs_modulus": 108.5e9, "density": 1500.0, "poisson_ratio": 0.3,
-                        "side": "top"}],
-        },
-        "modes": {"source": "beam", "count": 4, "elements": 40, "damping_ratio": 0.02},
-        "kinematics": {"type": "sinusoidal", "frequency_hz": 50.0 if model == 1 else 60.0,
-                       "amplitude_deg": 10.0},
-        "aero": {"model": "quasi-steady", "density": 1.22, "coupling": "two-way"},
-    }
 
 
 def resonant_wing_model1():
     """Model 1 of `003_...txt` as a `FlappingWing` (see `resonant_wing_config`)."""
-    from .config import build_model
-
     return build_model(resonant_wing_config(1))
 
 
 def resonant_wing_model2():
     """Model 2 of `003_...txt` as a `FlappingWing` (see `resonant_wing_config`)."""
-    from .config import build_model
-
     return build_model(resonant_wing_config(2))
-
-
-def pan2024_config() -> dict:
-    """Config dict of the dragonfly-like rotor wing DW-A of Pan et al. (2024), `002_...txt`.
-
-    Sources and assumptions:
-
-    - Semi-span R = 160 mm (sect. 2.2) and aspect ratio R/c = 2.67 (sect. 2.1): root chord
-      60 mm. Planform (Fig. 1b is not in the text): straight leading edge, chord 60 mm to 50 %
-      of the span, 45 mm at 80 % and 15 mm at the tip, for the backward-curved tip "at 80 % to
-      90 % of the span".
-    - Film: polyimide 0.015 mm, rho = 1420 kg/m^3, E = 2.5 GPa (sect. 2.1), Poisson's ratio 0.34.
-    - Leading-edge beam: carbon/epoxy, rho = 1490 kg/m^3, E = 230 GPa; its "thickness e" tapers
-      from 3.5 mm at the root to 1.5 mm at the tip. We read e as the in-plane width of a strip
-      cut from 0.3 mm carbon sheet (assumed): EI = 1.8e-3 N m^2 at the root, the order of the
-      equivalent stiffness of the FW-A/FW-B wings implied by their 19-77 mm tip deflections at
-      10 Hz (sect. 3.4). The chordwise sub-beams (d = 1 and 0.6 mm rods) are left out.
-    - Kinematics: the flapping-wing rotor of eqs. 1-2 (`flapping_rotor`): flapping +-30 deg
-      (Phi = 60 deg) at 10 Hz, passive pitch -10 deg (downstroke) / 30 deg (upstroke) with a
-      turn of 0.2 of the period (assumed), the rotor turning leading edge first at 4 rev/s
-      (assumed: the passive speed, where the mean yaw torque vanishes, is not solved for).
-    - Aerodynamics: quasi-steady strip theory in air.
-    - Two modes (21.7 Hz bending, 89.4 Hz coupled): with the third (136 Hz) the Newton solve of
-      the quasi-steady rotor does not converge (open issue).
-    - Damping 2 % per mode (not given).
-    """
-    e_root, e_tip, h = 3.5e-3, 1.5e-3, 0.3e-3
-    stations = [0.0, 0.5, 0.8, 1.0]
-    widths = [e_root + (e_tip - e_root) * s for s in stations]
-    return {
-        "wing": {
-            "span": 0.160, "stations": stations, "chord": [0.060, 0.060, 0.045, 0.015],
-            "leading_edge": 0.0, "thickness": 0.015e-3, "youngs_modulus": 2.5e9,
-            "density": 1420.0, "poisson_ratio": 0.34,
-            "layers": [{"name": "leading_edge_beam", "thickness": h, "width": widths,
-                        "x": [-w / 2 for w in widths], "youngs_modulus": 230e9, "density": 1490.0,
-                        "poisson_ratio": 0.3, "side": "top"}],
-        },
-        "modes": {"source": "beam", "count": 2, "elements": 40, "damping_ratio": 0.02},
-        "kinematics": {"type": "flapping-rotor", "frequency_hz": 10.0, "amplitude_deg": 60.0,
-                       "rotation_hz": 4.0, "pitch_down_deg": -10.0, "pitch_up_deg": 30.0,
-                       "pitch_duration": 0.2},
-        "aero": {"model": "quasi-steady", "density": 1.22, "coupling": "two-way"},
-    }
 
 
 def pan2024_dw_a():
     """The wing DW-A of `002_...txt` as a `FlappingWing` (see `pan2024_config`)."""
-    from .config import build_model
-
     return build_model(pan2024_config())
 
 
-#: preset names accepted wherever a CONFIG is expected (command line).
-PRESETS = {
-    "schwab2019-air": lambda: schwab2019_config("air", "two-way"),
-    "schwab2019-air-one-way": lambda: schwab2019_config("air", "one-way"),
-    "schwab2019-vacuum": lambda: schwab2019_config("vacuum", "two-way"),
-    "schwab2019-air-beam": lambda: schwab2019_config("air", "two-way", "beam"),
-    "schwab2019-vacuum-beam": lambda: schwab2019_config("vacuum", "two-way", "beam"),
-    "mohren2015": mohren2015_config,
-    "mohren2015-constant-x": lambda: mohren2015_config("constant", "x"),
-    "mohren2015-constant-y": lambda: mohren2015_config("constant", "y"),
-    "mohren2015-periodic-x": lambda: mohren2015_config("periodic", "x"),
-    "mohren2015-periodic-y": lambda: mohren2015_config("periodic", "y"),
-    "mohren2015-constant-x-thesis": lambda: mohren2015_config("constant", "x", "wing"),
-    "resonant_wing_model1": lambda: resonant_wing_config(1),
-    "resonant_wing_model2": lambda: resonant_wing_config(2),
-    "pan2024_dw_a": pan2024_config,
-}
+__all__ = [
+    "CONFIGS", "DESCRIPTIONS", "MOHREN2015_AXES", "POLYIMIDE_DENSITY", "PRESETS", "RESONANT_WING",
+    "SCHWAB2019_GAUGE", "SCHWAB2019_PAPER", "mohren2015", "mohren2015_config", "pan2024_config",
+    "pan2024_dw_a", "resonant_wing_config", "resonant_wing_model1", "resonant_wing_model2",
+    "schwab2019", "schwab2019_config",
+]

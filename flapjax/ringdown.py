@@ -21,8 +21,9 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+from scipy.optimize import least_squares
 
-from ._checks import ConfigError
+from .errors import InputError
 from .signal import estimate_fundamental
 
 
@@ -75,7 +76,6 @@ def fit_ringdown(t, x, *, start=None, stop=None, quadratic=False) -> RingdownFit
 
     **Returns:** `RingdownFit` with standard errors (`stderr` keys as the attributes).
     """
-    from scipy.optimize import least_squares
 
     t = np.asarray(t, dtype=float)
     x = np.asarray(x, dtype=float)
@@ -83,7 +83,7 @@ def fit_ringdown(t, x, *, start=None, stop=None, quadratic=False) -> RingdownFit
     hi = t[-1] if stop is None else stop
     sel = (t >= lo) & (t <= hi)
     if sel.sum() < 20:
-        raise ConfigError(f"ring-down segment [{lo:g}, {hi:g}] s has {int(sel.sum())} samples")
+        raise InputError(f"ring-down segment [{lo:g}, {hi:g}] s has {int(sel.sum())} samples")
     ts, xs = t[sel] - t[sel][0], x[sel]
     c0 = float(np.median(xs))
     f0 = estimate_fundamental(ts, xs - c0, harmonics=1)

@@ -49,7 +49,8 @@ import jax.numpy as jnp
 import numpy as np
 from jaxtyping import Array, Bool, Complex, Float, Int
 
-from ._checks import ConfigError
+from ._checks import concrete
+from .errors import InputError
 from .model import FlappingWing
 from .signal import peak_to_peak
 
@@ -76,7 +77,6 @@ def auto_steps(model, base: int = DEFAULT_STEPS, max_omega_step: float = MAX_OME
     """`base` steps per period, raised to the multiple of 4 that keeps w_max T / N at most
     `max_omega_step` when the model's values are concrete (not traced). At low flapping
     frequency the wing vibrates many times per flapping period and needs more steps."""
-    from ._checks import concrete
 
     w = concrete(model.modes.natural_frequency)
     T = concrete(model.period)
@@ -89,13 +89,13 @@ def auto_steps(model, base: int = DEFAULT_STEPS, max_omega_step: float = MAX_OME
 
 def _check_steps(model: FlappingWing, steps: int) -> int:
     if not isinstance(steps, (int, np.integer)) or isinstance(steps, bool) or steps < 4:
-        raise ConfigError(f"steps_per_period must be an integer >= 4, got {steps!r}")
+        raise InputError(f"steps_per_period must be an integer >= 4, got {steps!r}")
     phases = model.kinematics.reversal_phases
     for p in phases:
         if abs(p * steps - round(p * steps)) > 1e-9:
             dens = (Fraction(q).limit_denominator(10_000).denominator for q in phases)
             multiple = math.lcm(*dens)
-            raise ConfigError(
+            raise InputError(
                 f"steps_per_period={steps} does not put a step on the stroke reversal at "
                 f"phase {p:g} of the period (use a multiple of {multiple})"
             )
@@ -406,7 +406,7 @@ def _batch_size(model) -> int:
     leaves = [x for x in jax.tree.leaves(model) if eqx.is_array(x)]
     sizes = {x.shape[0] if x.ndim else None for x in leaves}
     if len(sizes) != 1 or None in sizes:
-        raise ConfigError(
+        raise InputError(
             "steady_state_batch needs a model whose every array leaf has the same leading batch "
             "axis (build it with eqx.filter_vmap or flapjax.solve.stack_models)"
         )
@@ -534,7 +534,7 @@ def simulate(
         steps_per_period = auto_steps(model)
     steps = _check_steps(model, steps_per_period)
     if isinstance(periods, bool) or not isinstance(periods, (int, np.integer)) or periods < 1:
-        raise ConfigError(f"periods must be a positive integer, got {periods!r}")
+        raise InputError(f"periods must be a positive integer, got {periods!r}")
     solver = default_solver() if solver is None else solver
     y0 = jnp.zeros(model.state_size) if z0 is None else jnp.asarray(z0, dtype=jnp.float64)
     ys = _integrate(

@@ -35,7 +35,8 @@ import jax.numpy as jnp
 import numpy as np
 from jaxtyping import Array, Float
 
-from ._checks import ConfigError, check_finite, check_nonnegative, check_positive, concrete
+from ._checks import check_finite, check_nonnegative, check_positive, concrete
+from .errors import InputError
 
 #: output names that a gauge may not take.
 RESERVED_NAMES = ("tip", "tip_deflection", "twist", "tip_twist")
@@ -80,16 +81,16 @@ class StrainGauge(eqx.Module):
 
     def __check_init__(self):
         if not isinstance(self.name, str) or not self.name:
-            raise ConfigError(f"gauges.name must be a non-empty string, got {self.name!r}")
+            raise InputError(f"gauges.name must be a non-empty string, got {self.name!r}")
         if self.name in RESERVED_NAMES:
-            raise ConfigError(f"gauges.name {self.name!r} is reserved for the tip output")
+            raise InputError(f"gauges.name {self.name!r} is reserved for the tip output")
         check_nonnegative(f"gauges[{self.name}].y", self.y)
         check_positive(f"gauges[{self.name}].length", self.length)
         check_finite(f"gauges[{self.name}].x", self.x)
         check_finite(f"gauges[{self.name}].angle", self.angle)
         check_nonnegative(f"gauges[{self.name}].grid_height", self.grid_height)
         if self.side not in ("top", "bottom"):
-            raise ConfigError(f"gauges[{self.name}].side must be top or bottom, got {self.side!r}")
+            raise InputError(f"gauges[{self.name}].side must be top or bottom, got {self.side!r}")
 
 
 class Layer(eqx.Module):
@@ -136,14 +137,14 @@ class Layer(eqx.Module):
             check_positive(f"{key}.shear_modulus", self.shear_modulus)
         nu = concrete(self.poisson_ratio)
         if nu is not None and not (-1.0 < float(nu) < 0.5):
-            raise ConfigError(f"{key}.poisson_ratio must lie in (-1, 0.5), got {float(nu):g}")
+            raise InputError(f"{key}.poisson_ratio must lie in (-1, 0.5), got {float(nu):g}")
         if self.shape not in SHAPES:
-            raise ConfigError(f"{key}.shape must be one of {', '.join(SHAPES)}, got {self.shape!r}")
+            raise InputError(f"{key}.shape must be one of {', '.join(SHAPES)}, got {self.shape!r}")
         if self.side not in SIDES:
-            raise ConfigError(f"{key}.side must be one of {', '.join(SIDES)}, got {self.side!r}")
+            raise InputError(f"{key}.side must be one of {', '.join(SIDES)}, got {self.side!r}")
         s0, s1 = concrete(self.start), concrete(self.end)
         if s0 is not None and s1 is not None and not (0.0 <= s0 < s1 <= 1.0):
-            raise ConfigError(
+            raise InputError(
                 f"{key}.start/end must satisfy 0 <= start < end <= 1 (fractions of the span), "
                 f"got {float(s0):g}, {float(s1):g}"
             )
@@ -221,9 +222,9 @@ class Wing(eqx.Module):
             check_positive(f"wing.{key}", getattr(self, key))
         check_nonnegative("wing.root_offset", self.root_offset)
         if self.mass is None and self.density is None:
-            raise ConfigError("wing needs wing.mass or wing.density")
+            raise InputError("wing needs wing.mass or wing.density")
         if self.mass is not None and self.density is not None:
-            raise ConfigError("wing.mass and wing.density are both given; give one")
+            raise InputError("wing.mass and wing.density are both given; give one")
         if self.mass is not None:
             check_positive("wing.mass", self.mass)
         if self.density is not None:
@@ -232,7 +233,7 @@ class Wing(eqx.Module):
             check_positive("wing.shear_modulus", self.shear_modulus)
         nu = concrete(self.poisson_ratio)
         if nu is not None and not (-1.0 < float(nu) < 0.5):
-            raise ConfigError(f"wing.poisson_ratio must lie in (-1, 0.5), got {float(nu):g}")
+            raise InputError(f"wing.poisson_ratio must lie in (-1, 0.5), got {float(nu):g}")
         k = self._check_stations()
         for key in ("chord", "thickness", "youngs_modulus", "density", "leading_edge"):
             self._check_station_array(f"wing.{key}", getattr(self, key), k)
@@ -242,10 +243,10 @@ class Wing(eqx.Module):
                                           getattr(layer, key), k)
         names = [g.name for g in self.gauges]
         if len(set(names)) != len(names):
-            raise ConfigError(f"gauges.name must be unique, got {names}")
+            raise InputError(f"gauges.name must be unique, got {names}")
         lnames = [la.name for la in self.layers]
         if len(set(lnames)) != len(lnames):
-            raise ConfigError(f"wing.layers names must be unique, got {lnames}")
+            raise InputError(f"wing.layers names must be unique, got {lnames}")
         self._check_geometry()
 
     def _check_stations(self) -> int | None:
@@ -255,11 +256,11 @@ class Wing(eqx.Module):
         if s is None:
             return int(self.stations.shape[-1])
         if s.ndim != 1 or s.size < 2:
-            raise ConfigError(f"wing.stations must list at least 2 fractions, got {s.tolist()}")
+            raise InputError(f"wing.stations must list at least 2 fractions, got {s.tolist()}")
         if not np.all(np.isfinite(s)) or abs(s[0]) > 1e-12 or abs(s[-1] - 1) > 1e-12:
-            raise ConfigError(f"wing.stations must run from 0 to 1, got {s.tolist()}")
+            raise InputError(f"wing.stations must run from 0 to 1, got {s.tolist()}")
         if np.any(np.diff(s) <= 0):
-            raise ConfigError(f"wing.stations must be increasing, got {s.tolist()}")
+            raise InputError(f"wing.stations must be increasing, got {s.tolist()}")
         return s.size
 
     @staticmethod
@@ -267,10 +268,10 @@ class Wing(eqx.Module):
         if value is None or jnp.ndim(value) == 0:
             return
         if k is None:
-            raise ConfigError(f"{key} has {jnp.shape(value)[-1]} values but wing.stations "
+            raise InputError(f"{key} has {jnp.shape(value)[-1]} values but wing.stations "
                               "is not given")
         if jnp.ndim(value) != 1 or jnp.shape(value)[-1] != k:
-            raise ConfigError(f"{key} has {jnp.shape(value)[-1:]} values for {k} wing.stations")
+            raise InputError(f"{key} has {jnp.shape(value)[-1:]} values for {k} wing.stations")
 
     def _check_geometry(self):
         span = concrete(self.span)
@@ -307,7 +308,7 @@ class Wing(eqx.Module):
             bad = inside & ((xc + w / 2 > le + 1e-9) | (xc - w / 2 < te - 1e-9))
             if np.any(bad):
                 i = int(np.argmax(bad))
-                raise ConfigError(
+                raise InputError(
                     f"wing.layers[{layer.name}] lies outside the chord at station {s[i]:.4g} "
                     f"(part [{xc[i] - w[i] / 2:.4g}, {xc[i] + w[i] / 2:.4g}] m, chord "
                     f"[{te[i]:.4g}, {le[i]:.4g}] m)"
@@ -317,14 +318,14 @@ class Wing(eqx.Module):
             if y is None or length is None or gx is None:
                 continue
             if y - length / 2 < -1e-12 or y + length / 2 > span + 1e-12:
-                raise ConfigError(
+                raise InputError(
                     f"gauges[{g.name}] grid [{y - length / 2:g}, {y + length / 2:g}] m "
                     f"lies off the wing (span {float(span):g} m from the clamped root)"
                 )
             si = y / span
             lei, tei = np.interp(si, s, le), np.interp(si, s, te)
             if gx > lei + 1e-12 or gx < tei - 1e-12:
-                raise ConfigError(
+                raise InputError(
                     f"gauges[{g.name}].x = {float(gx):g} m lies off the chord "
                     f"[{tei:g}, {lei:g}] m at y = {float(y):g} m"
                 )

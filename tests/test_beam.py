@@ -181,7 +181,7 @@ def test_mass_moments_equal_area_quadrature():
 def test_flapjax_mass_normalised_to_1e10():
     wing = build_wing(PRESETS["pan2024_dw_a"]())
     asm_K, asm_M = fj.beam_matrices(wing, 40)
-    from flapjax.beam import _beam_core, _gauge_elements, beam_mesh
+    from flapjax.modes.beam import _beam_core, _gauge_elements, beam_mesh
 
     nodes = beam_mesh(wing, 40)
     _, d = _beam_core(wing, 3, 2, tuple(float(v) for v in nodes), _gauge_elements(wing, nodes))

@@ -7,7 +7,7 @@ import pytest
 
 import flapjax as fj
 from flapjax import cli
-from flapjax.calibrate import HarmonicData, calibrate, read_table
+from flapjax.calibration import HarmonicData, calibrate, read_table
 
 TRUE_C, TRUE_ZETA = 2.2, 0.02
 
@@ -108,7 +108,7 @@ def test_cli_fit_bad_input(tmp_path, capsys, text, params, match):
 def test_waveform_fit_with_unknown_phase_and_offset(air2):
     """Measured waveforms start at an arbitrary phase and carry a gauge offset: both are fitted
     with C and zeta (phase alignment is part of the fit)."""
-    from flapjax.calibrate import WaveformData
+    from flapjax.calibration import WaveformData
 
     truth = eqx.tree_at(lambda m: (m.aero.C, m.modes.damping_ratio), air2,
                         (jnp.asarray(TRUE_C), jnp.array([TRUE_ZETA])))

@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from flapjax.sweep import sweep
+from flapjax.sweeps import sweep
 
 distributed = pytest.importorskip("distributed")
 

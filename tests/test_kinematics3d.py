@@ -308,7 +308,7 @@ def test_constant_rotation_in_the_thesis_frame_table_5_1():
 
 def test_sweep_refuses_body_rotation_frequencies():
     from flapjax.presets import mohren2015
-    from flapjax.sweep import sweep
+    from flapjax.sweeps import sweep
 
     m = mohren2015("periodic", "y")
     for path in ("kinematics.frequency_hz", "kinematics.flapping.frequency"):

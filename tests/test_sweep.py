@@ -5,7 +5,7 @@ import pytest
 
 import flapjax as fj
 from flapjax import cli
-from flapjax.sweep import load, save, sweep
+from flapjax.sweeps import load, save, sweep
 
 
 def single(model, steps=64, **leaves):

@@ -19,18 +19,25 @@ from __future__ import annotations
 
 import json
 import math
+import os
 import re
 import sys
 import time
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
+from pathlib import Path
 
 import equinox as eqx
 import jax
 import jax.numpy as jnp
 import numpy as np
+import xarray as xr
 
-from ._checks import ConfigError
-from .solve import STATUS, steady_state_batch
+from ._version import __version__
+from .config import to_toml
+from .errors import InputError
+from .kinematics import BodyRotation
+from .solve import STABILITY_TOL, STATUS, steady_state_batch
 
 #: default fixed steps per period of a sweep: 64 Tsit5 steps give a largest relative deviation
 #: of 3.5e-6 from the converged 1w/3w strain over the paper-wing 5-15 Hz x 30-60 deg grid
@@ -95,29 +102,28 @@ class Axis:
 def resolve(model, name: str) -> Axis:
     """Check that `name` addresses a floating array leaf of `model`; return its `Axis`."""
     if not isinstance(name, str) or not _PATH.match(name):
-        raise ConfigError(f"sweep path {name!r} is not a dotted path like aero.C")
+        raise InputError(f"sweep path {name!r} is not a dotted path like aero.C")
     path, factor, units = ALIASES.get(name.split("[")[0], (name.split("[")[0], 1.0, None))
     if path in DERIVED:
-        raise ConfigError(f"sweep path {name!r} is derived from the wing when the modes are "
+        raise InputError(f"sweep path {name!r} is derived from the wing when the modes are "
                           "built; change the wing and rebuild the model instead")
     index = int(name[name.index("[") + 1 : -1]) if "[" in name else None
-    from .kinematics import BodyRotation
 
     if isinstance(model.kinematics, BodyRotation) and model.kinematics.cycles > 1 and (
             path in ("kinematics.frequency", "kinematics.rate", "kinematics.flapping.frequency")):
-        raise ConfigError(f"sweep path {name!r}: with a body rotation the response period "
+        raise InputError(f"sweep path {name!r}: with a body rotation the response period "
                           "1/gcd(f_f, f_r) is fixed when the model is built; rebuild the model "
                           "for each frequency instead")
     try:
         leaf = _get(model, path)
     except AttributeError:
-        raise ConfigError(f"unknown sweep path {name!r}: the model has no {path}") from None
+        raise InputError(f"unknown sweep path {name!r}: the model has no {path}") from None
     if not (eqx.is_array(leaf) and jnp.issubdtype(leaf.dtype, jnp.floating)):
-        raise ConfigError(f"sweep path {name!r} is not a floating array leaf of the model")
+        raise InputError(f"sweep path {name!r} is not a floating array leaf of the model")
     if index is not None and (leaf.ndim != 1 or index >= leaf.shape[0]):
-        raise ConfigError(f"sweep path {name!r}: index out of range for shape {leaf.shape}")
+        raise InputError(f"sweep path {name!r}: index out of range for shape {leaf.shape}")
     if index is None and leaf.ndim > 1:
-        raise ConfigError(f"sweep path {name!r} addresses an array of shape {leaf.shape}")
+        raise InputError(f"sweep path {name!r} addresses an array of shape {leaf.shape}")
     return Axis(name, path, index, factor, units or UNITS.get(path, ""))
 
 
@@ -146,12 +152,12 @@ def _grid_points(axes, values, mode):
     if mode == "zip":
         n = {len(v) for v in values}
         if len(n) != 1:
-            raise ConfigError(
+            raise InputError(
                 "mode='zip' needs arrays of equal length, got "
                 + ", ".join(f"{a.name}: {len(v)}" for a, v in zip(axes, values, strict=True))
             )
         return list(values), (n.pop(),)
-    raise ConfigError(f"mode must be 'product' or 'zip', got {mode!r}")
+    raise InputError(f"mode must be 'product' or 'zip', got {mode!r}")
 
 
 @eqx.filter_jit
@@ -200,7 +206,6 @@ _POOLS: dict = {}
 
 def _thread_pool(workers: int):
     """A process-wide pool of `workers` threads, kept between sweeps (no start-up per call)."""
-    from concurrent.futures import ThreadPoolExecutor
 
     if workers not in _POOLS:
         _POOLS[workers] = ThreadPoolExecutor(workers, thread_name_prefix="flapjax-sweep")
@@ -208,7 +213,6 @@ def _thread_pool(workers: int):
 
 
 def _workers(workers) -> int:
-    import os
 
     if workers is None:
         try:
@@ -216,13 +220,12 @@ def _workers(workers) -> int:
         except AttributeError:  # not on Linux
             return max(1, os.cpu_count() or 1)
     if isinstance(workers, bool) or not isinstance(workers, (int, np.integer)) or workers < 1:
-        raise ConfigError(f"workers must be a positive integer, got {workers!r}")
+        raise InputError(f"workers must be a positive integer, got {workers!r}")
     return int(workers)
 
 
 def _refine_marginal(merged, model, axes, si, chunk, outputs, orders, steps):
     """Re-solve points with max|mu| within MARGIN of 1 at 2N steps (see `sweep`)."""
-    from .solve import STABILITY_TOL
 
     mu = merged["floquet_max_abs"]
     idx = np.nonzero((np.abs(mu - 1.0) < MARGIN) & (merged["status"] != 2))[0]
@@ -321,39 +324,37 @@ def sweep(
     1 unstable, 2 solver failure; `flag_meanings` in its attributes), coordinates with `units`
     attributes, and the flapjax version and base model in the attributes.
     """
-    import xarray as xr
 
-    from . import __version__
 
     if not isinstance(grid, dict) or not grid:
-        raise ConfigError("grid must be a non-empty mapping of parameter path -> values")
+        raise InputError("grid must be a non-empty mapping of parameter path -> values")
     if isinstance(outputs, str):
         outputs = (outputs,)
     bad = [o for o in outputs if o not in OUTPUTS]
     if bad:
-        raise ConfigError(f"unknown sweep output {bad[0]!r} (known: {', '.join(OUTPUTS)})")
+        raise InputError(f"unknown sweep output {bad[0]!r} (known: {', '.join(OUTPUTS)})")
     if chunk_size is not None and (isinstance(chunk_size, bool) or not isinstance(
             chunk_size, (int, np.integer)) or chunk_size < 1):
-        raise ConfigError(f"chunk_size must be a positive integer, got {chunk_size!r}")
+        raise InputError(f"chunk_size must be a positive integer, got {chunk_size!r}")
     if "harmonics" in outputs and not model.modes.gauge_names:
-        raise ConfigError("the harmonics output needs at least one gauge ([[gauges]])")
+        raise InputError("the harmonics output needs at least one gauge ([[gauges]])")
     axes = tuple(resolve(model, name) for name in grid)
     seen = {}
     for a in axes:
         for b in seen.get(a.path, []):
             if a.index is None or b.index is None or a.index == b.index:
-                raise ConfigError(f"sweep paths {b.name!r} and {a.name!r} set the same value")
+                raise InputError(f"sweep paths {b.name!r} and {a.name!r} set the same value")
         seen.setdefault(a.path, []).append(a)
     values = []
     for axis, v in zip(axes, grid.values(), strict=True):
         arr = np.asarray(v, dtype=float)
         if arr.ndim != 1 or arr.size == 0 or not np.all(np.isfinite(arr)):
-            raise ConfigError(
+            raise InputError(
                 f"grid values for {axis.name!r} must be a non-empty finite 1-D array")
         rule = CONSTRAINTS.get(axis.path)
         if (rule == "positive" and np.any(arr <= 0)) or (
                 rule == "non-negative" and np.any(arr < 0)):
-            raise ConfigError(
+            raise InputError(
                 f"grid values for {axis.name!r} must be {rule}, got min {arr.min():g}")
         values.append(arr)
     columns, shape = _grid_points(axes, values, mode)
@@ -363,10 +364,10 @@ def sweep(
     try:
         orders = tuple(int(k) for k in np.atleast_1d(orders))
     except (TypeError, ValueError):
-        raise ConfigError(f"orders must be integers, got {orders!r}") from None
+        raise InputError(f"orders must be integers, got {orders!r}") from None
     if not orders or len(set(orders)) != len(orders) or min(orders) < 1 or (
             max(orders) >= steps_per_period // 2):
-        raise ConfigError(f"orders must be distinct integers in 1..{steps_per_period // 2 - 1}"
+        raise InputError(f"orders must be distinct integers in 1..{steps_per_period // 2 - 1}"
                           f" (steps_per_period {steps_per_period}), got {orders}")
 
     total = si[0].size
@@ -477,7 +478,6 @@ def sweep(
         "base_model": json.dumps(model_leaves(model)),
     }
     if config is not None:
-        from .config import to_toml
 
         attrs["config"] = to_toml(config)
     return xr.Dataset(data, coords=coords, attrs=attrs)
@@ -496,8 +496,6 @@ def model_leaves(model) -> dict:
 
 def save(ds, path) -> None:
     """Write a sweep Dataset to netCDF atomically (netCDF4 if installed, else netCDF3/scipy)."""
-    import os
-    from pathlib import Path
 
     try:
         import netCDF4  # noqa: F401
@@ -516,6 +514,5 @@ def save(ds, path) -> None:
 
 def load(path):
     """Read a sweep Dataset written by `save`."""
-    import xarray as xr
 
     return xr.load_dataset(path)

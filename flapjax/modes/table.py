@@ -41,10 +41,12 @@ from pathlib import Path
 
 import jax.numpy as jnp
 import numpy as np
+from scipy.interpolate import CloughTocher2DInterpolator, CubicSpline
 
-from ._checks import ConfigError, concrete
-from .structure import Modes, check_count, mode_character
-from .wing import Wing
+from .._checks import concrete
+from ..errors import InputError
+from ..wing import Wing
+from .base import Modes, check_count, mode_character
 
 NORMALISATION_TOL = 1e-3
 NORMALISE = ("apply", "check", "none")
@@ -71,9 +73,9 @@ def _num(text, where):
     try:
         v = float(text)
     except ValueError:
-        raise ConfigError(f"{where}: not a number: {text!r}") from None
+        raise InputError(f"{where}: not a number: {text!r}") from None
     if not math.isfinite(v):
-        raise ConfigError(f"{where}: value must be finite, got {text!r}")
+        raise InputError(f"{where}: value must be finite, got {text!r}")
     return v
 
 
@@ -83,17 +85,17 @@ def read_mode_table(path) -> ModeTable:
     try:
         text = path.read_text()
     except OSError as e:
-        raise ConfigError(f"{path}: cannot read: {e.strerror}") from None
+        raise InputError(f"{path}: cannot read: {e.strerror}") from None
     except UnicodeDecodeError:
-        raise ConfigError(f"{path}: not a UTF-8 text file") from None
+        raise InputError(f"{path}: not a UTF-8 text file") from None
     rows = [(i + 1, r) for i, r in enumerate(csv.reader(io.StringIO(text)))
             if r and not r[0].lstrip().startswith("#")]
     if not rows:
-        raise ConfigError(f"{path}: empty mode table")
+        raise InputError(f"{path}: empty mode table")
     line, header = rows[0]
     header = [h.strip() for h in header]
     if header[:4] != ["kind", "name", "x", "y"] or len(header) < 5:
-        raise ConfigError(f"{path}:{line}: header must be kind,name,x,y,mode_1,..., "
+        raise InputError(f"{path}:{line}: header must be kind,name,x,y,mode_1,..., "
                           f"got {','.join(header)}")
     n = len(header) - 4
     freq = damping = None
@@ -102,16 +104,16 @@ def read_mode_table(path) -> ModeTable:
         r = [c.strip() for c in r]
         where = f"{path}:{line}"
         if len(r) != n + 4:
-            raise ConfigError(f"{where}: {len(r) - 4} mode values for {n} modes in the header")
+            raise InputError(f"{where}: {len(r) - 4} mode values for {n} modes in the header")
         kind = r[0]
         vals = np.array([_num(v, where) for v in r[4:]])
         if kind == "frequency_hz":
             if np.any(vals <= 0):
-                raise ConfigError(f"{where}: frequency_hz must be positive")
+                raise InputError(f"{where}: frequency_hz must be positive")
             freq = vals
         elif kind == "damping_ratio":
             if np.any(vals < 0):
-                raise ConfigError(f"{where}: damping_ratio must be non-negative")
+                raise InputError(f"{where}: damping_ratio must be non-negative")
             damping = vals
         elif kind == "shape":
             xs.append(_num(r[2], where))
@@ -119,15 +121,15 @@ def read_mode_table(path) -> ModeTable:
             shapes.append(vals)
         elif kind == "strain":
             if not r[1]:
-                raise ConfigError(f"{where}: a strain row needs the gauge name")
+                raise InputError(f"{where}: a strain row needs the gauge name")
             strain[r[1]] = vals
         else:
-            raise ConfigError(f"{where}: unknown row kind {kind!r} "
+            raise InputError(f"{where}: unknown row kind {kind!r} "
                               "(frequency_hz, damping_ratio, shape, strain)")
     if freq is None:
-        raise ConfigError(f"{path}: no frequency_hz row")
+        raise InputError(f"{path}: no frequency_hz row")
     if len(shapes) < 4:
-        raise ConfigError(f"{path}: {len(shapes)} shape rows; at least 4 points are needed")
+        raise InputError(f"{path}: {len(shapes)} shape rows; at least 4 points are needed")
     return ModeTable(frequency_hz=freq, x=np.array(xs), y=np.array(ys), shape=np.array(shapes),
                      damping_ratio=damping, strain=strain)
 
@@ -163,18 +165,17 @@ class _Interpolant:
     """Interpolate every mode column in the normalised coordinates (s, xi)."""
 
     def __init__(self, s, xi, values, where):
-        from scipy.interpolate import CloughTocher2DInterpolator, CubicSpline
 
         self.values = values
         us, uxi = np.unique(np.round(s, 9)), np.unique(np.round(xi, 9))
         if us.size < 3:
-            raise ConfigError(f"{where}: the shape points span {us.size} spanwise positions; "
+            raise InputError(f"{where}: the shape points span {us.size} spanwise positions; "
                               "at least 3 are needed")
         self.kind = None
         if uxi.size == 1:
             order = np.argsort(s)
             if np.unique(s).size != s.size:
-                raise ConfigError(f"{where}: repeated shape points")
+                raise InputError(f"{where}: repeated shape points")
             self.kind = "span"
             self.f = CubicSpline(s[order], values[order], axis=0)
         elif us.size * uxi.size == s.size:
@@ -183,7 +184,7 @@ class _Interpolant:
             j = np.searchsorted(uxi, np.round(xi, 9))
             grid[i, j] = values
             if not np.all(np.isfinite(grid)):
-                raise ConfigError(f"{where}: repeated shape points")
+                raise InputError(f"{where}: repeated shape points")
             self.kind = "grid"
             self.us, self.uxi, self.grid = us, uxi, grid
             self.cs = CubicSpline(us, grid, axis=0)
@@ -191,13 +192,12 @@ class _Interpolant:
             try:
                 self.f = CloughTocher2DInterpolator(np.column_stack([s, xi]), values)
             except Exception as e:  # qhull: collinear or too few points
-                raise ConfigError(f"{where}: cannot triangulate the shape points ({e})".split(
+                raise InputError(f"{where}: cannot triangulate the shape points ({e})".split(
                     "\n")[0]) from None
             self.kind = "scattered"
         self.lo, self.hi = (us[0], uxi[0]), (us[-1], uxi[-1])
 
     def __call__(self, s, xi):
-        from scipy.interpolate import CubicSpline
 
         s, xi = np.asarray(s, float), np.asarray(xi, float)
         if self.kind == "span":
@@ -243,20 +243,20 @@ def table_modes(
     if not isinstance(table, ModeTable):
         table = read_mode_table(table)
     if normalise not in NORMALISE:
-        raise ConfigError(f"modes.normalise must be one of {', '.join(NORMALISE)}, "
+        raise InputError(f"modes.normalise must be one of {', '.join(NORMALISE)}, "
                           f"got {normalise!r}")
     n_table = table.count
     count = n_table if count is None else check_count(count)
     if count > n_table:
-        raise ConfigError(f"modes.count = {count} but {where} has {n_table} modes")
+        raise InputError(f"modes.count = {count} but {where} has {n_table} modes")
     if table.shape.shape[1] != n_table:
-        raise ConfigError(f"{where}: {table.shape.shape[1]} shape columns for {n_table} "
+        raise InputError(f"{where}: {table.shape.shape[1]} shape columns for {n_table} "
                           "frequencies")
     if not np.all(np.isfinite(table.shape)):
-        raise ConfigError(f"{where}: shape values must be finite (NaN or inf found)")
+        raise InputError(f"{where}: shape values must be finite (NaN or inf found)")
     L = concrete(wing.span)
     if L is None:
-        raise ConfigError("table modes need a concrete wing")
+        raise InputError("table modes need a concrete wing")
     L = float(L)
     y, x = table.y, table.x
     s = y / L
@@ -267,7 +267,7 @@ def table_modes(
     off = (s < -tol) | (s > 1 + tol) | (xi < -tol) | (xi > 1 + tol)
     if np.any(off):
         i = int(np.argmax(off))
-        raise ConfigError(f"{where}: shape point (x={x[i]:g}, y={y[i]:g}) m lies off the wing "
+        raise InputError(f"{where}: shape point (x={x[i]:g}, y={y[i]:g}) m lies off the wing "
                           f"(span {L:g} m, chord [{le[i] - c[i]:g}, {le[i]:g}] m there)")
     interp = _Interpolant(s, xi, table.shape[:, :count], where)
 
@@ -282,7 +282,7 @@ def table_modes(
     W, outside = interp(S.ravel(), XI.ravel())
     if np.any(outside):
         i = int(np.argmax(outside))
-        raise ConfigError(f"{where}: the shape points do not cover the wing near "
+        raise InputError(f"{where}: the shape points do not cover the wing near "
                           f"s={S.ravel()[i]:.3g}, xi={XI.ravel()[i]:.3g} (fractions of span and "
                           "chord); include "
                           "points on the root, tip, leading and trailing edges")
@@ -309,7 +309,7 @@ def table_modes(
     elif normalise == "check":
         err = np.max(np.abs(Mgen - np.eye(count)))
         if err > NORMALISATION_TOL:
-            raise ConfigError(f"{where}: modes are not mass-normalised for this wing "
+            raise InputError(f"{where}: modes are not mass-normalised for this wing "
                               f"(max |M - I| = {err:.3g}); use modes.normalise = 'apply'")
     Wq = (W * scale).T  # (n, m)
     Wq_dx = (W_dx * scale).T

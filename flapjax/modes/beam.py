@@ -43,9 +43,11 @@ import jax.numpy as jnp
 import jax.scipy.linalg as jsl
 import numpy as np
 
-from ._checks import ConfigError, concrete
-from .structure import Modes, check_count, gauge_strain_rows, mode_character
-from .wing import Wing
+from .._checks import concrete
+from ..errors import InputError
+from ..wing import Wing
+from .base import Modes, check_count, gauge_strain_rows, mode_character
+from .table import ModeTable
 
 #: relative eigenvalue gap below which two modes are treated as degenerate.
 DEGENERATE_GAP = 1e-9
@@ -90,7 +92,7 @@ def beam_mesh(wing: Wing, elements: int) -> np.ndarray:
     """Node positions (fractions of the span) for `elements` elements, with nodes at the ends
     of every layer and every gauge grid (numpy; the positions must be concrete)."""
     if not isinstance(elements, (int, np.integer)) or isinstance(elements, bool) or elements < 1:
-        raise ConfigError(f"modes.elements must be a positive integer, got {elements!r}")
+        raise InputError(f"modes.elements must be a positive integer, got {elements!r}")
     span = concrete(wing.span)
     extra = []
     for la in wing.layers:
@@ -102,7 +104,7 @@ def beam_mesh(wing: Wing, elements: int) -> np.ndarray:
         else:
             extra += [(y - length / 2) / span, (y + length / 2) / span]
     if any(e is None for e in extra):
-        raise ConfigError("beam modes need concrete layer extents and gauge positions "
+        raise InputError("beam modes need concrete layer extents and gauge positions "
                           "(they set the mesh); do not batch them")
     nodes = np.linspace(0.0, 1.0, int(elements) + 1)
     h = 1.0 / elements
@@ -236,13 +238,13 @@ def beam_modes(
     """
     count = check_count(count)
     if not isinstance(chord_points, int) or chord_points < 1:
-        raise ConfigError(f"modes.chord_points must be a positive integer, got {chord_points!r}")
+        raise InputError(f"modes.chord_points must be a positive integer, got {chord_points!r}")
     if torsion not in TORSION:
-        raise ConfigError(f"modes.torsion must be one of {', '.join(TORSION)}, got {torsion!r}")
+        raise InputError(f"modes.torsion must be one of {', '.join(TORSION)}, got {torsion!r}")
     nodes = beam_mesh(wing, elements)
     nd = _layout(torsion)[0]
     if count > nd * (len(nodes) - 1):
-        raise ConfigError(f"modes.count = {count} exceeds the {nd * (len(nodes) - 1)} beam "
+        raise InputError(f"modes.count = {count} exceeds the {nd * (len(nodes) - 1)} beam "
                           "DOFs; raise modes.elements")
     masks = _gauge_elements(wing, nodes)
     modes, _ = _beam_core(wing, count, chord_points, tuple(float(v) for v in nodes), masks,
@@ -350,8 +352,6 @@ def beam_mode_table(wing: Wing, count: int = 1, *, elements: int = 40, chord_poi
     """The beam modes of `wing` as a `ModeTable` (mass-normalised shapes at every node times
     `chord_points` equally spaced chordwise positions from trailing to leading edge, the FE
     frequencies and the modal strain at every gauge), e.g. to write with `write_mode_table`."""
-    from .modetable import ModeTable
-
     count = check_count(count)
     nodes = beam_mesh(wing, elements)
     masks = _gauge_elements(wing, nodes)

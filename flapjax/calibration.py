@@ -27,10 +27,12 @@ import equinox as eqx
 import jax
 import jax.numpy as jnp
 import numpy as np
+import optax
 
-from ._checks import ConfigError
+from .errors import InputError
+from .signal import fit_sinusoids
 from .solve import steady_state_batch
-from .sweep import CONSTRAINTS, resolve, set_value
+from .sweeps import CONSTRAINTS, resolve, set_value
 
 REQUIRED_COLUMNS = ("frequency_hz", "order", "pp_microstrain")
 
@@ -76,21 +78,21 @@ def read_table(path) -> HarmonicData:
         with open(path, newline="") as fh:
             rows = list(csv.DictReader(fh))
     except OSError as e:
-        raise ConfigError(f"{path}: cannot read: {e.strerror}") from None
+        raise InputError(f"{path}: cannot read: {e.strerror}") from None
     if not rows:
-        raise ConfigError(f"{path}: no data rows")
+        raise InputError(f"{path}: no data rows")
     cols = list(rows[0])
     for c in REQUIRED_COLUMNS:
         if c not in cols:
-            raise ConfigError(f"{path}: missing column {c!r} (have: {', '.join(cols)})")
+            raise InputError(f"{path}: missing column {c!r} (have: {', '.join(cols)})")
 
     def num(line, key, value):
         try:
             v = float(value)
         except (TypeError, ValueError):
-            raise ConfigError(f"{path}:{line}: {key} is not a number: {value!r}") from None
+            raise InputError(f"{path}:{line}: {key} is not a number: {value!r}") from None
         if not math.isfinite(v):
-            raise ConfigError(f"{path}:{line}: {key} is not finite: {value!r}")
+            raise InputError(f"{path}:{line}: {key} is not finite: {value!r}")
         return v
 
     data = {c: [] for c in cols}
@@ -99,7 +101,7 @@ def read_table(path) -> HarmonicData:
             data[c].append(row[c] if c == "gauge" else num(line, c, row[c]))
     order = np.asarray(data["order"])
     if np.any(order != np.round(order)) or np.any(order < 1):
-        raise ConfigError(f"{path}: order must be positive integers")
+        raise InputError(f"{path}: order must be positive integers")
     conditions = {}
     for c in cols:
         if c in REQUIRED_COLUMNS or c in ("std_microstrain", "gauge"):
@@ -183,12 +185,12 @@ def _params(model, names, bounds):
         lo = None if lo is None else lo * axis.factor
         hi = None if hi is None else hi * axis.factor
         if (lo is None) != (hi is None):
-            raise ConfigError(f"bounds for {name!r} need both a lower and an upper value")
+            raise InputError(f"bounds for {name!r} need both a lower and an upper value")
         if lo is not None and not lo < hi:
-            raise ConfigError(f"bounds for {name!r} must have lower < upper, got {lo}, {hi}")
+            raise InputError(f"bounds for {name!r} must have lower < upper, got {lo}, {hi}")
         if rule in ("positive", "non-negative"):
             if lo is not None and lo <= 0:
-                raise ConfigError(f"lower bound for {name!r} must be positive (log space)")
+                raise InputError(f"lower bound for {name!r} must be positive (log space)")
             kind = "log" if lo is None else "log-logistic"
         else:
             kind = "linear" if lo is None else "logistic"
@@ -220,7 +222,6 @@ def calibrate(model, data: HarmonicData, params=("aero.C", "modes.damping_ratio"
 
     **Returns:** `CalibrationResult`.
     """
-    import optax
 
     waveforms = None
     if isinstance(data, WaveformData):
@@ -231,13 +232,13 @@ def calibrate(model, data: HarmonicData, params=("aero.C", "modes.damping_ratio"
     elif not isinstance(data, HarmonicData):
         data = read_table(data)
     if waveforms is None and len(data) == 0:
-        raise ConfigError("no data rows to fit")
+        raise InputError("no data rows to fit")
     names = (params,) if isinstance(params, str) else tuple(params)
     spec = _params(model, names, bounds)
     P = len(spec)
     gauges = model.modes.gauge_names
     if not gauges:
-        raise ConfigError("the model has no gauge to compare with")
+        raise InputError("the model has no gauge to compare with")
 
     def build(u):
         m = model
@@ -250,7 +251,7 @@ def calibrate(model, data: HarmonicData, params=("aero.C", "modes.damping_ratio"
         for key in conditions:
             axis = resolve(model, key)
             if axis.path in {p.axis.path for p in spec}:
-                raise ConfigError(f"{key!r} is both fitted and a per-row condition")
+                raise InputError(f"{key!r} is both fitted and a per-row condition")
             axes.append(axis)
         return axes
 
@@ -278,9 +279,9 @@ def calibrate(model, data: HarmonicData, params=("aero.C", "modes.damping_ratio"
     elif loss == "relative":
         sig = jnp.abs(meas)
         if not bool(jnp.all(sig > 0)):
-            raise ConfigError("loss='relative' needs non-zero data in every row")
+            raise InputError("loss='relative' needs non-zero data in every row")
     elif loss != "squared":
-        raise ConfigError(f"loss must be 'squared', 'relative' or a callable, got {loss!r}")
+        raise InputError(f"loss must be 'squared', 'relative' or a callable, got {loss!r}")
 
     residual = jax.jit(lambda u: (predict(u) - meas) / sig)
     jac = jax.jit(jax.jacfwd(lambda u: (predict(u) - meas) / sig))
@@ -387,11 +388,11 @@ def _table_problem(data, gauges, steps_per_period, condition_axes, solve_cases):
     if data.gauge is not None:
         for r, g in enumerate(data.gauge):
             if g not in gauges:
-                raise ConfigError(f"data row {r + 2}: unknown gauge {g!r} (model: {gauges})")
+                raise InputError(f"data row {r + 2}: unknown gauge {g!r} (model: {gauges})")
             gidx[r] = gauges.index(g)
     orders = tuple(sorted(set(int(k) for k in data.order)))
     if max(orders) >= steps_per_period // 2:
-        raise ConfigError(f"order {max(orders)} needs more than {steps_per_period} steps")
+        raise InputError(f"order {max(orders)} needs more than {steps_per_period} steps")
     oidx = np.array([orders.index(int(k)) for k in data.order])
     # rows with the same conditions share one periodic solve
     cond_axes = condition_axes(data.conditions)
@@ -402,7 +403,7 @@ def _table_problem(data, gauges, steps_per_period, condition_axes, solve_cases):
     row_to_case = row_to_case.ravel()
     sigma = np.ones(len(data)) if data.std is None else np.asarray(data.std, dtype=float)
     if np.any(sigma <= 0):
-        raise ConfigError("std_microstrain must be positive in every row")
+        raise InputError("std_microstrain must be positive in every row")
     cases = tuple(jnp.asarray(unique[:, k]) for k in range(unique.shape[1]))
 
     def predict(u):
@@ -417,17 +418,16 @@ def _waveform_problem(model, waveforms, gauges, steps_per_period, condition_axes
                       solve_cases):
     """Waveforms: the model's periodic strain, as a Fourier series of its first harmonics,
     evaluated at the measured times shifted by a fitted delay, plus a fitted offset."""
-    from .signal import fit_sinusoids
 
     K = steps_per_period // 2 - 1
     keys = list(waveforms[0].conditions)
     for w in waveforms:
         if list(w.conditions) != keys:
-            raise ConfigError("every waveform must name the same conditions")
+            raise InputError("every waveform must name the same conditions")
         if w.gauge is not None and w.gauge not in gauges:
-            raise ConfigError(f"unknown gauge {w.gauge!r} (model: {gauges})")
+            raise InputError(f"unknown gauge {w.gauge!r} (model: {gauges})")
         if len(w.t) < 8 or len(w.t) != len(w.strain):
-            raise ConfigError("a waveform needs at least 8 samples and equal t/strain lengths")
+            raise InputError("a waveform needs at least 8 samples and equal t/strain lengths")
     cond_axes = condition_axes(keys)
     cases = (jnp.asarray([w.frequency_hz * cond_axes[0].factor for w in waveforms]),) + tuple(
         jnp.asarray([w.conditions[k] * a.factor for w in waveforms])

@@ -1,0 +1,162 @@
+"""Config dict -> `Wing`, `Modes`, kinematics, aerodynamics and `FlappingWing`.
+
+Every builder takes a dict already checked by `validate` (degrees and Hz converted to SI here,
+once).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from .. import kinematics as K
+from ..aero import AddedMass, NormalDrag, QuasiSteady, Rotational, Translational, Vacuum
+from ..errors import InputError
+from ..model import FlappingWing
+from ..modes import beam_modes, cantilever_modes, table_modes
+from ..wing import Layer, StrainGauge, Wing
+from .schema import QS_TERMS, validate
+
+
+def build_wing(cfg: dict):
+    """The `Wing` of a validated config dict."""
+    w = cfg["wing"]
+    gauges = tuple(
+        StrainGauge(name=g["name"], y=g["y"], length=g["length"], x=g.get("x", 0.0),
+                    angle=np.deg2rad(g.get("angle_deg", 0.0)),
+                    grid_height=g.get("grid_height", 0.0), side=g.get("side", "top"))
+        for g in cfg.get("gauges", [])
+    )
+    layers = tuple(
+        Layer(name=la["name"], thickness=la["thickness"], youngs_modulus=la["youngs_modulus"],
+              density=la["density"], width=la.get("width"), x=la.get("x"),
+              start=la.get("start", 0.0), end=la.get("end", 1.0),
+              shear_modulus=la.get("shear_modulus"), poisson_ratio=la.get("poisson_ratio", 0.3),
+              shape=la.get("shape", "rect"), side=la.get("side", "top"))
+        for la in w.get("layers", [])
+    )
+    return Wing(
+        span=w["span"], chord=w["chord"], thickness=w["thickness"],
+        youngs_modulus=w["youngs_modulus"], mass=w.get("mass"), density=w.get("density"),
+        root_offset=w.get("root_offset", 0.0), gauges=gauges, stations=w.get("stations"),
+        leading_edge=w.get("leading_edge"), shear_modulus=w.get("shear_modulus"),
+        poisson_ratio=w.get("poisson_ratio", 0.3), layers=layers,
+    )
+
+
+def build_modes(cfg: dict, wing=None):
+    """The `Modes` of a validated config dict ([modes] source cantilever, beam or table)."""
+    wing = build_wing(cfg) if wing is None else wing
+    m = cfg["modes"]
+    modes = _build_modes(m, wing)
+    eta = m.get("mass_proportional_damping")
+    if eta is not None:
+        # mass-proportional damping C = eta M (004_...txt eq. 3.53): zeta_k = eta / (2 w_k).
+        if "damping_ratio" in m:
+            raise InputError("modes.damping_ratio and modes.mass_proportional_damping are both "
+                              "given; give one")
+        if eta < 0:
+            raise InputError(f"modes.mass_proportional_damping must be non-negative, got {eta!r}")
+        modes = modes.with_measured(damping_ratio=eta / (2.0 * modes.natural_frequency))
+    return modes
+
+
+def _build_modes(m, wing):
+    source = m.get("source", "cantilever")
+    common = dict(natural_frequency_hz=m.get("natural_frequency_hz"))
+    if source == "cantilever":
+        return cantilever_modes(wing, m["count"], damping_ratio=m.get("damping_ratio", 0.0),
+                                quadrature_points=m.get("quadrature_points"), **common)
+    if source == "beam":
+        return beam_modes(wing, m["count"], elements=m.get("elements", 40),
+                          chord_points=m.get("chord_points", 2),
+                          torsion=m.get("torsion", "st-venant"),
+                          damping_ratio=m.get("damping_ratio", 0.0), **common)
+    return table_modes(wing, m["table"], m["count"], normalise=m.get("normalise", "apply"),
+                       damping_ratio=m.get("damping_ratio"),
+                       quadrature_points=m.get("quadrature_points", 48),
+                       chord_points=m.get("chord_points", 3), **common)
+
+
+def build_kinematics(k: dict):
+    """The kinematics of a validated [kinematics] table (angles in degrees, rates in Hz)."""
+    d = np.deg2rad
+    kind = k.get("type", "sinusoidal")
+    f = k["frequency_hz"]
+    if kind == "sinusoidal":
+        kin = K.Sinusoidal(frequency=f, amplitude=d(k["amplitude_deg"]))
+        if k.get("heave_amplitude"):
+            kin = K.BaseExcitation(flapping=kin, heave=K.Harmonic(k["heave_amplitude"]))
+    elif kind == "stroke-deviation-pitch":
+        if k.get("stroke_shape", "sine") == "triangular":
+            stroke = K.TriangularStroke(d(k["amplitude_deg"]), k.get("stroke_sharpness", 0.9))
+        else:
+            stroke = K.Harmonic(d(k["amplitude_deg"]))
+        pitch = None
+        if "pitch_deg" in k or "pitch_offset_deg" in k:
+            if k.get("pitch_shape", "sine") == "square":
+                pitch = K.SquarePitch(d(k.get("pitch_deg", 0.0)), k.get("pitch_sharpness", 3.0),
+                                      d(k.get("pitch_timing_deg", 0.0)),
+                                      d(k.get("pitch_offset_deg", 0.0)))
+            else:
+                pitch = K.Harmonic(d(k.get("pitch_deg", 0.0)), d(k.get("pitch_timing_deg", 0.0)),
+                                   d(k.get("pitch_offset_deg", 0.0)), cosine=True)
+        dev = None
+        if "deviation_deg" in k:
+            dev = K.Harmonic(d(k["deviation_deg"]), d(k.get("deviation_phase_deg", 0.0)))
+        kin = K.StrokeDeviationPitch(frequency=f, stroke=stroke, deviation=dev, pitch=pitch)
+    else:  # flapping-rotor
+        kin = K.flapping_rotor(f, d(k["amplitude_deg"]), 2 * np.pi * k.get("rotation_hz", 0.0),
+                               pitch_down=d(k.get("pitch_down_deg", -10.0)),
+                               pitch_up=d(k.get("pitch_up_deg", 30.0)),
+                               pitch_duration=k.get("pitch_duration", 0.2))
+    b = k.get("body_rotation")
+    if b:
+        axis = b.get("axis", [1.0, 0.0, 0.0])
+        if len(axis) != 3:
+            raise InputError(f"kinematics.body_rotation.axis must have 3 values, got {axis!r}")
+        if "rate_hz" in b:
+            kin = K.BodyRotation(flapping=kin, axis=axis, rate=2 * np.pi * b["rate_hz"],
+                                 frame=b.get("frame", "inertial"))
+        else:
+            if "amplitude_deg" not in b or "frequency_hz" not in b:
+                raise InputError("kinematics.body_rotation needs rate_hz, or amplitude_deg "
+                                  "and frequency_hz")
+            kin = K.BodyRotation(flapping=kin, axis=axis, amplitude=d(b["amplitude_deg"]),
+                                 frequency=b["frequency_hz"], frame=b.get("frame", "inertial"))
+    return kin
+
+
+def build_model(cfg: dict):
+    """Validate a config dict and build the `FlappingWing` it describes."""
+    validate(cfg)
+    modes = build_modes(cfg)
+    kin = build_kinematics(cfg["kinematics"])
+    return FlappingWing(modes=modes, kinematics=kin, aero=build_aero(cfg))
+
+
+def build_aero(cfg: dict):
+    """The aerodynamic model of a validated config dict's [aero] table."""
+    a = cfg["aero"]
+    if a["model"] == "vacuum":
+        aero = Vacuum()
+    elif a["model"] == "quasi-steady":
+        width = a.get("sign_width", 0.0)
+        if width < 0:
+            raise InputError(f"aero.sign_width must be non-negative, got {width!r}")
+        make = {"translational": lambda: Translational(sign_width=float(width)),
+                "rotational": Rotational, "added-mass": AddedMass}
+        terms = tuple(make[t]() for t in a.get("terms", list(QS_TERMS)))
+        aero = QuasiSteady(density=a["density"], terms=terms,
+                           coupling=a.get("coupling", "two-way"))
+    else:
+        aero = NormalDrag(
+            C=a["C"], density=a["density"], coupling=a.get("coupling", "two-way"),
+            linearised=a.get("linearised", True),
+        )
+    return aero
+
+
+def solver_options(cfg: dict) -> dict:
+    """Keyword arguments for `steady_state`/`simulate` from the [solver] table."""
+    s = cfg.get("solver", {})
+    return {"steps_per_period": s["steps_per_period"]} if "steps_per_period" in s else {}

@@ -1,0 +1,268 @@
+"""TOML configuration <-> model, and dotted `--set` paths.
+
+Schema (SI units unless the key names another unit)::
+
+    [wing]        span, chord, thickness, youngs_modulus, mass or density, root_offset,
+                  stations (fractions of the span; then chord, thickness, youngs_modulus,
+                  density, leading_edge may be lists, one value per station),
+                  leading_edge, shear_modulus, poisson_ratio
+    [[wing.layers]] name, thickness, youngs_modulus, density, width, x, start, end,
+                  shear_modulus, poisson_ratio, shape = "rect" | "round",
+                  side = "top" | "bottom" | "mid"   (see `flapjax.Layer`)
+    [[gauges]]    name, y, length, x, angle_deg, grid_height, side = "top" | "bottom"
+    [modes]       source = "cantilever" | "beam" | "table", count, natural_frequency_hz
+                  (optional list), damping_ratio (number or list), quadrature_points,
+                  elements (beam), chord_points, table (CSV path, relative to the config
+                  file), normalise = "apply" | "check" | "none" (table),
+                  torsion = "st-venant" | "plate" (beam), mass_proportional_damping
+    [kinematics]  type = "sinusoidal" | "stroke-deviation-pitch" | "flapping-rotor",
+                  frequency_hz; sinusoidal: amplitude_deg, heave_amplitude (root heave [m],
+                  003_...txt eq. 2); stroke-deviation-pitch: amplitude_deg (stroke),
+                  stroke_shape = "sine" | "triangular", stroke_sharpness (K), pitch_deg,
+                  pitch_shape = "sine" | "square", pitch_sharpness (C), pitch_timing_deg,
+                  pitch_offset_deg, deviation_deg, deviation_phase_deg; flapping-rotor
+                  (002_...txt eqs. 1-2): amplitude_deg (Phi, peak to peak), rotation_hz,
+                  pitch_down_deg, pitch_up_deg, pitch_duration
+    [kinematics.body_rotation]  axis = [x, y, z], rate_hz (constant, rev/s) or
+                  amplitude_deg and frequency_hz (periodic); frame = "inertial" (exact,
+                  default) | "wing" (body rate fixed in wing axes, 004_...txt eq. 3.20)
+    [aero]        model = "vacuum" | "normal-drag" | "quasi-steady", C, density,
+                  coupling = "two-way" | "one-way", linearised (normal-drag),
+                  terms = ["translational", "rotational", "added-mass"] (quasi-steady),
+                  sign_width [m/s] (quasi-steady: smooths sgn(v_z) of eq. 1.9 as tanh)
+    [solver]      steps_per_period (optional, default 128)
+
+Every error is a `InputError` with a one-line message naming the key and the value.
+"""
+
+from __future__ import annotations
+
+import math
+
+from ..errors import InputError
+
+NUMBER = "number"
+INT = "integer"
+STR = "string"
+BOOL = "boolean"
+NUMBERS = "number or list of numbers"
+LIST = "list of numbers"
+TABLES = "array of tables"
+TABLE = "table"
+STRS = "list of strings"
+QS_TERMS = ("translational", "rotational", "added-mass")
+BODY_ROTATION_SCHEMA = {"axis": LIST, "rate_hz": NUMBER, "amplitude_deg": NUMBER,
+                        "frequency_hz": NUMBER, "frame": STR}
+LAYER_SCHEMA = {
+    "name": STR, "thickness": NUMBERS, "youngs_modulus": NUMBER, "density": NUMBER,
+    "width": NUMBERS, "x": NUMBERS, "start": NUMBER, "end": NUMBER, "shear_modulus": NUMBER,
+    "poisson_ratio": NUMBER, "shape": STR, "side": STR,
+}
+
+SCHEMA: dict[str, dict[str, str]] = {
+    "wing": {
+        "span": NUMBER, "chord": NUMBERS, "thickness": NUMBERS, "youngs_modulus": NUMBERS,
+        "mass": NUMBER, "density": NUMBERS, "root_offset": NUMBER, "stations": LIST,
+        "leading_edge": NUMBERS, "shear_modulus": NUMBER, "poisson_ratio": NUMBER,
+        "layers": TABLES,
+    },
+    "gauges": {"name": STR, "y": NUMBER, "length": NUMBER, "x": NUMBER, "angle_deg": NUMBER,
+               "grid_height": NUMBER, "side": STR},
+    "modes": {
+        "source": STR, "count": INT, "natural_frequency_hz": LIST, "damping_ratio": NUMBERS,
+        "quadrature_points": INT, "elements": INT, "chord_points": INT, "table": STR,
+        "normalise": STR, "mass_proportional_damping": NUMBER, "torsion": STR,
+    },
+    "kinematics": {
+        "type": STR, "frequency_hz": NUMBER, "amplitude_deg": NUMBER, "heave_amplitude": NUMBER,
+        "stroke_shape": STR, "stroke_sharpness": NUMBER, "pitch_deg": NUMBER,
+        "pitch_shape": STR, "pitch_sharpness": NUMBER, "pitch_timing_deg": NUMBER,
+        "pitch_offset_deg": NUMBER, "deviation_deg": NUMBER, "deviation_phase_deg": NUMBER,
+        "rotation_hz": NUMBER, "pitch_down_deg": NUMBER, "pitch_up_deg": NUMBER,
+        "pitch_duration": NUMBER, "body_rotation": TABLE,
+    },
+    "aero": {"model": STR, "C": NUMBER, "density": NUMBER, "coupling": STR, "linearised": BOOL,
+             "terms": STRS, "sign_width": NUMBER},
+    "solver": {"steps_per_period": INT},
+}
+REQUIRED = {
+    "wing": ("span", "chord", "thickness", "youngs_modulus"),
+    "gauges": ("name", "y", "length"),
+    "modes": ("count",),
+    "kinematics": ("frequency_hz", "amplitude_deg"),
+    "aero": ("model",),
+}
+CHOICES = {
+    ("modes", "source"): ("cantilever", "beam", "table"),
+    ("modes", "normalise"): ("apply", "check", "none"),
+    ("modes", "torsion"): ("st-venant", "plate"),
+    ("gauges", "side"): ("top", "bottom"),
+    ("kinematics", "type"): ("sinusoidal", "stroke-deviation-pitch", "flapping-rotor"),
+    ("kinematics", "stroke_shape"): ("sine", "triangular"),
+    ("kinematics", "pitch_shape"): ("sine", "square"),
+    ("aero", "model"): ("vacuum", "normal-drag", "quasi-steady"),
+    ("aero", "coupling"): ("two-way", "one-way"),
+}
+
+
+def _is_number(v) -> bool:
+    return isinstance(v, (int, float)) and not isinstance(v, bool)
+
+
+def _check_type(key: str, value, kind: str) -> None:
+    ok = {
+        NUMBER: _is_number(value),
+        INT: isinstance(value, int) and not isinstance(value, bool),
+        STR: isinstance(value, str),
+        BOOL: isinstance(value, bool),
+        LIST: isinstance(value, list) and len(value) > 0 and all(_is_number(v) for v in value),
+        NUMBERS: _is_number(value)
+        or (isinstance(value, list) and len(value) > 0 and all(_is_number(v) for v in value)),
+        TABLES: isinstance(value, list) and all(isinstance(v, dict) for v in value),
+        TABLE: isinstance(value, dict),
+        STRS: isinstance(value, list) and all(isinstance(v, str) for v in value),
+    }[kind]
+    if not ok:
+        article = "an" if kind[0] in "aeiou" else "a"
+        raise InputError(f"{key} must be {article} {kind}, got {value!r}")
+    if kind in (NUMBER, NUMBERS, LIST):
+        vals = value if isinstance(value, list) else [value]
+        if not all(math.isfinite(float(v)) for v in vals):
+            raise InputError(f"{key} must be finite, got {value!r}")
+
+
+def validate(cfg: dict) -> dict:
+    """Check keys, types, choices and value ranges of a config dict; return it unchanged."""
+    if not isinstance(cfg, dict):
+        raise InputError("config must be a TOML table")
+    for section, body in cfg.items():
+        if section not in SCHEMA:
+            raise InputError(f"unknown config section {section!r} (known: {', '.join(SCHEMA)})")
+        tables = body if section == "gauges" else [body]
+        if section == "gauges" and not isinstance(body, list):
+            raise InputError("gauges must be an array of tables ([[gauges]])")
+        for i, table in enumerate(tables):
+            where = f"gauges[{i}]" if section == "gauges" else section
+            if not isinstance(table, dict):
+                raise InputError(f"{where} must be a table, got {table!r}")
+            for key, value in table.items():
+                if key not in SCHEMA[section]:
+                    raise InputError(
+                        f"unknown config key {where}.{key} (known: {', '.join(SCHEMA[section])})"
+                    )
+                _check_type(f"{where}.{key}", value, SCHEMA[section][key])
+                if SCHEMA[section][key] == TABLES:
+                    _validate_layers(value)
+                if SCHEMA[section][key] == TABLE:
+                    for sub, v in value.items():
+                        if sub not in BODY_ROTATION_SCHEMA:
+                            raise InputError(
+                                f"unknown config key {where}.{key}.{sub} "
+                                f"(known: {', '.join(BODY_ROTATION_SCHEMA)})")
+                        _check_type(f"{where}.{key}.{sub}", v, BODY_ROTATION_SCHEMA[sub])
+                choices = CHOICES.get((section, key))
+                if choices and value not in choices:
+                    raise InputError(
+                        f"{where}.{key} must be one of {', '.join(choices)}, got {value!r}"
+                    )
+            for key in REQUIRED.get(section, ()):
+                if key not in table:
+                    raise InputError(f"missing config key {where}.{key}")
+    for section in ("wing", "modes", "kinematics", "aero"):
+        if section not in cfg:
+            raise InputError(f"missing config section [{section}]")
+    aero = cfg["aero"]
+    if aero["model"] == "quasi-steady":
+        if "density" not in aero:
+            raise InputError("missing config key aero.density (needed by quasi-steady)")
+        bad = [t for t in aero.get("terms", []) if t not in QS_TERMS]
+        if bad:
+            raise InputError(f"aero.terms: unknown term {bad[0]!r} (known: {', '.join(QS_TERMS)})")
+    if aero["model"] == "normal-drag":
+        for key in ("C", "density"):
+            if key not in aero:
+                raise InputError(f"missing config key aero.{key} (needed by normal-drag)")
+    w = cfg["wing"]
+    for key in ("span", "chord", "thickness", "youngs_modulus", "mass", "density"):
+        if key in w and any(v <= 0 for v in (w[key] if isinstance(w[key], list) else [w[key]])):
+            raise InputError(f"wing.{key} must be positive, got {w[key]!r}")
+    if "mass" not in w and "density" not in w:
+        raise InputError("missing config key wing.mass (or wing.density)")
+    m = cfg["modes"]
+    if m.get("source") == "table" and "table" not in m:
+        raise InputError("missing config key modes.table (needed by source = 'table')")
+    for key in ("elements", "chord_points"):
+        if key in m and m[key] < 1:
+            raise InputError(f"modes.{key} must be at least 1, got {m[key]!r}")
+    if w.get("root_offset", 0.0) < 0:
+        raise InputError(f"wing.root_offset must be non-negative, got {w['root_offset']!r}")
+    m = cfg["modes"]
+    if m["count"] < 1:
+        raise InputError(f"modes.count must be at least 1, got {m['count']!r}")
+    zeta = m.get("damping_ratio", 0.0)
+    if any(z < 0 for z in (zeta if isinstance(zeta, list) else [zeta])):
+        raise InputError(f"modes.damping_ratio must be non-negative, got {zeta!r}")
+    if isinstance(zeta, list) and len(zeta) != m["count"]:
+        raise InputError(
+            f"modes.damping_ratio has {len(zeta)} values for modes.count = {m['count']}"
+        )
+    fn = m.get("natural_frequency_hz")
+    if fn is not None:
+        if len(fn) != m["count"]:
+            raise InputError(
+                f"modes.natural_frequency_hz has {len(fn)} values for modes.count = {m['count']}"
+            )
+        if any(f <= 0 for f in fn):
+            raise InputError(f"modes.natural_frequency_hz must be positive, got {fn!r}")
+    k = cfg["kinematics"]
+    if k["frequency_hz"] <= 0:
+        raise InputError(f"kinematics.frequency_hz must be positive, got {k['frequency_hz']!r}")
+    if k["amplitude_deg"] < 0:
+        raise InputError(
+            f"kinematics.amplitude_deg must be non-negative, got {k['amplitude_deg']!r}"
+        )
+    for key in ("C", "density"):
+        if key in aero and aero[key] < 0:
+            raise InputError(f"aero.{key} must be non-negative, got {aero[key]!r}")
+    qp = m.get("quadrature_points")
+    if qp is not None and qp < 2:
+        raise InputError(f"modes.quadrature_points must be at least 2, got {qp!r}")
+    names = []
+    for i, g in enumerate(cfg.get("gauges", [])):
+        if g["name"] in ("tip", "tip_deflection", "twist", "tip_twist"):
+            raise InputError(f"gauges[{i}].name {g['name']!r} is reserved for the tip output")
+        if g["length"] <= 0:
+            raise InputError(f"gauges[{i}].length must be positive, got {g['length']!r}")
+        lo, hi = g["y"] - g["length"] / 2, g["y"] + g["length"] / 2
+        if lo < -1e-12 or hi > w["span"] + 1e-12:
+            raise InputError(
+                f"gauges[{i}] ({g['name']!r}) y={g['y']!r} with length {g['length']!r} lies off "
+                f"the wing (grid [{lo:g}, {hi:g}] m, span {w['span']:g} m)"
+            )
+        if g["name"] in names:
+            raise InputError(f"gauges[{i}].name {g['name']!r} is used twice")
+        names.append(g["name"])
+    steps = cfg.get("solver", {}).get("steps_per_period")
+    if steps is not None and (steps < 16 or steps % 4):
+        raise InputError(
+            f"solver.steps_per_period must be a multiple of 4 and at least 16, got {steps!r}"
+        )
+    return cfg
+
+
+def _validate_layers(layers) -> None:
+    for i, la in enumerate(layers):
+        where = f"wing.layers[{i}]"
+        for key, value in la.items():
+            if key not in LAYER_SCHEMA:
+                raise InputError(f"unknown config key {where}.{key} "
+                                  f"(known: {', '.join(LAYER_SCHEMA)})")
+            _check_type(f"{where}.{key}", value, LAYER_SCHEMA[key])
+        for key in ("name", "thickness", "youngs_modulus", "density"):
+            if key not in la:
+                raise InputError(f"missing config key {where}.{key}")
+        for key in ("shape", "side"):
+            choices = {"shape": ("rect", "round"), "side": ("top", "bottom", "mid")}[key]
+            if key in la and la[key] not in choices:
+                raise InputError(f"{where}.{key} must be one of {', '.join(choices)}, "
+                                  f"got {la[key]!r}")

@@ -1,0 +1,137 @@
+"""Reading configs (TOML files or preset names), `--set PATH=VALUE`, and writing TOML."""
+
+from __future__ import annotations
+
+import copy
+import tomllib
+from pathlib import Path
+
+from ..errors import InputError
+from .published import CONFIGS as PRESETS
+from .schema import BODY_ROTATION_SCHEMA, LAYER_SCHEMA, LIST, NUMBERS, SCHEMA, _is_number
+
+
+def load_config(source: str | Path) -> dict:
+    """A config dict from a TOML file path or a preset name (see `flapjax.presets.PRESETS`)."""
+    name = str(source)
+    if name in PRESETS:
+        return PRESETS[name]()
+    path = Path(name)
+    if not path.is_file():
+        raise InputError(
+            f"CONFIG {name!r} is neither a file nor a preset (presets: {', '.join(PRESETS)})"
+        )
+    try:
+        with open(path, "rb") as fh:
+            cfg = tomllib.load(fh)
+        table = cfg.get("modes", {}).get("table") if isinstance(cfg.get("modes"), dict) else None
+        if isinstance(table, str) and not Path(table).is_absolute():
+            cfg["modes"]["table"] = str(path.parent / table)
+        return cfg
+    except tomllib.TOMLDecodeError as e:
+        raise InputError(f"{path}: invalid TOML: {e}") from None
+    except UnicodeDecodeError:
+        raise InputError(f"{path}: not a UTF-8 text file") from None
+    except OSError as e:
+        raise InputError(f"{path}: cannot read: {e.strerror}") from None
+
+
+def _parse_value(text: str):
+    try:
+        return tomllib.loads(f"v = {text}")["v"]
+    except tomllib.TOMLDecodeError:
+        return text  # bare strings: aero.coupling=one-way
+
+
+def apply_set(cfg: dict, assignment: str) -> dict:
+    """Return a copy of `cfg` with one `PATH=VALUE` applied (`aero.C=2.5`, `gauges.0.y=3e-3`)."""
+    if "=" not in assignment:
+        raise InputError(f"--set expects PATH=VALUE, got {assignment!r}")
+    path, text = assignment.split("=", 1)
+    parts = path.strip().split(".")
+    cfg = copy.deepcopy(cfg)
+    value = _parse_value(text.strip())
+    if parts[0] in cfg and not isinstance(cfg[parts[0]], (dict, list)):
+        raise InputError(f"config section {parts[0]!r} must be a table, got {cfg[parts[0]]!r}")
+    if parts[0] == "gauges":
+        if not isinstance(cfg.get("gauges", []), list):
+            raise InputError("gauges must be an array of tables ([[gauges]])")
+        if len(parts) != 3:
+            raise InputError(f"--set gauges path must be gauges.INDEX_OR_NAME.KEY, got {path!r}")
+        gauges = cfg.get("gauges", [])
+        idx = next((i for i, g in enumerate(gauges) if g.get("name") == parts[1]), None)
+        if idx is None and parts[1].isdigit() and int(parts[1]) < len(gauges):
+            idx = int(parts[1])
+        if idx is None:
+            raise InputError(f"--set {path}: no gauge {parts[1]!r}")
+        if parts[2] not in SCHEMA["gauges"]:
+            raise InputError(f"--set {path}: unknown config key gauges.{parts[2]}")
+        gauges[idx][parts[2]] = value
+        return cfg
+    if parts[:2] == ["wing", "layers"]:
+        layers = cfg.get("wing", {}).get("layers", [])
+        if len(parts) != 4:
+            raise InputError(f"--set layer path must be wing.layers.INDEX_OR_NAME.KEY, "
+                              f"got {path!r}")
+        idx = next((i for i, la in enumerate(layers) if la.get("name") == parts[2]), None)
+        if idx is None and parts[2].isdigit() and int(parts[2]) < len(layers):
+            idx = int(parts[2])
+        if idx is None:
+            raise InputError(f"--set {path}: no layer {parts[2]!r}")
+        if parts[3] not in LAYER_SCHEMA:
+            raise InputError(f"--set {path}: unknown config key wing.layers.{parts[3]}")
+        layers[idx][parts[3]] = value
+        return cfg
+    if parts[:2] == ["kinematics", "body_rotation"]:
+        if len(parts) != 3 or parts[2] not in BODY_ROTATION_SCHEMA:
+            raise InputError(f"--set {path}: unknown config key {path!r} "
+                              f"(known: {', '.join(BODY_ROTATION_SCHEMA)})")
+        if BODY_ROTATION_SCHEMA[parts[2]] == LIST and not isinstance(value, list):
+            raise InputError(f"--set {path}: expects a list such as [0, 0, 1]")
+        cfg.setdefault("kinematics", {}).setdefault("body_rotation", {})[parts[2]] = value
+        return cfg
+    if len(parts) != 2 or parts[0] not in SCHEMA:
+        raise InputError(f"--set {path}: unknown config key {path!r}")
+    section, key = parts
+    if key not in SCHEMA[section]:
+        raise InputError(f"--set {path}: unknown config key {path!r}")
+    if SCHEMA[section][key] in (NUMBERS, LIST) and _is_number(value):
+        value = [value] if SCHEMA[section][key] == LIST else value
+    cfg.setdefault(section, {})[key] = value
+    return cfg
+
+
+def to_toml(cfg: dict) -> str:
+    """Serialise a config dict (as produced by `load_config`) to TOML text."""
+
+    def fmt(v):
+        if isinstance(v, bool):
+            return "true" if v else "false"
+        if isinstance(v, str):
+            return '"' + v.replace("\\", "\\\\").replace('"', '\\"') + '"'
+        if isinstance(v, list):
+            return "[" + ", ".join(fmt(x) for x in v) + "]"
+        return repr(v)
+
+    lines = []
+    for section, body in cfg.items():
+        if section == "gauges":
+            for g in body:
+                lines.append("[[gauges]]")
+                lines += [f"{k} = {fmt(v)}" for k, v in g.items()]
+                lines.append("")
+        else:
+            lines.append(f"[{section}]")
+            lines += [f"{k} = {fmt(v)}" for k, v in body.items()
+                      if k != "layers" and not isinstance(v, dict)]
+            lines.append("")
+            for k, v in body.items():
+                if isinstance(v, dict):
+                    lines.append(f"[{section}.{k}]")
+                    lines += [f"{kk} = {fmt(vv)}" for kk, vv in v.items()]
+                    lines.append("")
+            for la in body.get("layers", []) if section == "wing" else []:
+                lines.append("[[wing.layers]]")
+                lines += [f"{k} = {fmt(v)}" for k, v in la.items()]
+                lines.append("")
+    return "\n".join(lines)

@@ -1,0 +1,97 @@
+"""Design files (TOML): variable, operating points, objective, constraints, optimiser."""
+
+from __future__ import annotations
+
+import tomllib
+from pathlib import Path
+
+import optax
+
+from ..errors import InputError
+from .objectives import Constraint, Objective
+from .parametrisation import Spanwise
+from .problem import DesignProblem
+
+DESIGN_KEYS = {
+    "design": {"variable", "stations", "lower", "upper"},
+    "objective": None,  # output name, sense, and the output's options
+    "constraints": None,
+    "operating_points": {"frequency_hz", "amplitude_deg"},
+    "optimizer": {"name", "learning_rate", "steps", "penalty", "inner", "steps_per_period"},
+}
+_OPTIMIZERS = {"adam": optax.adam, "sgd": optax.sgd, "adamw": optax.adamw}
+
+
+def load_design(source, cfg) -> tuple[DesignProblem, Objective, list, dict]:
+    """Parse a design file (TOML path or dict) for the config `cfg`: returns the problem,
+    objective, constraints and keyword arguments for `optimize`. Layout::
+
+        [design]          variable = "thickness" | "layers.NAME.thickness" | ...,
+                          stations = [0, 0.5, 1] (omit for one uniform value),
+                          lower, upper (SI, a number or one per station)
+        [objective]       output = NAME (see OUTPUTS), sense = "minimize" | "maximize",
+                          and the output's options (sensor, order, mode, axis, frame, y)
+        [[constraints]]   output = NAME, lower and/or upper, options
+        [[operating_points]]  frequency_hz, amplitude_deg (robust design: the objective is
+                          averaged over them, the constraints hold at each)
+        [optimizer]       name = "adam" | "sgd" | "adamw", learning_rate, steps, penalty,
+                          inner, steps_per_period
+    """
+    if isinstance(source, dict):
+        d = source
+    else:
+        path = Path(source)
+        if not path.is_file():
+            raise InputError(f"design file not found: {path}")
+        try:
+            d = tomllib.loads(path.read_text())
+        except tomllib.TOMLDecodeError as e:
+            raise InputError(f"design file {path}: {e}") from None
+    for section in d:
+        if section not in DESIGN_KEYS:
+            raise InputError(f"unknown design section {section!r} (known: "
+                              f"{', '.join(DESIGN_KEYS)})")
+    for section in ("design", "objective"):
+        if section not in d:
+            raise InputError(f"design file needs a [{section}] table")
+    des = d["design"]
+    bad = set(des) - DESIGN_KEYS["design"]
+    if bad:
+        raise InputError(f"unknown design key design.{sorted(bad)[0]} (known: "
+                          f"{', '.join(sorted(DESIGN_KEYS['design']))})")
+    for key in ("variable", "lower", "upper"):
+        if key not in des:
+            raise InputError(f"missing design key design.{key}")
+    param = Spanwise(target=des["variable"],
+                     stations=None if des.get("stations") is None else tuple(
+                         float(s) for s in des["stations"]),
+                     lower=des["lower"], upper=des["upper"])
+    opt = dict(d.get("optimizer", {}))
+    bad = set(opt) - DESIGN_KEYS["optimizer"]
+    if bad:
+        raise InputError(f"unknown design key optimizer.{sorted(bad)[0]} (known: "
+                          f"{', '.join(sorted(DESIGN_KEYS['optimizer']))})")
+    points = d.get("operating_points")
+    problem = DesignProblem(cfg, param, operating_points=points,
+                            steps_per_period=opt.pop("steps_per_period", None))
+    obj = dict(d["objective"])
+    if "output" not in obj:
+        raise InputError("missing design key objective.output")
+    objective = Objective(obj.pop("output"), obj.pop("sense", "minimize"), **obj)
+    constraints = []
+    for i, c in enumerate(d.get("constraints", [])):
+        c = dict(c)
+        if "output" not in c:
+            raise InputError(f"missing design key constraints[{i}].output")
+        constraints.append(Constraint(c.pop("output"), c.pop("lower", None),
+                                      c.pop("upper", None), **c))
+    kwargs = {}
+    name = opt.pop("name", "adam")
+    if name not in _OPTIMIZERS:
+        raise InputError(f"optimizer.name must be one of {', '.join(_OPTIMIZERS)}, got {name!r}")
+    lr = float(opt.pop("learning_rate", 0.1))
+    steps = int(opt.pop("steps", 100))
+    kwargs["optimizer"] = _OPTIMIZERS[name](optax.cosine_decay_schedule(lr, steps, alpha=0.01))
+    kwargs["steps"] = steps
+    kwargs.update(opt)
+    return problem, objective, constraints, kwargs

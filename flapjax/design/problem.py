@@ -1,0 +1,117 @@
+"""The design problem: a parametrised wing rebuilt into models at its operating points."""
+
+from __future__ import annotations
+
+import copy
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+from ..config import build_aero, build_kinematics, build_modes, build_wing, validate
+from ..errors import InputError
+from ..loads import _series, rigid_inertia
+from ..model import FlappingWing
+from ..solve import steady_state
+from .parametrisation import _on_stations
+
+
+class Evaluation:
+    """Everything an output may need at one design: `values` (the design variables),
+    `wing`, `modes`, `models` (one `FlappingWing` per operating point) and, computed on first
+    use, `solutions` (their steady states) and `series` (their loads over the period)."""
+
+    def __init__(self, problem, values):
+        self.problem = problem
+        self.values = values
+        self.wing = problem.wing(values)
+        self.modes = problem.modes_of(self.wing)
+        self.models = [problem.model_of(self.modes, kin) for kin in problem.kinematics]
+        self._sol = None
+        self._series = None
+
+    @property
+    def solutions(self):
+
+        if self._sol is None:
+            self._sol = [steady_state(m, throw=False, **self.problem.solver)
+                         for m in self.models]
+        return self._sol
+
+    @property
+    def series(self):
+
+        if self._series is None:
+            ixx = rigid_inertia(self.wing)
+            self._series = [_series(s.model, s.t, s.z, ixx) for s in self.solutions]
+        return self._series
+
+
+class DesignProblem:
+    """The wing of a config and how to rebuild its model at a design.
+
+    **Arguments:** `cfg` (a validated config dict with `[modes] source = "beam"`; measured
+    natural frequencies in `[modes]` are dropped, as they would hide the design's effect),
+    `parametrisation` (a `Spanwise`), `operating_points` (a list of dicts with `frequency_hz`
+    and/or `amplitude_deg` overriding `[kinematics]`; default: the config's own point), and
+    `steps_per_period` for the periodic solves (default: the config's `[solver]` or 128).
+    """
+
+    def __init__(self, cfg, parametrisation, operating_points=None, steps_per_period=None):
+
+
+        cfg = copy.deepcopy(cfg)
+        cfg.get("modes", {}).pop("natural_frequency_hz", None)
+        validate(cfg)
+        if cfg["modes"].get("source", "cantilever") != "beam":
+            raise InputError("design needs [modes] source = \"beam\" (the modes must follow the "
+                              "section properties)")
+        self.cfg = cfg
+        self.parametrisation = parametrisation
+        wing = build_wing(cfg)
+        parametrisation._field(wing)  # the target exists
+        stations = parametrisation.stations or (0.0, 1.0)
+        self.base_wing = _on_stations(wing, stations)
+        with jax.ensure_compile_time_eval():
+            self._quadrature_y = np.asarray(self.modes_of(self.base_wing).y)
+        points = operating_points or [{}]
+        self.operating_points = []
+        self.kinematics = []
+        for p in points:
+            bad = set(p) - {"frequency_hz", "amplitude_deg"}
+            if bad:
+                raise InputError(f"operating point: unknown key {sorted(bad)[0]!r} "
+                                  "(known: frequency_hz, amplitude_deg)")
+            k = {**cfg["kinematics"], **p}
+            self.operating_points.append({"frequency_hz": k["frequency_hz"],
+                                          "amplitude_deg": k["amplitude_deg"]})
+            self.kinematics.append(build_kinematics(k))
+        self.aero = build_aero(cfg)
+        steps = steps_per_period or cfg.get("solver", {}).get("steps_per_period")
+        self.solver = {"steps_per_period": int(steps)} if steps else {}
+
+    @property
+    def names(self):
+        return self.parametrisation.names
+
+    @property
+    def quadrature_y(self) -> np.ndarray:
+        """Spanwise positions [m] of the modes' area quadrature (the same at every design)."""
+        return self._quadrature_y
+
+    def initial(self):
+        return self.parametrisation.initial(self.base_wing)
+
+    def wing(self, values):
+        return self.parametrisation.apply(self.base_wing, values)
+
+    def modes_of(self, wing):
+
+        return build_modes(self.cfg, wing)
+
+    def model_of(self, modes, kinematics):
+
+        return FlappingWing(modes=modes, kinematics=kinematics, aero=self.aero)
+
+    def evaluate(self, values) -> Evaluation:
+        return Evaluation(self, jnp.asarray(values, dtype=jnp.float64))

@@ -1,0 +1,29 @@
+"""Vibration modes of the wing: the `Modes` container and its builders.
+
+- `cantilever_modes`: analytic uniform Euler-Bernoulli cantilever.
+- `beam_modes`: bending-torsion beam finite elements of a spanwise-varying composite wing.
+- `table_modes`: modes read from an external FE mode table (`read_mode_table`).
+"""
+
+from .base import Modes, check_count, gauge_strain_rows, mode_character
+from .beam import beam_matrices, beam_mesh, beam_mode_table, beam_modes, safe_eigh
+from .cantilever import cantilever_betas, cantilever_modes
+from .table import ModeTable, read_mode_table, table_modes, write_mode_table
+
+__all__ = [
+    "ModeTable",
+    "Modes",
+    "beam_matrices",
+    "beam_mesh",
+    "beam_mode_table",
+    "beam_modes",
+    "cantilever_betas",
+    "cantilever_modes",
+    "check_count",
+    "gauge_strain_rows",
+    "mode_character",
+    "read_mode_table",
+    "safe_eigh",
+    "table_modes",
+    "write_mode_table",
+]
