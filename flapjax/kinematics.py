@@ -60,6 +60,13 @@ class AbstractKinematics(eqx.Module):
     def period(self) -> Array:
         """Period of the motion [s]."""
 
+    @abc.abstractmethod
+    def stroke_angles(self, t) -> tuple[Array, Array, Array]:
+        """(stroke or flapping angle, deviation, pitch) [rad] of the wing relative to its body at
+        time t: what each kinematics provides to section outputs (feathering is measured
+        against the stroke; the pitch is the rigid part of the feathering). Zero where the
+        kinematics has no such rotation."""
+
     @property
     def translating(self) -> bool:
         """True if the origin moves (r0 not constant). Static; False unless overridden."""
@@ -139,6 +146,10 @@ class AbstractSingleAxis(AbstractKinematics):
     def angle(self, t) -> Array:
         """Flapping angle alpha(t) [rad]."""
         return self.angle_of_phase(t / self.period)
+
+    def stroke_angles(self, t):
+        a = self.angle(t)
+        return a, jnp.zeros_like(a), jnp.zeros_like(a)
 
     def rotation(self, t):
         return rot_x(self.angle(t))
@@ -379,6 +390,9 @@ class StrokeDeviationPitch(AbstractKinematics):
         return (self.stroke(p), zero if self.deviation is None else self.deviation(p),
                 zero if self.pitch is None else self.pitch(p))
 
+    def stroke_angles(self, t):
+        return self.angles(t)
+
     def rotation(self, t):
         phi, theta, alpha = self.angles(t)
         return rot_x(phi) @ rot_z(theta) @ rot_y(alpha)
@@ -510,6 +524,9 @@ class BodyRotation(AbstractKinematics):
     def period(self):
         return self.cycles * self.flapping.period
 
+    def stroke_angles(self, t):
+        return self.flapping.stroke_angles(t)
+
     @property
     def reversal_phases(self):
         n = self.cycles
@@ -543,6 +560,9 @@ class BaseExcitation(AbstractKinematics):
     @property
     def reversal_phases(self):
         return self.flapping.reversal_phases
+
+    def stroke_angles(self, t):
+        return self.flapping.stroke_angles(t)
 
 
 #: passive pitch of the flapping-wing rotor, `002_...txt` sect. 2.2 [rad].

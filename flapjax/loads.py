@@ -158,15 +158,8 @@ def section_motion(sol, y) -> dict:
     twist_y = np.array([np.interp(y, ys, dx[k, idx]) for k in range(n)])
     kin = model.kinematics
     t = np.asarray(sol.t)
-    phi_rigid = np.zeros_like(t)
-    pitch_rigid = np.zeros_like(t)
-    if hasattr(kin, "angle"):
-        phi_rigid = np.asarray(jax.vmap(kin.angle)(jnp.asarray(t)))
-    elif hasattr(kin, "angles"):
-        a = jax.vmap(kin.angles)(jnp.asarray(t))
-        phi_rigid, pitch_rigid = np.asarray(a[0]), np.asarray(a[2])
-    elif hasattr(kin, "flapping") and hasattr(kin.flapping, "angle"):
-        phi_rigid = np.asarray(jax.vmap(kin.flapping.angle)(jnp.asarray(t)))
+    a = jax.vmap(kin.stroke_angles)(jnp.asarray(t))
+    phi_rigid, pitch_rigid = np.asarray(a[0]), np.asarray(a[2])
     flap = phi_rigid + q @ shape_y / y
     feather = pitch_rigid + q @ twist_y
     cf = np.asarray(harmonic_coefficients(jnp.asarray(flap), (1,)))[0]

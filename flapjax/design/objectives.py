@@ -124,13 +124,9 @@ def _feathering(ev, y, which):
         sol = ev.solutions[i]
         n = md.count
         feather = sol.z[:, :n] @ twist
-        kin = ev.models[i].kinematics
-        if not hasattr(kin, "angle"):
-            kin = getattr(kin, "flapping", None)
-        if not hasattr(kin, "angle"):
-            raise InputError("feathering outputs need single-axis flapping (the phase is "
-                              "taken against its angle)")
-        flap = jax.vmap(kin.angle)(sol.t) + sol.z[:, :n] @ bend / y
+        stroke, _, pitch = jax.vmap(ev.models[i].kinematics.stroke_angles)(sol.t)
+        feather = pitch + feather
+        flap = stroke + sol.z[:, :n] @ bend / y
         ct = harmonic_coefficients(feather, (1,))[0]
         cf = harmonic_coefficients(flap, (1,))[0]
         if which == "amplitude":
