@@ -36,7 +36,7 @@ from .errors import InputError
 from .presets import SCHWAB2019_PAPER
 from .ringdown import find_decays, fit_ringdown
 from .signal import sidebands, windowed_harmonics
-from .solve import STATUS, steady_state
+from .solve import RESULTS, steady_state
 from .study import paper_study
 from .sweeps import resolve, save, sweep
 
@@ -201,7 +201,8 @@ def _steady(args) -> int:
             lines = np.asarray(sol.harmonics(name, tuple(range(1, 3 * cycles + 1))))
             spectrum[name] = {f"{j / float(model.period):g}": float(v)
                               for j, v in enumerate(lines, start=1) if v > 1e-6 * lines.max()}
-    status = STATUS[int(sol.status)]
+    outcome = RESULTS(int(sol.status))
+    status = outcome.name
     result = {
         "frequency_hz": f_flap,
         "amplitude_deg": float(k["amplitude_deg"]),
@@ -227,9 +228,7 @@ def _steady(args) -> int:
             row = "  ".join(f"{hz} Hz {v:.4g}" for hz, v in lines.items())
             print(f"{name} spectrum (period {result['period_s']:g} s): {row}")
     if status != "ok":
-        print(f"flapjax: warning: steady state is {status}"
-              + (" (a Floquet multiplier has modulus > 1)" if status == "unstable" else ""),
-              file=sys.stderr)
+        print(f"flapjax: warning: steady state is {status}: {outcome.message}", file=sys.stderr)
         return EXIT_SOLVE_FAILED
     return 0
 
@@ -387,8 +386,7 @@ def _sweep(args) -> int:
         save(ds, args.out)
     if fig is not None:
         plot.save(fig, args.plot)
-    counts = {k: int(np.sum(ds["status"].values == i)) for i, k in enumerate(("ok", "unstable",
-                                                                             "failed"))}
+    counts = {r.name: int(np.sum(ds["status"].values == r)) for r in RESULTS}
     summary = {"points": int(ds["status"].size), "dims": dict(ds["status"].sizes),
                "status": counts, "elapsed_s": elapsed, "out": args.out, "plot": args.plot}
     if args.json:

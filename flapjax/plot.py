@@ -8,6 +8,7 @@ from pathlib import Path
 import numpy as np
 
 from .errors import InputError
+from .solve import RESULTS
 
 
 def _plt():
@@ -211,7 +212,7 @@ def sweep_lines(ds, x: str, *, hue: str | None = None, var: str = "strain_pp", g
     hues = ds[hue].values if hue else [None]
     for h in hues:
         line = da.sel({hue: h}) if hue else da
-        ok = (ds["status"].sel({hue: h}) if hue else ds["status"]).values == 0
+        ok = (ds["status"].sel({hue: h}) if hue else ds["status"]).values == RESULTS.ok
         label = f"{hue} = {h:g}" if hue else None
         (ln,) = ax.plot(ds[x].values, np.where(ok, line.values, np.nan), lw=1.6, label=label)
         if not ok.all():
@@ -241,18 +242,19 @@ def sweep_map(ds, x: str, y: str, *, var: str = "strain_pp", gauge=None, order: 
     unit = da.attrs.get("units", "")
     fig.colorbar(mesh, ax=ax, label=("log10 " if log else "") + var + (f" [{unit}]" if unit
                                                                         else ""))
-    if np.any(status == 1):
-        ax.contourf(ds[x].values, ds[y].values, (status == 1).astype(float), levels=[0.5, 1.5],
+    unstable = (status == RESULTS.unstable).astype(float)
+    if np.any(unstable):
+        ax.contourf(ds[x].values, ds[y].values, unstable, levels=[0.5, 1.5],
                     colors="none", hatches=["xx"])
-        ax.contour(ds[x].values, ds[y].values, (status == 1).astype(float), levels=[0.5],
+        ax.contour(ds[x].values, ds[y].values, unstable, levels=[0.5],
                    colors="k", linewidths=1.0)
-    if np.any(status == 2):
-        yy, xx = np.nonzero(status == 2)
+    if np.any(status == RESULTS.failed):
+        yy, xx = np.nonzero(status == RESULTS.failed)
         ax.plot(ds[x].values[xx], ds[y].values[yy], "r.", ms=3, label="solver failure")
         ax.legend(fontsize=8)
     ax.set_xlabel(_label(ds, x))
     ax.set_ylabel(_label(ds, y))
-    ax.set_title(title or (f"{var}; hatched: unstable" if np.any(status == 1) else var))
+    ax.set_title(title or (f"{var}; hatched: unstable" if np.any(unstable) else var))
     return fig
 
 

@@ -39,6 +39,7 @@ flagged (`stable=False`, `status="unstable"`) and raises under `throw=True`.
 from __future__ import annotations
 
 import dataclasses
+import enum
 import math
 from fractions import Fraction
 
@@ -54,8 +55,31 @@ from .errors import InputError
 from .model import FlappingWing
 from .signal import peak_to_peak
 
+
 #: status codes of a steady-state solve, in order.
-STATUS = ("ok", "unstable", "failed")
+class RESULTS(enum.IntEnum):
+    """Outcome of a periodic solve, carrying its message (the pattern of diffrax `RESULTS`).
+
+    `SteadyState.status` holds the integer value (traced, so it batches); `RESULTS(status)`
+    turns a concrete one back into the member, whose `message` says what happened. The CLI
+    maps `ok` to exit 0 and the others to exit 1; sweeps store the value per point.
+    """
+
+    ok = 0, ""
+    unstable = 1, ("the periodic orbit is unstable (a Floquet multiplier has modulus > 1); "
+                   "use throw=False to inspect it")
+    failed = 2, ("solve failed (non-finite state or Newton did not converge); try more "
+                 "steps_per_period")
+
+    def __new__(cls, value: int, message: str):
+        obj = int.__new__(cls, value)
+        obj._value_ = value
+        obj.message = message
+        return obj
+
+
+#: status names by value (`STATUS[status]`), from `RESULTS`.
+STATUS = tuple(r.name for r in RESULTS)
 
 DEFAULT_STEPS = 128
 
@@ -235,7 +259,7 @@ class SteadyState(eqx.Module):
     - `multipliers`: Floquet multipliers (eigenvalues of the monodromy matrix), shape (2n,).
     - `stable`: every multiplier has modulus below 1 + `STABILITY_TOL` (1e-6).
     - `newton_steps`, `residual`: Newton iterations used and the last relative correction.
-    - `status`: index into `flapjax.solve.STATUS` (0 ok, 1 unstable, 2 failed).
+    - `status`: a `RESULTS` value (0 ok, 1 unstable, 2 failed; `RESULTS(int(status)).message`).
 
     From `steady_state_batch` every attribute carries a leading batch axis.
     """
@@ -309,16 +333,10 @@ def _finish(model, z_base, traj, Z, newton_steps, newton_ok, *, steps, throw):
     stable = jnp.max(jnp.abs(mult)) < 1.0 + STABILITY_TOL
     finite = jnp.all(jnp.isfinite(z)) & jnp.all(jnp.isfinite(mult))
     ok = finite & newton_ok
-    status = jnp.where(ok, jnp.where(stable, 0, 1), 2)
+    status = jnp.where(ok, jnp.where(stable, RESULTS.ok, RESULTS.unstable), RESULTS.failed)
     if throw:
-        z = eqx.error_if(
-            z, ~ok, "flapjax.steady_state: solve failed (non-finite state or Newton did not "
-            "converge); try more steps_per_period"
-        )
-        z = eqx.error_if(
-            z, ~stable, "flapjax.steady_state: the periodic orbit is unstable (a Floquet "
-            "multiplier has modulus > 1); use throw=False to inspect it"
-        )
+        z = eqx.error_if(z, ~ok, "flapjax.steady_state: " + RESULTS.failed.message)
+        z = eqx.error_if(z, ~stable, "flapjax.steady_state: " + RESULTS.unstable.message)
     t = model.period * jnp.arange(steps, dtype=jnp.float64) / steps
     return SteadyState(
         model=model, t=t, z=z, multipliers=mult, stable=stable,

@@ -37,7 +37,7 @@ from ._version import __version__
 from .config import to_toml
 from .errors import InputError
 from .kinematics import BodyRotation
-from .solve import STABILITY_TOL, STATUS, steady_state_batch
+from .solve import RESULTS, STABILITY_TOL, STATUS, steady_state_batch
 
 #: default fixed steps per period of a sweep: 64 Tsit5 steps give a largest relative deviation
 #: of 3.5e-6 from the converged 1w/3w strain over the paper-wing 5-15 Hz x 30-60 deg grid
@@ -228,7 +228,7 @@ def _refine_marginal(merged, model, axes, si, chunk, outputs, orders, steps):
     """Re-solve points with max|mu| within MARGIN of 1 at 2N steps (see `sweep`)."""
 
     mu = merged["floquet_max_abs"]
-    idx = np.nonzero((np.abs(mu - 1.0) < MARGIN) & (merged["status"] != 2))[0]
+    idx = np.nonzero((np.abs(mu - 1.0) < MARGIN) & (merged["status"] != RESULTS.failed))[0]
     for lo in range(0, idx.size, chunk):
         sel = idx[lo : lo + chunk]
         pad = chunk - sel.size
@@ -239,7 +239,8 @@ def _refine_marginal(merged, model, axes, si, chunk, outputs, orders, steps):
         unstable = fine["floquet_max_abs"] - 1.0 > np.maximum(STABILITY_TOL, change)
         for k, v in fine.items():
             merged[k][sel] = v
-        merged["status"][sel] = np.where(fine["status"] == 2, 2, np.where(unstable, 1, 0))
+        merged["status"][sel] = np.where(fine["status"] == RESULTS.failed, RESULTS.failed,
+                                        np.where(unstable, RESULTS.unstable, RESULTS.ok))
 
 
 def _chunk_numpy(model, axes, columns, outputs, orders, steps):
@@ -437,7 +438,7 @@ def sweep(
     merged = {k: np.concatenate([r[k] for r in results]) for k in results[0]}
     _refine_marginal(merged, model, axes, si, chunk, outputs, orders, steps_per_period)
     if "floquet" in outputs:
-        merged["stable"] = (merged["status"] != 1).astype(np.int32)
+        merged["stable"] = (merged["status"] != RESULTS.unstable).astype(np.int32)
     else:
         merged.pop("floquet_max_abs")
     if mode == "product":
