@@ -12,10 +12,11 @@ from .solve import RESULTS
 
 
 def _plt():
+    # lazy: matplotlib costs ~0.5 s to import, and only plotting commands need it
     import matplotlib
 
     matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    import matplotlib.pyplot as plt  # lazy, as above
 
     return plt
 

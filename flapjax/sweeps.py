@@ -33,6 +33,7 @@ import jax.numpy as jnp
 import numpy as np
 import xarray as xr
 
+from ._io import atomic_write
 from ._version import __version__
 from .config import to_toml
 from .errors import InputError
@@ -421,7 +422,7 @@ def sweep(
                 for f in pending:
                     f.cancel()
     else:
-        from distributed import as_completed
+        from distributed import as_completed  # lazy: dask.distributed is optional
 
         model_f = executor.scatter(model, broadcast=True)
         futures = {}
@@ -499,18 +500,15 @@ def save(ds, path) -> None:
     """Write a sweep Dataset to netCDF atomically (netCDF4 if installed, else netCDF3/scipy)."""
 
     try:
-        import netCDF4  # noqa: F401
+        import netCDF4  # noqa: F401  (lazy probe: netCDF4 is optional)
 
         engine = "netcdf4"
     except ImportError:
         engine = "scipy"
-    path = Path(path)
-    tmp = path.with_name(f".{path.name}.tmp")
-    try:
-        ds.to_netcdf(tmp, engine=engine)
-        os.replace(tmp, path)
-    finally:
-        tmp.unlink(missing_ok=True)
+    if engine == "scipy":
+        atomic_write(path, lambda fh: ds.to_netcdf(fh, engine="scipy"))
+    else:  # netCDF4 writes only to a file name
+        atomic_write(path, lambda tmp: ds.to_netcdf(tmp, engine=engine), by_name=True)
 
 
 def load(path):
