@@ -74,7 +74,7 @@ class NormalDrag(AbstractAero):
 
     **Arguments:**
 
-    - `C`: drag (general aerodynamic) coefficient [-] (alias of `drag_coefficient`).
+    - `C`: drag (general aerodynamic) coefficient [-].
     - `density`: fluid density $\rho_f$ [kg/m^3]; 0 is vacuum.
     - `coupling`: `"two-way"` keeps the elastic velocity $\dot W$ in $u_n$; `"one-way"` uses the
       rigid velocity only (the force $Q_A$ of eq. 13, a function of time alone).
@@ -99,10 +99,6 @@ class NormalDrag(AbstractAero):
             )
         if not isinstance(self.linearised, bool):
             raise InputError(f"aero.linearised must be true or false, got {self.linearised!r}")
-
-    @property
-    def drag_coefficient(self):
-        return self.C
 
     @property
     def linear_in_state(self):

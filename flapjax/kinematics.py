@@ -514,13 +514,6 @@ class BodyRotation(AbstractKinematics):
         return self.flapping.translating
 
     @property
-    def body_frequency(self):
-        """f_r [1/s]: rotation rate / 2 pi (constant) or `frequency` (periodic)."""
-        if self.rate is not None:
-            return jnp.abs(self.rate) / (2 * jnp.pi)
-        return self.frequency
-
-    @property
     def period(self):
         return self.cycles * self.flapping.period
 

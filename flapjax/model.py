@@ -33,6 +33,7 @@ from jaxtyping import Array, Float
 from .aero import AbstractAero
 from .kinematics import AbstractKinematics
 from .modes import Modes
+from .wing import TIP_DEFLECTION_NAMES, TIP_TWIST_NAMES
 
 
 class FlappingWing(eqx.Module):
@@ -112,15 +113,11 @@ class FlappingWing(eqx.Module):
     def output(self, name: str, z) -> Array:
         """A named output for states z: a gauge name (strain, microstrain), 'tip' [m] or
         'twist' (tip twist [rad])."""
-        if name in ("tip", "tip_deflection"):
+        if name in TIP_DEFLECTION_NAMES:
             return self.tip_deflection(z)
-        if name in ("twist", "tip_twist"):
+        if name in TIP_TWIST_NAMES:
             return self.tip_twist(z)
         return 1e6 * self.strain(z)[..., self.modes.gauge_index(name)]
-
-    @property
-    def output_names(self) -> tuple[str, ...]:
-        return (*self.modes.gauge_names, "tip", "twist")
 
 
 class ReducedSystem(eqx.Module):

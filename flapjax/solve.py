@@ -96,18 +96,24 @@ def default_solver():
 MAX_OMEGA_STEP = 0.3
 
 
-def auto_steps(model, base: int = DEFAULT_STEPS, max_omega_step: float = MAX_OMEGA_STEP
-               ) -> int:
+def auto_steps(model, base: int = DEFAULT_STEPS, max_omega_step: float = MAX_OMEGA_STEP, *,
+               omega=None, period=None) -> int:
     """`base` steps per period, raised to the multiple of 4 that keeps w_max T / N at most
-    `max_omega_step` when the model's values are concrete (not traced). At low flapping
-    frequency the wing vibrates many times per flapping period and needs more steps."""
+    `max_omega_step`. At low flapping frequency the wing vibrates many times per flapping period
+    and needs more steps.
 
-    w = concrete(model.modes.natural_frequency)
-    T = concrete(model.period)
+    `omega` (fastest natural frequency [rad/s]) and `period` [s] default to the model's, when
+    concrete (under tracing `base` is returned); a sweep passes the arrays of its grid points
+    (with its own `base` and `max_omega_step`). The one step rule of `steady_state`,
+    `simulate` and `sweep`.
+    """
+    w = concrete(model.modes.natural_frequency) if omega is None else np.asarray(omega, float)
+    T = concrete(model.period) if period is None else np.asarray(period, float)
     if w is None or T is None:
         return base
-    need = float(np.max(w * np.reshape(T, np.shape(T) + (1,) * (np.ndim(w) - np.ndim(T))))
-                 ) / max_omega_step
+    if omega is None:  # the model's own: one row of frequencies per (batched) period
+        w = np.max(w, axis=-1)
+    need = float(np.max(w * T)) / max_omega_step
     return max(base, 4 * int(np.ceil(need / 4)))
 
 

@@ -25,7 +25,6 @@ import sys
 import time
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
-from pathlib import Path
 
 import equinox as eqx
 import jax
@@ -38,7 +37,7 @@ from ._version import __version__
 from .config import to_toml
 from .errors import InputError
 from .kinematics import BodyRotation
-from .solve import RESULTS, STABILITY_TOL, STATUS, steady_state_batch
+from .solve import RESULTS, STABILITY_TOL, STATUS, auto_steps, steady_state_batch
 
 #: default fixed steps per period of a sweep: 64 Tsit5 steps give a largest relative deviation
 #: of 3.5e-6 from the converged 1w/3w strain over the paper-wing 5-15 Hz x 30-60 deg grid
@@ -184,9 +183,9 @@ def _solve_chunk(model, axes, columns, outputs, orders, steps):
     return out
 
 
-def auto_steps(model, axes, si) -> int:
-    """Steps per period for a grid: `SWEEP_STEPS`, raised so that the fastest natural
-    frequency is resolved (w_max T / N <= MAX_OMEGA_STEP) at every grid point."""
+def _grid_steps(model, axes, si) -> int:
+    """Steps per period for a grid (`solve.auto_steps` with `SWEEP_STEPS` and
+    `MAX_OMEGA_STEP`): the fastest natural frequency is resolved at every grid point."""
     f = np.full(si[0].shape, float(1.0 / model.period))
     w = np.full(si[0].shape, float(np.max(np.asarray(model.modes.natural_frequency))))
     for axis, v in zip(axes, si, strict=True):
@@ -194,8 +193,7 @@ def auto_steps(model, axes, si) -> int:
             f = v
         elif axis.path == "modes.natural_frequency":
             w = np.maximum(w, v) if axis.index is not None else v
-    need = float(np.max(w / f)) / MAX_OMEGA_STEP
-    return max(SWEEP_STEPS, 4 * int(np.ceil(need / 4)))
+    return auto_steps(model, SWEEP_STEPS, MAX_OMEGA_STEP, omega=w, period=1.0 / f)
 
 
 #: grids smaller than this are solved in one chunk (threads do not pay below it).
@@ -362,7 +360,7 @@ def sweep(
     columns, shape = _grid_points(axes, values, mode)
     si = [c * a.factor for c, a in zip(columns, axes, strict=True)]
     if steps_per_period is None:
-        steps_per_period = auto_steps(model, axes, si)
+        steps_per_period = _grid_steps(model, axes, si)
     try:
         orders = tuple(int(k) for k in np.atleast_1d(orders))
     except (TypeError, ValueError):

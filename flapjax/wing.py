@@ -38,8 +38,10 @@ from jaxtyping import Array, Float
 from ._checks import check_finite, check_nonnegative, check_positive, concrete
 from .errors import InputError
 
-#: output names that a gauge may not take.
-RESERVED_NAMES = ("tip", "tip_deflection", "twist", "tip_twist")
+#: names of the tip outputs of `FlappingWing.output`; a gauge may not take them.
+TIP_DEFLECTION_NAMES = ("tip", "tip_deflection")
+TIP_TWIST_NAMES = ("twist", "tip_twist")
+RESERVED_NAMES = TIP_DEFLECTION_NAMES + TIP_TWIST_NAMES
 SIDES = ("top", "bottom", "mid")
 SHAPES = ("rect", "round")
 

@@ -40,6 +40,7 @@ from __future__ import annotations
 import math
 
 from ..errors import InputError
+from ..wing import RESERVED_NAMES
 
 NUMBER = "number"
 INT = "integer"
@@ -229,7 +230,7 @@ def validate(cfg: dict) -> dict:
         raise InputError(f"modes.quadrature_points must be at least 2, got {qp!r}")
     names = []
     for i, g in enumerate(cfg.get("gauges", [])):
-        if g["name"] in ("tip", "tip_deflection", "twist", "tip_twist"):
+        if g["name"] in RESERVED_NAMES:
             raise InputError(f"gauges[{i}].name {g['name']!r} is reserved for the tip output")
         if g["length"] <= 0:
             raise InputError(f"gauges[{i}].length must be positive, got {g['length']!r}")
