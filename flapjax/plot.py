@@ -2,11 +2,11 @@
 
 from __future__ import annotations
 
-import os
 from pathlib import Path
 
 import numpy as np
 
+from ._io import atomic_write, check_destination
 from .errors import InputError
 from .solve import RESULTS
 
@@ -164,28 +164,23 @@ def design(result, *, title: str | None = None):
 
 
 def save(fig, path) -> None:
-    """Write a figure atomically (temporary file, then rename) and close it."""
+    """Write a figure through the safe writer (`flapjax._io.atomic_write`) and close it; the
+    image type is the file's suffix (`.png`, `.pdf`, ...)."""
 
     path = Path(path)
-    tmp = path.with_name(f".{path.stem}.tmp{path.suffix}")
     try:
-        fig.savefig(tmp, dpi=120)
-        os.replace(tmp, path)
+        atomic_write(path, lambda fh: fig.savefig(fh, format=path.suffix.lstrip(".") or None,
+                                                  dpi=120))
     finally:
-        tmp.unlink(missing_ok=True)
         _plt().close(fig)
 
 
 def check_writable(path, *, image: bool = False) -> None:
-    """Raise `InputError` now if `path` cannot be written (missing folder, unknown image type),
-    so that a long computation does not end in a failed write."""
+    """Raise `InputError` now if `path` cannot be written (`flapjax._io.check_destination`:
+    not a regular file, missing or read-only folder) or, with `image`, is of an unknown image
+    type, so that a long computation does not end in a failed write."""
 
-
-    path = Path(path)
-    if path.is_dir():
-        raise InputError(f"{path} is a folder")
-    if not path.parent.is_dir():
-        raise InputError(f"{path}: folder {str(path.parent)!r} does not exist")
+    path = check_destination(path)
     if image:
         plt = _plt()
         fig = plt.figure()

@@ -34,8 +34,6 @@ from __future__ import annotations
 import csv
 import io
 import math
-import os
-import tempfile
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -44,6 +42,7 @@ import numpy as np
 from scipy.interpolate import CloughTocher2DInterpolator, CubicSpline
 
 from .._checks import concrete
+from .._io import write_text
 from ..errors import InputError
 from ..wing import Wing
 from .base import Modes, check_count, mode_character
@@ -136,7 +135,6 @@ def read_mode_table(path) -> ModeTable:
 
 def write_mode_table(table: ModeTable, path) -> None:
     """Write `table` in the layout of the module docstring (atomically: no half-written file)."""
-    path = Path(path)
     n = table.count
     out = io.StringIO()
     w = csv.writer(out, lineterminator="\n")
@@ -150,15 +148,7 @@ def write_mode_table(table: ModeTable, path) -> None:
         w.writerow(["shape", "", repr(float(x)), repr(float(y))] + [repr(float(v)) for v in row])
     for name, row in table.strain.items():
         w.writerow(["strain", name, "", ""] + [repr(float(v)) for v in row])
-    fd, tmp = tempfile.mkstemp(dir=path.parent if str(path.parent) else ".", suffix=".tmp")
-    try:
-        with os.fdopen(fd, "w") as fh:
-            fh.write(out.getvalue())
-        os.replace(tmp, path)
-    except BaseException:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-        raise
+    write_text(path, out.getvalue())
 
 
 class _Interpolant:
