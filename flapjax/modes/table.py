@@ -232,22 +232,39 @@ def table_modes(
     where = str(table) if not isinstance(table, ModeTable) else "mode table"
     if not isinstance(table, ModeTable):
         table = read_mode_table(table)
+    count = _check_table(table, count, normalise, where)
+    L = concrete(wing.span)
+    if L is None:
+        raise InputError("table modes need a concrete wing")
+    L = float(L)
+    interp = _interpolant_on_wing(wing, table, count, L, where)
+    area = _area_quadrature(wing, interp, L, quadrature_points, chord_points, where)
+    mass = _mass_quadrature(wing, interp, L, area["sq"], area["wq"])
+    scale = _normalisation(mass, count, normalise, where)
+    return _assemble_modes(wing, table, interp, count, L, area, mass, scale, chord_points,
+                           natural_frequency_hz, damping_ratio)
+
+
+def _check_table(table: ModeTable, count, normalise: str, where: str) -> int:
+    """The number of modes kept, after checking the table against the request."""
     if normalise not in NORMALISE:
         raise InputError(f"modes.normalise must be one of {', '.join(NORMALISE)}, "
-                          f"got {normalise!r}")
+                         f"got {normalise!r}")
     n_table = table.count
     count = n_table if count is None else check_count(count)
     if count > n_table:
         raise InputError(f"modes.count = {count} but {where} has {n_table} modes")
     if table.shape.shape[1] != n_table:
         raise InputError(f"{where}: {table.shape.shape[1]} shape columns for {n_table} "
-                          "frequencies")
+                         "frequencies")
     if not np.all(np.isfinite(table.shape)):
         raise InputError(f"{where}: shape values must be finite (NaN or inf found)")
-    L = concrete(wing.span)
-    if L is None:
-        raise InputError("table modes need a concrete wing")
-    L = float(L)
+    return count
+
+
+def _interpolant_on_wing(wing: Wing, table: ModeTable, count: int, L: float, where: str):
+    """The shape interpolant in (span fraction, chord fraction), with every table point on
+    the wing."""
     y, x = table.y, table.x
     s = y / L
     sec_pts = wing.section(jnp.asarray(np.clip(s, 0, 1)))
@@ -258,10 +275,13 @@ def table_modes(
     if np.any(off):
         i = int(np.argmax(off))
         raise InputError(f"{where}: shape point (x={x[i]:g}, y={y[i]:g}) m lies off the wing "
-                          f"(span {L:g} m, chord [{le[i] - c[i]:g}, {le[i]:g}] m there)")
-    interp = _Interpolant(s, xi, table.shape[:, :count], where)
+                         f"(span {L:g} m, chord [{le[i] - c[i]:g}, {le[i]:g}] m there)")
+    return _Interpolant(s, xi, table.shape[:, :count], where)
 
-    # area quadrature
+
+def _area_quadrature(wing: Wing, interp, L: float, quadrature_points: int,
+                     chord_points: int, where: str) -> dict:
+    """Gauss area quadrature: points, weights, shapes and chordwise slopes (unscaled)."""
     sg, wg = np.polynomial.legendre.leggauss(quadrature_points)
     sq, wq = 0.5 * (sg + 1), 0.5 * wg * L
     xg, wgc = np.polynomial.legendre.leggauss(chord_points)
@@ -273,9 +293,9 @@ def table_modes(
     if np.any(outside):
         i = int(np.argmax(outside))
         raise InputError(f"{where}: the shape points do not cover the wing near "
-                          f"s={S.ravel()[i]:.3g}, xi={XI.ravel()[i]:.3g} (fractions of span and "
-                          "chord); include "
-                          "points on the root, tip, leading and trailing edges")
+                         f"s={S.ravel()[i]:.3g}, xi={XI.ravel()[i]:.3g} (fractions of span and "
+                         "chord); include "
+                         "points on the root, tip, leading and trailing edges")
     xq = (leq - cq)[:, None] + cq[:, None] * XI
     dxi = 1e-4
     Wp, _ = interp(S.ravel(), np.clip(XI.ravel() + dxi, 0, 1))
@@ -283,8 +303,14 @@ def table_modes(
     span_xi = np.clip(XI.ravel() + dxi, 0, 1) - np.clip(XI.ravel() - dxi, 0, 1)
     W_dx = (Wp - Wn) / (span_xi * np.repeat(cq, chord_points))[:, None]
     aq = wq[:, None] * cq[:, None] * 0.5 * wgc[None, :]
+    return {"sq": sq, "wq": wq, "cq": cq, "leq": leq, "S": S, "xq": xq, "aq": aq, "W": W,
+            "W_dx": W_dx, "sec": sec}
 
-    # mass quadrature: two points per station matching the section's mass moments 0, 1, 2.
+
+def _mass_quadrature(wing: Wing, interp, L: float, sq, wq) -> dict:
+    """Two mass points per station matching the section's mass moments 0, 1, 2."""
+    sec = wing.section(jnp.asarray(sq))
+    cq, leq = np.asarray(sec.chord), np.asarray(sec.leading_edge)
     mu, xcg, x2 = (np.asarray(v) for v in (sec.mass_per_length, sec.x_cg, sec.x2_moment))
     r = np.sqrt(np.maximum(x2 / mu - xcg**2, 0.0))
     xm = np.stack([xcg - r, xcg + r], axis=1)
@@ -292,27 +318,25 @@ def table_modes(
     Wm, _ = interp(np.repeat(sq, 2), xim.ravel())
     dm = np.repeat(wq * mu / 2, 2)
     ym = np.repeat(float(concrete(wing.root_offset)) + L * sq, 2)
+    return {"Wm": Wm, "dm": dm, "xm": xm.ravel(), "ym": ym}
+
+
+def _normalisation(mass: dict, count: int, normalise: str, where: str) -> np.ndarray:
+    """Per-mode scale factors that make the shapes mass-normalised (or ones)."""
+    Wm, dm = mass["Wm"], mass["dm"]
     Mgen = (Wm * dm[:, None]).T @ Wm
-    scale = np.ones(count)
     if normalise == "apply":
-        scale = 1.0 / np.sqrt(np.diag(Mgen))
-    elif normalise == "check":
+        return 1.0 / np.sqrt(np.diag(Mgen))
+    if normalise == "check":
         err = np.max(np.abs(Mgen - np.eye(count)))
         if err > NORMALISATION_TOL:
             raise InputError(f"{where}: modes are not mass-normalised for this wing "
-                              f"(max |M - I| = {err:.3g}); use modes.normalise = 'apply'")
-    Wq = (W * scale).T  # (n, m)
-    Wq_dx = (W_dx * scale).T
-    Wm = Wm * scale
-    S0 = (Wm * dm[:, None]).sum(0)
-    Sy = (Wm * (dm * ym)[:, None]).sum(0)
-    Sx = (Wm * (dm * xm.ravel())[:, None]).sum(0)
-    tip_xi = np.clip((0.0 - (leq[-1] - cq[-1])) / cq[-1], 0.0, 1.0)
-    tip, _ = interp(np.array([1.0]), np.array([tip_xi]))
-    tip_shape = tip[0] * scale
-    edge, _ = interp(np.array([1.0, 1.0]), np.array([0.0, 1.0]))  # trailing, leading edge
-    tip_twist = (edge[1] - edge[0]) / cq[-1] * scale
+                             f"(max |M - I| = {err:.3g}); use modes.normalise = 'apply'")
+    return np.ones(count)
 
+
+def _gauge_rows(wing: Wing, table: ModeTable, interp, count: int, L: float, scale):
+    """Modal strain at each gauge: the table's value, or -z curvature of the shapes."""
     rows = []
     for g in wing.gauges:
         if g.name in table.strain:
@@ -335,8 +359,25 @@ def table_modes(
         dist = zg - float(secg.z_na[2])
         curv = (slope(s2, xig[1]) - slope(s1, xig[0])) / gl
         rows.append(-dist * curv * scale * np.cos(float(concrete(g.angle))) ** 2)
-    gauge_strain = np.stack(rows) if rows else np.zeros((0, count))
+    return np.stack(rows) if rows else np.zeros((0, count))
 
+
+def _assemble_modes(wing, table, interp, count, L, area, mass, scale, chord_points,
+                    natural_frequency_hz, damping_ratio) -> Modes:
+    """The `Modes` from the scaled quadrature values."""
+    cq, leq, S, xq, aq = area["cq"], area["leq"], area["S"], area["xq"], area["aq"]
+    Wq = (area["W"] * scale).T  # (n, m)
+    Wq_dx = (area["W_dx"] * scale).T
+    Wm, dm = mass["Wm"] * scale, mass["dm"]
+    S0 = (Wm * dm[:, None]).sum(0)
+    Sy = (Wm * (dm * mass["ym"])[:, None]).sum(0)
+    Sx = (Wm * (dm * mass["xm"])[:, None]).sum(0)
+    tip_xi = np.clip((0.0 - (leq[-1] - cq[-1])) / cq[-1], 0.0, 1.0)
+    tip, _ = interp(np.array([1.0]), np.array([tip_xi]))
+    tip_shape = tip[0] * scale
+    edge, _ = interp(np.array([1.0, 1.0]), np.array([0.0, 1.0]))  # trailing, leading edge
+    tip_twist = (edge[1] - edge[0]) / cq[-1] * scale
+    gauge_strain = _gauge_rows(wing, table, interp, count, L, scale)
     freq = table.frequency_hz[:count]
     zeta = np.zeros(count) if table.damping_ratio is None else table.damping_ratio[:count]
     modes = Modes(
