@@ -13,7 +13,7 @@ import jax.numpy as jnp
 import numpy as np
 import optax
 
-from ..errors import InputError
+from ..errors import InputError, SolveError
 from .objectives import Objective
 from .problem import DesignProblem
 
@@ -103,6 +103,37 @@ def optimize(problem: DesignProblem, objective: Objective, constraints=(), *, op
         raise InputError(f"initial design must have {param.size} values, got {v0.shape}")
     sign = -1.0 if objective.sense == "maximize" else 1.0
     t0 = time.perf_counter()
+    evaluate = _compiled_merit(problem, objective, constraints, sign)
+
+    n_g = sum(len(c.bounds) * len(problem.kinematics) for c in constraints)
+    lam = jnp.zeros(n_g)
+    mu = jnp.asarray(float(penalty))
+    J0, g0, _, _, _ = evaluate(jnp.asarray(v0), lam, mu, jnp.asarray(1.0))
+    J0 = float(J0)
+    if not math.isfinite(J0):
+        raise InputError("the objective is not finite at the initial design")
+    scale = jnp.asarray(max(abs(J0), 1e-30))
+    if optimizer is None:
+        optimizer = optax.adam(optax.cosine_decay_schedule(learning_rate, steps, alpha=0.01))
+    xi, lam, mu, hist, converged = _descend(
+        evaluate, param, optimizer, param.to_unconstrained(v0), lam, mu, scale,
+        steps=steps, inner=inner, multiplier_updates=multiplier_updates, xtol=xtol, ctol=ctol,
+        progress=progress, name=objective.name)
+    result = _result(problem, objective, constraints, evaluate, xi, lam, mu, scale, v0, J0,
+                     sign, hist, converged, ctol, t0)
+    if progress:
+        print(f"design: {objective.name} {J0:.6g} -> {result.objective:.6g} "
+              f"({100 * result.improvement:+.1f} %), "
+              f"{'feasible' if result.feasible else 'CONSTRAINTS VIOLATED'}, "
+              f"{result.seconds:.1f} s", file=sys.stderr, flush=True)
+    return result
+
+
+def _compiled_merit(problem, objective, constraints, sign):
+    """One compiled forward pass with two pullbacks that serves every step: the gradient of
+    the merit function (cotangents sign/|J0| on J and dL/dg = max(0, lam + mu g) on g) and the
+    objective's own gradient (the sensitivity). It is kept on the problem, so further runs
+    with the same objective and constraints (other starts) reuse the compiled function."""
 
     def raw(values):
         ev = problem.evaluate(values)
@@ -113,27 +144,18 @@ def optimize(problem: DesignProblem, objective: Objective, constraints=(), *, op
              if constraints else jnp.zeros(0))
         return J, g, vals
 
-    # One compiled forward pass with two pullbacks serves every step: the gradient of the
-    # merit function (cotangents sign/|J0| on J and dL/dg = max(0, lam + mu g) on g) and the
-    # objective's own gradient (the sensitivity). It is kept on the problem, so further runs
-    # with the same objective and constraints (other starts) reuse the compiled function.
     key = (id(objective), tuple(id(c) for c in constraints))
     cache = problem.__dict__.setdefault("_compiled", {})
     if key not in cache:  # the objects are kept with it, so their ids stay theirs
         cache[key] = (eqx.filter_jit(_pullbacks(raw, sign)), objective, constraints)
-    evaluate = cache[key][0]
+    return cache[key][0]
 
-    n_g = sum(len(c.bounds) * len(problem.kinematics) for c in constraints)
-    lam = jnp.zeros(n_g)
-    mu = jnp.asarray(float(penalty))
-    J0, g0, _, _, _ = evaluate(jnp.asarray(v0), lam, mu, jnp.asarray(1.0))
-    J0 = float(J0)
-    if not math.isfinite(J0):
-        raise InputError("the objective is not finite at the initial design")
-    scale = jnp.asarray(max(abs(J0), 1e-30))
 
-    if optimizer is None:
-        optimizer = optax.adam(optax.cosine_decay_schedule(learning_rate, steps, alpha=0.01))
+def _descend(evaluate, param, optimizer, xi, lam, mu, scale, *, steps, inner,
+             multiplier_updates, xtol, ctol, progress, name):
+    """The optax loop on the unconstrained variables, with the multiplier and penalty
+    updates every `inner` steps; returns the final variables, multipliers, penalty, history
+    and whether the relative move and the worst violation fell under `xtol` and `ctol`."""
 
     @eqx.filter_jit
     def update(xi, state, g_merit):
@@ -146,7 +168,6 @@ def optimize(problem: DesignProblem, objective: Objective, constraints=(), *, op
             new = optax.apply_updates(xi, updates)
         return new, state, jnp.all(jnp.isfinite(grad))
 
-    xi = param.to_unconstrained(v0)
     with jax.numpy_dtype_promotion("standard"):
         state = optimizer.init(xi)
     hist = {"objective": [], "max_violation": [], "values": []}
@@ -159,15 +180,15 @@ def optimize(problem: DesignProblem, objective: Objective, constraints=(), *, op
         J, g, _, g_merit, _ = evaluate(v, lam, mu, scale)
         xi_next, state, finite = update(xi, state, g_merit)
         if not bool(finite):
-            raise FloatingPointError(f"design step {k}: non-finite gradient (the solve failed "
-                                     "at this design; narrow the bounds or lower the rate)")
+            raise SolveError(f"design step {k}: non-finite gradient (the solve failed at this "
+                             "design; narrow the bounds or lower the rate)")
         xi = xi_next
         g = np.asarray(g)
         hist["objective"].append(float(J))
         hist["max_violation"].append(float(np.max(g)) if g.size else 0.0)
         hist["values"].append(np.asarray(v))
         if progress and (k % report == 0 or k == steps - 1):
-            print(f"design step {k + 1}/{steps}: {objective.name} = {float(J):.6g}, worst "
+            print(f"design step {k + 1}/{steps}: {name} = {float(J):.6g}, worst "
                   f"violation {hist['max_violation'][-1]:+.2e}", file=sys.stderr, flush=True)
         if (k + 1) % inner == 0:
             if multiplier_updates and g.size:
@@ -180,7 +201,13 @@ def optimize(problem: DesignProblem, objective: Objective, constraints=(), *, op
             moved = float(np.max(np.abs(vn - last) / np.abs(last)))
             last = vn
             converged = moved < xtol and hist["max_violation"][-1] < ctol
+    return xi, lam, mu, hist, converged
 
+
+def _result(problem, objective, constraints, evaluate, xi, lam, mu, scale, v0, J0, sign,
+            hist, converged, ctol, t0) -> DesignResult:
+    """The `DesignResult` at the final design: constraint values, sensitivities, history."""
+    param = problem.parametrisation
     v_final = np.asarray(param.to_physical(xi))
     J, g, vals, _, sens = evaluate(jnp.asarray(v_final), lam, mu, scale)
     sens = np.asarray(sens)
@@ -192,18 +219,13 @@ def optimize(problem: DesignProblem, objective: Objective, constraints=(), *, op
     J = float(J)
     scale = float(scale)
     improvement = sign * (J0 - J) / scale
-    result = DesignResult(
+    return DesignResult(
         names=param.names, values=v_final, initial=np.asarray(v0), objective=J,
         baseline_objective=J0, improvement=improvement, constraints=cons,
         sensitivity=sens, relative_sensitivity=sens * v_final / (abs(J) if J else 1.0),
         history={k: np.asarray(v) for k, v in hist.items()}, converged=converged,
         problem=problem, objective_label=objective.label(),
         seconds=time.perf_counter() - t0)
-    if progress:
-        print(f"design: {objective.name} {J0:.6g} -> {J:.6g} ({100 * improvement:+.1f} %), "
-              f"{'feasible' if result.feasible else 'CONSTRAINTS VIOLATED'}, "
-              f"{result.seconds:.1f} s", file=sys.stderr, flush=True)
-    return result
 
 
 def _pullbacks(raw, sign):
