@@ -391,6 +391,7 @@ def _cli(*args):
                           text=True, cwd=ROOT)
 
 
+@pytest.mark.slow
 def test_cli_modes_json_and_plot(tmp_path):
     r = _cli("modes", "mohren2015", "--json", "--plot", str(tmp_path / "m.png"))
     assert r.returncode == 0, r.stderr
@@ -422,6 +423,7 @@ def test_cli_modes_table_nan(tmp_path):
     assert r.returncode == 2 and "finite" in r.stderr
 
 
+@pytest.mark.slow
 def test_example_rod_wing_config():
     r = _cli("modes", str(ROOT / "examples" / "rod_wing.toml"), "--json")
     assert r.returncode == 0, r.stderr

@@ -67,6 +67,7 @@ def test_the_fits_own_jacobian_matches_finite_differences(air2, synthetic):
         np.testing.assert_allclose(J[:, k], fd, rtol=1e-5, atol=1e-7 * np.abs(fd).max())
 
 
+@pytest.mark.slow
 def test_bounds_respected(air2, synthetic):
     res = calibrate(air2, synthetic, ["aero.C"], bounds={"aero.C": (2.5, 4.0)}, steps=30)
     assert 2.5 <= res.params["aero.C"] <= 4.0
@@ -105,6 +106,7 @@ def test_cli_fit_bad_input(tmp_path, capsys, text, params, match):
     assert len(err) == 1 and match in err[0]
 
 
+@pytest.mark.slow
 def test_waveform_fit_with_unknown_phase_and_offset(air2):
     """Measured waveforms start at an arbitrary phase and carry a gauge offset: both are fitted
     with C and zeta (phase alignment is part of the fit)."""
@@ -134,6 +136,7 @@ def test_waveform_fit_with_unknown_phase_and_offset(air2):
         "modes.damping_ratio"]
 
 
+@pytest.mark.slow
 def test_relative_and_custom_loss(air2, synthetic):
     data = HarmonicData(frequency_hz=synthetic.frequency_hz, order=synthetic.order,
                         pp=synthetic.pp)

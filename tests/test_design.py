@@ -30,6 +30,7 @@ def plain_plate_config(**wing):
     }
 
 
+@pytest.mark.slow
 def test_known_optimum_uniform_plate():
     """Place f1 at 20 Hz with a mass penalty: J(h) = (f1/f_t - 1)^2 + w m/m0 over the uniform
     thickness h. For a uniform cantilever f1 = k h with k = beta1^2 sqrt(E/(12 rho))/(2 pi L^2)
@@ -96,6 +97,7 @@ def test_frequency_and_mass_outputs_against_hand_values():
                                                                rel=1e-9)
 
 
+@pytest.mark.slow
 def test_constrained_design_meets_its_constraint():
     """Minimise mass with f1 >= 15 Hz on a linear taper: the constraint is active at the
     optimum (the optimiser may not trade it away) and the mass falls."""
@@ -142,6 +144,7 @@ def test_design_file_errors(tmp_path):
     assert len(r.stderr.strip().splitlines()) == 1 and "reversed" in r.stderr
 
 
+@pytest.mark.slow
 def test_cli_optimize_json_and_plot(tmp_path):
     cfg = plain_plate_config()
     (tmp_path / "c.toml").write_text(to_toml(cfg))
@@ -159,6 +162,7 @@ def test_cli_optimize_json_and_plot(tmp_path):
     assert (tmp_path / "d.png").stat().st_size > 1000
 
 
+@pytest.mark.slow
 def test_feathering_outputs_match_section_motion():
     """The differentiable feathering amplitude and lead of `flapjax.design` against the numpy
     `loads.section_motion` of the same steady state (model 2 of 003_...txt, whose leading-edge

@@ -231,6 +231,7 @@ def test_config_kinematics_types_and_body_rotation():
     assert isinstance(rotor.flapping.pitch, RotorPitch)
 
 
+@pytest.mark.slow
 def test_cli_steady_reports_sidebands():
     import json
     import subprocess

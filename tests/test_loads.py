@@ -141,6 +141,7 @@ def test_sign_width_smooths_only_near_zero_normal_velocity():
     assert abs(smooth[1]) < 0.03 * abs(exact[1])  # tanh(0.02) ~ 0.02
 
 
+@pytest.mark.slow
 def test_passive_rotation_rate_zeroes_the_mean_yaw_moment():
     """A free rotor settles where <M . a> = 0 (002_...txt): flapjax's Brent search on steady
     states, checked by a steady solve at the returned rate. The paper measures 45 rad/s for the

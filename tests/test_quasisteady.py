@@ -95,6 +95,7 @@ def test_translational_face_on_equals_exact_normal_drag(paper):
     np.testing.assert_allclose(a, b, rtol=1e-9)
 
 
+@pytest.mark.slow
 def test_quasisteady_steady_state_and_gradient(paper):
     model = eqx.tree_at(lambda m: m.aero, paper, fj.QuasiSteady(density=RHO))
     sol = fj.steady_state(model)

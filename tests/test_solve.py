@@ -125,6 +125,7 @@ def test_grad_3w_matches_central_differences(air2, name):
     assert g != 0
 
 
+@pytest.mark.slow
 def test_forward_mode_matches_reverse(air2):
     def f(C, adjoint):
         m = with_(air2, C=C)
