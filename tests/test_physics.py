@@ -21,8 +21,11 @@ def table3(air1, air2):
 def test_two_way_lowers_3w_but_not_1w(table3):
     one, two = table3
     reduction = 1 - two[1] / one[1]
-    # Table 3 of 000_...txt: 111 -> 69.0 microstrain, a 38 % reduction; accepted 25-60 %
-    assert 0.25 <= reduction <= 0.60, reduction
+    # Table 3 of 000_...txt: 111 -> 69.0 microstrain, a 38 % reduction (the text: "40 % less").
+    # flapjax: 31 % with the consistent inertial sign -alpha'' (model.py), 54 % with eq. 5's
+    # printed +alpha'' (test below). Accepted: 28-45 %, which holds the model's 31 % and the
+    # table's 38 % and fails the printed sign (54 %) and a flipped aerodynamic damping.
+    assert 0.28 <= reduction <= 0.45, reduction
     # Table 3: 351 vs 350 microstrain at 1w; accepted: less than 3 % change
     assert abs(two[0] / one[0] - 1) < 0.03
 

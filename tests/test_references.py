@@ -498,3 +498,32 @@ def test_rotor_coefficients_against_eqs_3_5():
     np.testing.assert_allclose(out["C_d"], -0.29317, rtol=2e-5)
     np.testing.assert_allclose(out["P_f"], 5 / 7, rtol=1e-14)
     np.testing.assert_allclose(out["S_P"], 0.02, rtol=1e-14)
+
+
+# ---- modal equations: inertial loads from cross products --------------------------------------
+def test_modal_acceleration_against_cross_products(twisting_modes):
+    """In vacuum, $\\ddot q_k = -2\\zeta_k\\omega_k\\dot q_k - (\\omega_k^2 - \\Omega_x^2 -
+    \\Omega_y^2)q_k - \\int\\phi_k a_z\\,dm$ with $a_z$ the z acceleration of the rigid point
+    $r = (x, y, 0)$: $[a_0 + \\dot\\Omega\\times r + \\Omega\\times(\\Omega\\times r)]_z$, linear in
+    x and y, so $\\int\\phi_k a_z dm = a_z(e_0) S^{(0)}_k + a_z'(e_x) S^{(x)}_k + a_z'(e_y)
+    S^{(y)}_k$ (DESIGN.md, Modal equations; `004_...txt` eq. 3.55 for the gyroscopic part).
+    The centrifugal softening $(\\Omega_x^2 + \\Omega_y^2)W$ is the z part of
+    $\\Omega\\times(\\Omega\\times W e_z)$."""
+    md = twisting_modes
+    q, qd = np.array([2e-3, -1.5e-3, 1e-3]), np.array([0.4, 0.3, -0.5])
+    for mo in MOTIONS.values():
+        om, omd = np.asarray(mo.omega), np.asarray(mo.omega_dot)
+        a0 = np.asarray(mo.acceleration)
+
+        def az(r, om=om, omd=omd):  # z acceleration of a rigid point r, less the origin's
+            return (np.cross(omd, r) + np.cross(om, np.cross(om, r)))[2]
+
+        ex, ey, ez = np.eye(3)
+        load = (a0[2] * np.asarray(md.mass_moment_0) + az(ex) * np.asarray(md.mass_moment_x)
+                + az(ey) * np.asarray(md.mass_moment_y))
+        soft = -az(ez)  # Omega x (Omega x e_z) has z part -(Omega_x^2 + Omega_y^2)
+        wn, zeta = np.asarray(md.natural_frequency), np.asarray(md.damping_ratio)
+        ref = -2 * zeta * wn * qd - (wn**2 - soft) * q - load
+        model = fj.FlappingWing(md, Sinusoidal(frequency=10.0, amplitude=0.5), fj.Vacuum())
+        acc = model.reduced()._acceleration(mo, jnp.asarray(q), jnp.asarray(qd))
+        np.testing.assert_allclose(np.asarray(acc), ref, rtol=1e-12)
