@@ -12,7 +12,6 @@ import csv
 import io
 import json
 import math
-import os
 import sys
 import time
 from pathlib import Path
@@ -20,19 +19,23 @@ from pathlib import Path
 import numpy as np
 
 from . import plot
+from ._io import append_text, check_destination, check_folder, write_text
+from ._version import __version__
 from .calibration import calibrate, read_table
 from .config import (
+    DESCRIPTIONS,
     apply_set,
     build_model,
     build_modes,
     build_wing,
     load_config,
     solver_options,
+    to_toml,
     validate,
 )
 from .data import Bridge, read_csv
 from .design import load_design, optimize
-from .errors import InputError
+from .errors import FlapjaxError, InputError
 from .presets import SCHWAB2019_PAPER
 from .ringdown import find_decays, fit_ringdown
 from .signal import sidebands, windowed_harmonics
@@ -46,8 +49,10 @@ EXIT_SOLVE_FAILED = 1
 
 def _parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(
-        prog="flapjax", description="Reduced-order flexible flapping-wing solver (JAX)."
+        prog="flapjax", description="Reduced-order flexible flapping-wing solver (JAX).",
+        epilog=EXAMPLES["flapjax"], formatter_class=argparse.RawDescriptionHelpFormatter,
     )
+    p.add_argument("--version", action="version", version=f"flapjax {__version__}")
     sub = p.add_subparsers(dest="command", required=True)
     d = sub.add_parser("demo", help="paper-wing study of Schwab et al. 2019 (Figs. 7-9, Table 3)")
     d.add_argument("--out", default="flapjax-demo", help="output folder (default flapjax-demo)")
@@ -114,7 +119,52 @@ def _parser() -> argparse.ArgumentParser:
     r.add_argument("--quadratic", action="store_true",
                    help="also fit an amplitude-dependent (quadratic) damping term")
     r.add_argument("--json", action="store_true")
+    pr = sub.add_parser("presets", help="the preset wings: names and one-line descriptions")
+    pr.add_argument("--json", action="store_true", help="print one JSON object name: description")
+    c = sub.add_parser("config", help="print a preset's (or a file's) config as TOML, to start "
+                                      "a wing from")
+    c.add_argument("config", metavar="PRESET",
+                   help="preset name (see flapjax presets) or TOML file")
+    c.add_argument("--set", action="append", default=[], metavar="PATH=VALUE",
+                   help="override a config key before printing (repeatable)")
+    for name, command in sub.choices.items():  # every --help ends with an example
+        command.epilog = EXAMPLES[name]
+        command.formatter_class = argparse.RawDescriptionHelpFormatter
     return p
+
+
+#: the example that ends each command's --help (every command has one; tests check it).
+EXAMPLES = {
+    "flapjax": """examples:
+  flapjax presets
+  flapjax config schwab2019-air > wing.toml
+  flapjax steady wing.toml --set kinematics.frequency_hz=12
+(flapjax COMMAND --help ends with an example of COMMAND)""",
+    "demo": """example:
+  flapjax demo --out flapjax-demo      # Figs. 7-9 and Table 3 of Schwab et al. 2019""",
+    "steady": """examples:
+  flapjax steady schwab2019-air
+  flapjax steady wing.toml --set kinematics.frequency_hz=12 --set aero.C=2.5 --json""",
+    "sweep": """example:
+  flapjax sweep schwab2019-air --grid kinematics.frequency_hz=5:15:101 \\
+      --grid kinematics.amplitude_deg=30,45 --out sweep.nc --plot sweep.png""",
+    "harmonics": """example:
+  flapjax harmonics log.csv --channel A0 --nominal-hz 10 --window 5 --append table.csv""",
+    "fit": """example:
+  flapjax fit schwab2019-air --data table.csv --params aero.C,modes.damping_ratio \\
+      --plot fit.png""",
+    "modes": """example:
+  flapjax modes schwab2019-air-beam --set wing.thickness=0.2e-3 --plot modes.png""",
+    "optimize": """example (the design file is described in README, "flapjax optimize"):
+  flapjax optimize schwab2019-air-beam --design design.toml --plot design.png""",
+    "ringdown": """example:
+  flapjax ringdown decay.csv --channel A0 --units microstrain --json""",
+    "presets": """example:
+  flapjax presets --json""",
+    "config": """examples:
+  flapjax config resonant_wing_model2 --set aero.C=2.0 > my_wing.toml
+  flapjax steady my_wing.toml""",
+}
 
 
 def _record_flags(p) -> None:
@@ -142,26 +192,46 @@ def _read_microstrain(args):
 
 
 def main(argv=None) -> int:
+    """Run the `flapjax` command; returns the exit status.
+
+    A `flapjax.errors.FlapjaxError` ends the command with one line `flapjax: error: ...` on
+    stderr and its `exit_code`: 2 for an `InputError` (bad input), 1 for a `SolveError`.
+    """
+
     args = _parser().parse_args(argv)
+    commands = {"demo": _demo, "steady": _steady, "sweep": _sweep, "harmonics": _harmonics,
+                "ringdown": _ringdown, "fit": _fit, "modes": _modes, "optimize": _optimize,
+                "presets": _presets, "config": _config}
     try:
-        if args.command == "demo":
-            return _demo(Path(args.out))
-        if args.command == "sweep":
-            return _sweep(args)
-        if args.command == "harmonics":
-            return _harmonics(args)
-        if args.command == "ringdown":
-            return _ringdown(args)
-        if args.command == "fit":
-            return _fit(args)
-        if args.command == "modes":
-            return _modes(args)
-        if args.command == "optimize":
-            return _optimize(args)
-        return _steady(args)
-    except InputError as e:
-        print(f"flapjax: error: {e}", file=sys.stderr)
-        return EXIT_BAD_INPUT
+        return commands[args.command](args)
+    except FlapjaxError as e:
+        message = "; ".join(x.strip() for x in str(e).splitlines() if x.strip())
+        message = message or type(e).__name__
+        print(f"flapjax: error: {message}", file=sys.stderr)
+        return e.exit_code
+    except KeyboardInterrupt:
+        print("flapjax: interrupted", file=sys.stderr)
+        return 130
+
+
+def _presets(args) -> int:
+
+    if args.json:
+        print(json.dumps(DESCRIPTIONS))
+        return 0
+    width = max(len(name) for name in DESCRIPTIONS)
+    for name, text in DESCRIPTIONS.items():
+        print(f"{name:{width}s}  {text}")
+    return 0
+
+
+def _config(args) -> int:
+
+    cfg = _load_config(args)
+    head = f"flapjax {__version__}: config {args.config}" + "".join(f" --set {a}" for a in args.set)
+    print("# " + " ".join(head.split()))  # one comment line, whatever the arguments hold
+    print(to_toml(cfg), end="")
+    return 0
 
 
 def _load_config(args) -> dict:
@@ -413,6 +483,8 @@ def _harmonics(args) -> int:
             from None
     if args.window <= 0:
         raise InputError(f"--window must be positive, got {args.window!r}")
+    if args.append:
+        check_destination(args.append)
     rec, micro = _read_microstrain(args)
     try:
         table = windowed_harmonics(rec.t, micro, orders=orders, window_s=args.window,
@@ -443,8 +515,7 @@ def _harmonics(args) -> int:
         lines = ["frequency_hz,order,pp_microstrain,std_microstrain,gauge\n"] if new else []
         for k, m, sd in zip(orders, table.mean_pp, table.std_pp, strict=True):
             lines.append(f"{table.mean_frequency:.6f},{k},{m:.6f},{sd:.6f},{args.channel}\n")
-        with open(path, "a") as fh:
-            fh.write("".join(lines))
+        append_text(path, "".join(lines))
     if args.json:
         print(json.dumps(_finite(result)))
     else:
@@ -546,9 +617,18 @@ def _lines_all_orders(ds, x):
     return fig
 
 
-def _demo(out: Path) -> int:
+#: the files `flapjax demo` writes into its --out folder.
+DEMO_FILES = ("results.csv", "fig7_vacuum.png", "fig8_air.png", "fig9_wingbeat.png")
+
+
+def _demo(args) -> int:
+    out = Path(args.out)
     if out.exists() and not out.is_dir():
         raise InputError(f"--out {str(out)!r} exists and is not a folder")
+    check_folder(out)  # before the study: a folder that cannot be made or written is refused
+    if out.is_dir():
+        for name in DEMO_FILES:
+            check_destination(out / name)
     t0 = time.perf_counter()
 
 
@@ -610,10 +690,11 @@ def _demo(out: Path) -> int:
                            "two-way": res["wingbeat"]["two-way"]},
             title="Strain over one wingbeat at 10 Hz (cf. Fig. 9)"),
     }
-    out.mkdir(parents=True, exist_ok=True)
-    tmp = out / ".results.csv.tmp"
-    tmp.write_text(buf.getvalue())
-    os.replace(tmp, out / "results.csv")
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+    except OSError as e:
+        raise InputError(f"--out {str(out)!r}: cannot make the folder: {e.strerror}") from None
+    write_text(out / "results.csv", buf.getvalue())
     for name, fig in figs.items():
         plot.save(fig, out / name)
     print(f"\nwrote {out / 'results.csv'} and {', '.join(figs)} in {out}/ "
