@@ -9,7 +9,8 @@ issue that touches physics, and put its table in the note.
     python tools/mutations.py --only cp_025 inertial_sign
     python tools/mutations.py --list
 
-The copy is the working tree (without .git, .venv and caches) beside a link to ../shared, so
+The copy is the working tree (without .git, .venv and caches; `--ref HEAD`: a commit, when
+others' edits in progress break the tree) beside a link to ../shared, so
 the tests' data paths hold. Before the mutations, the union of the named test subsets runs once
 on the unmutated copy (the baseline); a mutation counts as caught only if the baseline passed.
 The venv's `python` runs pytest with `PYTHONPATH` set to the copy, and the copy's `flapjax`
@@ -135,12 +136,20 @@ MUTATIONS = [
 ]
 
 
-def copy_tree(dst: Path) -> Path:
-    """The working tree at dst/main, with dst/shared linked to the real ../shared."""
+def copy_tree(dst: Path, ref: str | None = None) -> Path:
+    """The working tree (or the commit `ref`) at dst/main, with dst/shared linked to the real
+    ../shared."""
     main = dst / "main"
-    ignore = shutil.ignore_patterns(".git", ".venv", "__pycache__", ".pytest_cache", "*.egg-info",
-                                    ".ruff_cache", "site", ".ipynb_checkpoints")
-    shutil.copytree(ROOT, main, ignore=ignore)
+    if ref is None:
+        ignore = shutil.ignore_patterns(".git", ".venv", "__pycache__", ".pytest_cache",
+                                        "*.egg-info", ".ruff_cache", "site",
+                                        ".ipynb_checkpoints")
+        shutil.copytree(ROOT, main, ignore=ignore)
+    else:
+        main.mkdir()
+        archive = subprocess.run(["git", "-C", str(ROOT), "archive", ref], check=True,
+                                 capture_output=True).stdout
+        subprocess.run(["tar", "-x", "-C", str(main)], input=archive, check=True)
     shared = ROOT.parent / "shared"
     if shared.exists():
         (dst / "shared").symlink_to(shared)
@@ -197,6 +206,7 @@ def main(argv=None) -> int:
     ap.add_argument("--only", nargs="*", help="names of the mutations to run")
     ap.add_argument("--list", action="store_true", help="list the mutations and exit")
     ap.add_argument("--no-baseline", action="store_true", help="skip the unmutated run")
+    ap.add_argument("--ref", help="copy this commit (git archive) instead of the working tree")
     ap.add_argument("--timeout", type=float, default=600.0, help="per test run [s]")
     ap.add_argument("--json", default=str(ROOT / "tools" / "mutations.json"),
                     help="where to write the JSON report ('-': stdout only)")
@@ -210,7 +220,7 @@ def main(argv=None) -> int:
     if unknown:
         raise SystemExit(f"unknown mutations: {sorted(unknown)}")
     with tempfile.TemporaryDirectory(prefix="flapjax-mut-") as tmp:
-        main_dir = copy_tree(Path(tmp))
+        main_dir = copy_tree(Path(tmp), args.ref)
         check_import(main_dir)
         for m in todo:  # every mutation must apply to the current code
             apply(main_dir, m)
