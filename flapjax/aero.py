@@ -182,7 +182,7 @@ class StripState(eqx.Module):
 
     `vx`, `vz`: chordwise and normal velocity of the section's reference point (wing-frame
     x = 0, the pitch axis) relative to still air [m/s], `vz` measured against the (twisted)
-    chord; `speed` $U = \\sqrt{v_x^2 + v_z^2}$; `alpha`: angle of attack in [0, pi/2] [rad];
+    chord; `speed` $U = \\sqrt{v_x^2 + v_z^2}$; `alpha`: angle of attack in $[0, \\pi/2]$ [rad];
     `pitch_rate`: rotation rate of the section about the span axis [rad/s]; `accel_mid`:
     normal acceleration of the mid-chord point from the rigid motion [m/s^2]; `chord`,
     `x_le`, `x_mid` [m]; `axis_fraction`: position of the pitch axis from the leading edge

@@ -138,7 +138,7 @@ def read_csv(path, *, time_column: str = "micros", time_unit: str = "us",
     - `path`: the file.
     - `time_column`: name of the time column; `time_unit`: one of s, ms, us, ns.
     - `units`: "counts" (ADC) or "microstrain" for every channel.
-    - `wrap`: the counter modulus of the time stamps if known (Arduino `micros()`: 2**32);
+    - `wrap`: the counter modulus of the time stamps if known (Arduino `micros()`: $2^{32}$);
       a time stamp that goes backwards is an error unless it is a wrap of this modulus, which
       is then unwrapped and noted.
 
