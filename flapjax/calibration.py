@@ -1,4 +1,4 @@
-r"""Calibrating model parameters (C, zeta, ...) against measured harmonic strain.
+r"""Calibrating model parameters (C, zeta, ...) against measured harmonics or waveforms.
 
 `calibrate(model, data, params=["aero.C", "modes.damping_ratio"])` minimises
 
@@ -7,7 +7,8 @@ $$L(\theta) = \tfrac12\sum_r \left(\frac{\hat p_r(\theta) - p_r}{\sigma_r}\right
 over the named leaves, where $p_r$ is a measured peak-to-peak harmonic (row r of a harmonic
 table: frequency, order, gauge and optional per-row conditions), $\hat p_r$ the steady-state
 prediction, and $\sigma_r$ the row's standard deviation (1 microstrain if the table has none).
-Positive parameters are optimised in log space, bounded ones through a scaled logistic map;
+Positive parameters are optimised in log space, bounded ones through a scaled logistic map
+(`flapjax.params.Transform`, whose range and bounds come from `flapjax.params.REGISTRY`);
 the gradient goes through the periodic solve (implicit function theorem, `flapjax.solve`).
 
 Procedure: `optax` (Adam by default) in the unconstrained coordinates, then Gauss-Newton
@@ -30,9 +31,9 @@ import numpy as np
 import optax
 
 from .errors import InputError
+from .params import Axis, Transform, current_value, resolve, set_value
 from .signal import fit_sinusoids
 from .solve import steady_state_batch
-from .sweeps import CONSTRAINTS, resolve, set_value
 
 REQUIRED_COLUMNS = ("frequency_hz", "order", "pp_microstrain")
 
@@ -116,39 +117,6 @@ def read_table(path) -> HarmonicData:
     )
 
 
-@dataclass(frozen=True)
-class _Param:
-    name: str
-    axis: object
-    kind: str  # "log", "linear", "logistic", "log-logistic"
-    lo: float | None
-    hi: float | None
-
-    def _interval(self):
-        if self.kind == "log-logistic":
-            return np.log(self.lo), np.log(self.hi)
-        return self.lo, self.hi
-
-    def to_unconstrained(self, v):
-        if self.kind == "log":
-            return np.log(v)
-        if self.kind == "linear":
-            return v
-        lo, hi = self._interval()
-        x = np.log(v) if self.kind == "log-logistic" else v
-        s = (x - lo) / (hi - lo)
-        return np.log(s / (1 - s))
-
-    def to_physical(self, u):
-        if self.kind == "log":
-            return jnp.exp(u)
-        if self.kind == "linear":
-            return u
-        lo, hi = self._interval()
-        x = lo + (hi - lo) * jax.nn.sigmoid(u)
-        return jnp.exp(x) if self.kind == "log-logistic" else x
-
-
 @dataclass
 class CalibrationResult:
     """Fitted values (physical units of the paths), standard errors, loss history,
@@ -176,26 +144,64 @@ class CalibrationResult:
                 "residuals": [float(r) for r in self.residuals]}
 
 
-def _params(model, names, bounds):
+@dataclass(frozen=True)
+class _Fitted:
+    """A fitted leaf: its name, `Axis` and unconstrained map (in SI)."""
+
+    name: str
+    axis: Axis
+    transform: Transform
+
+    @property
+    def kind(self) -> str:
+        return self.transform.kind
+
+    @property
+    def lo(self):
+        return self.transform.lo
+
+    @property
+    def hi(self):
+        return self.transform.hi
+
+    def to_physical(self, u):
+        return self.transform.to_physical(u)
+
+    def to_unconstrained(self, v):
+        return self.transform.to_unconstrained(v)
+
+
+def _params(model, names, bounds) -> tuple[_Fitted, ...]:
+    """The fitted leaves: bounds (units of the name) checked against the parameter's range and
+    turned into its unconstrained map (`flapjax.params.Parameter.transform`), then into SI."""
     out = []
     for name in names:
         axis = resolve(model, name)
-        rule = CONSTRAINTS.get(axis.path)
         lo, hi = (bounds or {}).get(name, (None, None))
-        lo = None if lo is None else lo * axis.factor
-        hi = None if hi is None else hi * axis.factor
-        if (lo is None) != (hi is None):
-            raise InputError(f"bounds for {name!r} need both a lower and an upper value")
-        if lo is not None and not lo < hi:
-            raise InputError(f"bounds for {name!r} must have lower < upper, got {lo}, {hi}")
-        if rule in ("positive", "non-negative"):
-            if lo is not None and lo <= 0:
-                raise InputError(f"lower bound for {name!r} must be positive (log space)")
-            kind = "log" if lo is None else "log-logistic"
-        else:
-            kind = "linear" if lo is None else "logistic"
-        out.append(_Param(name, axis, kind, lo, hi))
+        t = axis.parameter.transform(lo, hi, name=name)
+        if t.lo is not None:
+            t = Transform(t.kind, t.lo * axis.factor, t.hi * axis.factor)
+        out.append(_Fitted(name, axis, t))
     return tuple(out)
+
+
+@dataclass
+class _Problem:
+    """What the optimiser needs: the residual (prediction - data)/sigma of the unconstrained
+    coordinates `u` (parameters, then alignment parameters), its Jacobian, the loss and its
+    gradient, the start vector of a start and the model built at `u`."""
+
+    spec: tuple
+    predict: object
+    residual: object
+    jacobian: object
+    loss_fn: object
+    loss_grad: object
+    build: object
+    extra0: list
+    n_rows: int
+    custom_loss: object
+    has_std: bool
 
 
 def calibrate(model, data: HarmonicData, params=("aero.C", "modes.damping_ratio"), *,
@@ -208,13 +214,15 @@ def calibrate(model, data: HarmonicData, params=("aero.C", "modes.damping_ratio"
 
     - `model`: the `FlappingWing` giving every fixed value and the starting point.
     - `data`: a `HarmonicData` (or a path to a harmonic table CSV).
-    - `params`: paths as for `flapjax.sweep` (`aero.C`, `modes.damping_ratio`, ...).
+    - `params`: names as for `flapjax.sweep` (`aero.C`, `modes.damping_ratio`, ...; see
+      `flapjax.params`).
     - `loss`: `"squared"` (default: residuals (prediction - data)/std), `"relative"`
       (residuals (prediction - data)/data: every row weighs the same in relative terms, useful
       when harmonics span decades and no std is given), or a callable mapping the residual
       vector to a scalar (then only the optax stage runs; standard errors still come from the
       Gauss-Newton covariance of the squared residuals).
-    - `bounds`: optional name -> (lower, upper) in the units of the path.
+    - `bounds`: optional name -> (lower, upper) in the units of the name, inside the
+      parameter's range (`flapjax.params.REGISTRY`).
     - `starts`: optional list of dicts name -> starting value; the best fit is kept.
     - `optimizer`: an `optax` optimizer in the unconstrained coordinates (default
       `optax.adam(0.05)`), run for `steps` iterations, then `gauss_newton` Levenberg-Marquardt
@@ -222,7 +230,22 @@ def calibrate(model, data: HarmonicData, params=("aero.C", "modes.damping_ratio"
 
     **Returns:** `CalibrationResult`.
     """
+    data, waveforms, spec = _plan(model, data, params, bounds)
+    if callable(loss):
+        gauss_newton = 0
+    problem = _build_problem(model, data, waveforms, spec, loss, steps_per_period)
+    opt = optimizer if optimizer is not None else optax.adam(0.05)
+    best = None
+    for st in (starts or [None]):
+        fit = _optimise(problem, _start_vector(model, problem, st), opt, steps, gauss_newton,
+                        tol)
+        if best is None or fit[1] < best[1]:
+            best = fit
+    return _assemble(problem, *best)
 
+
+def _plan(model, data, params, bounds):
+    """Check the inputs: (harmonic data or None, waveforms or None, fitted leaves)."""
     waveforms = None
     if isinstance(data, WaveformData):
         waveforms = [data]
@@ -235,10 +258,15 @@ def calibrate(model, data: HarmonicData, params=("aero.C", "modes.damping_ratio"
         raise InputError("no data rows to fit")
     names = (params,) if isinstance(params, str) else tuple(params)
     spec = _params(model, names, bounds)
+    if not model.modes.gauge_names:
+        raise InputError("the model has no gauge to compare with")
+    return (None if waveforms is not None else data), waveforms, spec
+
+
+def _build_problem(model, data, waveforms, spec, loss, steps_per_period) -> _Problem:
+    """The residual, its Jacobian and the loss of the fit as compiled functions of `u`."""
     P = len(spec)
     gauges = model.modes.gauge_names
-    if not gauges:
-        raise InputError("the model has no gauge to compare with")
 
     def build(u):
         m = model
@@ -272,10 +300,9 @@ def calibrate(model, data: HarmonicData, params=("aero.C", "modes.damping_ratio"
     else:
         predict, meas, sig, extra0 = _waveform_problem(model, waveforms, gauges, steps_per_period,
                                                        condition_axes, solve_cases)
-    n_rows = int(meas.shape[0])
     custom_loss = None
     if callable(loss):
-        custom_loss, gauss_newton = loss, 0
+        custom_loss = loss
     elif loss == "relative":
         sig = jnp.abs(meas)
         if not bool(jnp.all(sig > 0)):
@@ -290,79 +317,80 @@ def calibrate(model, data: HarmonicData, params=("aero.C", "modes.damping_ratio"
         r = residual(u)
         return custom_loss(r) if custom_loss is not None else 0.5 * jnp.sum(r * r)
 
-    loss_grad = jax.jit(jax.value_and_grad(loss_fn))
-    opt = optimizer if optimizer is not None else optax.adam(0.05)
-
-    def physical(u):
-        return {p.name: float(p.to_physical(uk)) / p.axis.factor for p, uk in zip(spec, u[:P],
-                                                                                   strict=True)}
-
-    def start_vector(values):
-        u = []
-        for p in spec:
-            v = values.get(p.name) if values else None
-            if v is None:
-                leaf = np.asarray(_leaf(model, p.axis))
-                v = float(leaf if leaf.ndim == 0 else leaf[p.axis.index or 0])
-            else:
-                v = float(v) * p.axis.factor
-            if p.kind.startswith("log") and v <= 0:
-                v = 1e-3 if p.lo is None else math.sqrt(p.lo * p.hi)
-            if p.lo is not None:
-                v = min(max(v, p.lo + 1e-9 * (p.hi - p.lo)), p.hi - 1e-9 * (p.hi - p.lo))
-            u.append(p.to_unconstrained(v))
-        return jnp.asarray(list(u) + list(extra0), dtype=jnp.float64)
-
-    best = None
-    for st in (starts or [None]):
-        u = start_vector(st)
-        history = []
-        # optax mixes Python scalars with int32 step counts: run it under standard promotion
-        # so that it also works when a caller turned strict dtype promotion on
-        with jax.numpy_dtype_promotion("standard"):
-            state = opt.init(u)
-            for _ in range(steps):
-                val, g = loss_grad(u)
-                history.append(float(val))
-                upd, state = opt.update(g, state, u)
-                u = optax.apply_updates(u, upd)
-        lam = 1e-3
-        val = float(loss_fn(u))
-        # with a custom loss, converged means the loss settled over the last 10 optax steps
-        converged = custom_loss is not None and len(history) > 10 and abs(
-            history[-10] - val) <= 1e-6 * max(abs(val), 1e-300)
-        for _ in range(gauss_newton):
-            r = np.asarray(residual(u))
-            J = np.asarray(jac(u))
-            A = J.T @ J
-            g = J.T @ r
-            damp = lam * np.diag(np.diag(A) + 1e-12 * (np.trace(A) + 1e-300))
-            step = -np.linalg.lstsq(A + damp, g, rcond=None)[0]
-            new = float(loss_fn(u + step))
-            history.append(val)
-            if new <= val:
-                rel = (val - new) / max(val, 1e-300)
-                u, val, lam = u + step, new, lam / 10
-                if rel < tol or np.linalg.norm(step) < 1e-10:
-                    converged = True
-                    break
-            else:
-                lam *= 10
-                if lam > 1e8:
-                    break
-        if best is None or val < best[1]:
-            best = (u, val, converged, history)
-    u, val, converged, history = best
-    r = np.asarray(residual(u))
-    pred = np.asarray(predict(u))
-    # standard errors in physical units: J_phys = J_u (du/dtheta)
-    J = np.asarray(jac(u))
-    dtheta = np.asarray(jax.jacfwd(lambda uu: jnp.stack(
-        [p.to_physical(x) for p, x in zip(spec, uu[:P], strict=True)] + list(uu[P:])))(u))
-    dof = n_rows - len(u)
     has_std = (waveforms is None and data.std is not None) or (
         waveforms is not None and all(w.std is not None for w in waveforms))
-    s2 = 2 * val / dof if (not has_std and dof > 0) else 1.0
+    return _Problem(spec=spec, predict=predict, residual=residual, jacobian=jac,
+                    loss_fn=loss_fn, loss_grad=jax.jit(jax.value_and_grad(loss_fn)),
+                    build=build, extra0=list(extra0), n_rows=int(meas.shape[0]),
+                    custom_loss=custom_loss, has_std=has_std)
+
+
+def _start_vector(model, problem: _Problem, values):
+    """The unconstrained start: `values` (name -> value in the units of the name) or the
+    model's own, kept inside the bounds; then the alignment parameters."""
+    u = []
+    for p in problem.spec:
+        v = values.get(p.name) if values else None
+        v = current_value(model, p.axis) if v is None else float(v)
+        v *= p.axis.factor
+        if p.kind.startswith("log") and v <= 0:
+            v = 1e-3 if p.lo is None else math.sqrt(p.lo * p.hi)
+        if p.lo is not None:
+            v = min(max(v, p.lo + 1e-9 * (p.hi - p.lo)), p.hi - 1e-9 * (p.hi - p.lo))
+        u.append(p.to_unconstrained(v))
+    return jnp.asarray(list(u) + list(problem.extra0), dtype=jnp.float64)
+
+
+def _optimise(problem: _Problem, u, opt, steps, gauss_newton, tol):
+    """optax steps, then Levenberg-Marquardt on the residual: (u, loss, converged, history)."""
+    history = []
+    # optax mixes Python scalars with int32 step counts: run it under standard promotion
+    # so that it also works when a caller turned strict dtype promotion on
+    with jax.numpy_dtype_promotion("standard"):
+        state = opt.init(u)
+        for _ in range(steps):
+            val, g = problem.loss_grad(u)
+            history.append(float(val))
+            upd, state = opt.update(g, state, u)
+            u = optax.apply_updates(u, upd)
+    lam = 1e-3
+    val = float(problem.loss_fn(u))
+    # with a custom loss, converged means the loss settled over the last 10 optax steps
+    converged = problem.custom_loss is not None and len(history) > 10 and abs(
+        history[-10] - val) <= 1e-6 * max(abs(val), 1e-300)
+    for _ in range(gauss_newton):
+        r = np.asarray(problem.residual(u))
+        J = np.asarray(problem.jacobian(u))
+        A = J.T @ J
+        g = J.T @ r
+        damp = lam * np.diag(np.diag(A) + 1e-12 * (np.trace(A) + 1e-300))
+        step = -np.linalg.lstsq(A + damp, g, rcond=None)[0]
+        new = float(problem.loss_fn(u + step))
+        history.append(val)
+        if new <= val:
+            rel = (val - new) / max(val, 1e-300)
+            u, val, lam = u + step, new, lam / 10
+            if rel < tol or np.linalg.norm(step) < 1e-10:
+                converged = True
+                break
+        else:
+            lam *= 10
+            if lam > 1e8:
+                break
+    return u, val, converged, history
+
+
+def _assemble(problem: _Problem, u, val, converged, history) -> CalibrationResult:
+    """The result at the optimum `u`: physical values, Gauss-Newton standard errors."""
+    spec, P = problem.spec, len(problem.spec)
+    r = np.asarray(problem.residual(u))
+    pred = np.asarray(problem.predict(u))
+    # standard errors in physical units: J_phys = J_u (du/dtheta)
+    J = np.asarray(problem.jacobian(u))
+    dtheta = np.asarray(jax.jacfwd(lambda uu: jnp.stack(
+        [p.to_physical(x) for p, x in zip(spec, uu[:P], strict=True)] + list(uu[P:])))(u))
+    dof = problem.n_rows - len(u)
+    s2 = 2 * val / dof if (not problem.has_std and dof > 0) else 1.0
     try:
         with np.errstate(divide="raise", invalid="raise"):
             Jp = J / np.diag(dtheta)[None, :]
@@ -375,11 +403,12 @@ def calibrate(model, data: HarmonicData, params=("aero.C", "modes.damping_ratio"
     message = "converged" if converged else (
         "did not converge: the loss was still changing after the Gauss-Newton iterations")
     return CalibrationResult(
-        params=physical(u),
+        params={p.name: float(p.to_physical(uk)) / p.axis.factor
+                for p, uk in zip(spec, u[:P], strict=True)},
         stderr={p.name: float(s) / p.axis.factor for p, s in zip(spec, se, strict=True)},
         loss=float(val), converged=bool(converged), history=history, predicted=pred,
-        residuals=r, model=build(u), message=message, residual_fn=residual,
-        jacobian_fn=jac, u=np.asarray(u),
+        residuals=r, model=problem.build(u), message=message, residual_fn=problem.residual,
+        jacobian_fn=problem.jacobian, u=np.asarray(u),
     )
 
 
@@ -463,13 +492,6 @@ def _waveform_problem(model, waveforms, gauges, steps_per_period, condition_axes
         return jnp.concatenate(out)
 
     return predict, jnp.asarray(meas), jnp.asarray(sig), extra0
-
-
-def _leaf(model, axis):
-    obj = model
-    for part in axis.path.split("."):
-        obj = getattr(obj, part)
-    return obj
 
 
 __all__ = ["CalibrationResult", "HarmonicData", "WaveformData", "calibrate", "read_table"]

@@ -93,7 +93,8 @@ def _parser() -> argparse.ArgumentParser:
     fp.add_argument("config", help="TOML file or preset name")
     fp.add_argument("--data", required=True, help="CSV: frequency_hz,order,pp_microstrain[,...]")
     fp.add_argument("--params", default="aero.C,modes.damping_ratio",
-                    help="comma-separated paths to fit (default aero.C,modes.damping_ratio)")
+                    help="comma-separated names to fit, each optionally bounded as NAME=LO:HI "
+                         "in its units (default aero.C,modes.damping_ratio)")
     fp.add_argument("--set", action="append", default=[], metavar="PATH=VALUE")
     fp.add_argument("--steps", type=int, default=100, help="optax (Adam) iterations")
     fp.add_argument("--plot", help="write data against the fitted model (PNG)")
@@ -387,6 +388,26 @@ def _finite(obj):
     return obj
 
 
+def parse_params(text: str):
+    """`NAME[=LO:HI],...` -> (names, bounds {name: (lo, hi)} in the units of the name)."""
+
+    names, bounds = [], {}
+    for item in (p.strip() for p in text.split(",")):
+        if not item:
+            continue
+        name, _, spec = (x.strip() for x in item.partition("="))
+        if spec:
+            try:
+                lo, hi = (float(v) for v in spec.split(":"))
+            except ValueError:
+                raise InputError(f"--params {item!r}: expected NAME or NAME=LO:HI") from None
+            bounds[name] = (lo, hi)
+        names.append(name)
+    if not names:
+        raise InputError("--params names no parameter")
+    return names, bounds
+
+
 def parse_grid(text: str):
     """`PATH=START:STOP:NUM` or `PATH=V1,V2,...` -> (path, numpy array)."""
 
@@ -542,13 +563,11 @@ def _fit(args) -> int:
     if args.steps < 0:
         raise InputError(f"--steps must be non-negative, got {args.steps}")
     cfg, model = _load_model(args)
-    names = [p.strip() for p in args.params.split(",") if p.strip()]
-    if not names:
-        raise InputError("--params names no parameter")
+    names, bounds = parse_params(args.params)
     for n in names:
         resolve(model, n)
     data = read_table(args.data)
-    res = calibrate(model, data, names, steps=args.steps)
+    res = calibrate(model, data, names, bounds=bounds, steps=args.steps)
     out = res.as_dict()
     if args.plot:
 

@@ -18,13 +18,10 @@ entry (e.g. the same damping ratio for all modes).
 from __future__ import annotations
 
 import json
-import math
 import os
-import re
 import sys
 import time
 from concurrent.futures import ThreadPoolExecutor
-from dataclasses import dataclass
 
 import equinox as eqx
 import jax
@@ -36,7 +33,17 @@ from ._io import atomic_write
 from ._version import __version__
 from .config import to_toml
 from .errors import InputError
-from .kinematics import BodyRotation
+from .params import (  # the path grammar; the other names stay importable from here
+    _PATH,  # noqa: F401
+    ALIASES,  # noqa: F401
+    CONSTRAINTS,  # noqa: F401
+    DERIVED,  # noqa: F401
+    UNITS,  # noqa: F401
+    Axis,  # noqa: F401
+    resolve,
+    set_value,
+)
+from .params import get as _get  # noqa: F401
 from .solve import RESULTS, STABILITY_TOL, STATUS, auto_steps, steady_state_batch
 
 #: default fixed steps per period of a sweep: 64 Tsit5 steps give a largest relative deviation
@@ -53,97 +60,6 @@ MARGIN = 1e-3
 
 #: outputs a sweep can compute, by name.
 OUTPUTS = ("harmonics", "tip_deflection", "floquet")
-
-#: aliases: config-style name -> (model path, factor to SI, units of the alias)
-ALIASES = {
-    "kinematics.frequency_hz": ("kinematics.frequency", 1.0, "Hz"),
-    "kinematics.amplitude_deg": ("kinematics.amplitude", math.pi / 180.0, "deg"),
-    "modes.natural_frequency_hz": ("modes.natural_frequency", 2 * math.pi, "Hz"),
-}
-UNITS = {
-    "kinematics.frequency": "Hz",
-    "kinematics.amplitude": "rad",
-    "aero.C": "1",
-    "aero.density": "kg m-3",
-    "modes.damping_ratio": "1",
-    "modes.natural_frequency": "rad s-1",
-}
-
-#: physical range of the values of known paths (SI): "positive" or "non-negative".
-CONSTRAINTS = {
-    "kinematics.frequency": "positive",
-    "kinematics.amplitude": "non-negative",
-    "aero.C": "non-negative",
-    "aero.density": "non-negative",
-    "modes.damping_ratio": "non-negative",
-    "modes.natural_frequency": "positive",
-}
-#: leaves computed from the wing when the modes are built: sweeping them alone would break the
-#: mass normalisation and the projected integrals.
-DERIVED = ("modes.x", "modes.y", "modes.area", "modes.shape", "modes.mass_moment_0",
-           "modes.mass_moment_x", "modes.mass_moment_y", "modes.tip_shape",
-           "modes.gauge_strain", "modes.tip_twist", "modes.shape_dx", "modes.chord",
-           "modes.leading_edge")
-
-_PATH = re.compile(r"^[A-Za-z_][A-Za-z0-9_]*(\.[A-Za-z_][A-Za-z0-9_]*)*(\[\d+\])?$")
-
-
-@dataclass(frozen=True)
-class Axis:
-    """One swept parameter: the name the user gave, the model path, SI factor and units."""
-
-    name: str
-    path: str
-    index: int | None
-    factor: float
-    units: str
-
-
-def resolve(model, name: str) -> Axis:
-    """Check that `name` addresses a floating array leaf of `model`; return its `Axis`."""
-    if not isinstance(name, str) or not _PATH.match(name):
-        raise InputError(f"sweep path {name!r} is not a dotted path like aero.C")
-    path, factor, units = ALIASES.get(name.split("[")[0], (name.split("[")[0], 1.0, None))
-    if path in DERIVED:
-        raise InputError(f"sweep path {name!r} is derived from the wing when the modes are "
-                          "built; change the wing and rebuild the model instead")
-    index = int(name[name.index("[") + 1 : -1]) if "[" in name else None
-
-    if isinstance(model.kinematics, BodyRotation) and model.kinematics.cycles > 1 and (
-            path in ("kinematics.frequency", "kinematics.rate", "kinematics.flapping.frequency")):
-        raise InputError(f"sweep path {name!r}: with a body rotation the response period "
-                          "1/gcd(f_f, f_r) is fixed when the model is built; rebuild the model "
-                          "for each frequency instead")
-    try:
-        leaf = _get(model, path)
-    except AttributeError:
-        raise InputError(f"unknown sweep path {name!r}: the model has no {path}") from None
-    if not (eqx.is_array(leaf) and jnp.issubdtype(leaf.dtype, jnp.floating)):
-        raise InputError(f"sweep path {name!r} is not a floating array leaf of the model")
-    if index is not None and (leaf.ndim != 1 or index >= leaf.shape[0]):
-        raise InputError(f"sweep path {name!r}: index out of range for shape {leaf.shape}")
-    if index is None and leaf.ndim > 1:
-        raise InputError(f"sweep path {name!r} addresses an array of shape {leaf.shape}")
-    return Axis(name, path, index, factor, units or UNITS.get(path, ""))
-
-
-def _get(model, path):
-    obj = model
-    for part in path.split("."):
-        obj = getattr(obj, part)
-    return obj
-
-
-def set_value(model, axis: Axis, value):
-    """`model` with the leaf of `axis` set to `value` (SI), keeping its shape."""
-    leaf = _get(model, axis.path)
-    value = jnp.asarray(value, dtype=leaf.dtype)
-    if axis.index is not None:
-        new = leaf.at[axis.index].set(value)
-    else:
-        new = jnp.broadcast_to(value, leaf.shape)
-    return eqx.tree_at(lambda m: _get(m, axis.path), model, new)
-
 
 def _grid_points(axes, values, mode):
     if mode == "product":
@@ -351,11 +267,7 @@ def sweep(
         if arr.ndim != 1 or arr.size == 0 or not np.all(np.isfinite(arr)):
             raise InputError(
                 f"grid values for {axis.name!r} must be a non-empty finite 1-D array")
-        rule = CONSTRAINTS.get(axis.path)
-        if (rule == "positive" and np.any(arr <= 0)) or (
-                rule == "non-negative" and np.any(arr < 0)):
-            raise InputError(
-                f"grid values for {axis.name!r} must be {rule}, got min {arr.min():g}")
+        axis.parameter.check(arr, "grid values", axis.name)
         values.append(arr)
     columns, shape = _grid_points(axes, values, mode)
     si = [c * a.factor for c, a in zip(columns, axes, strict=True)]

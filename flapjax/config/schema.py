@@ -32,7 +32,9 @@ Schema (SI units unless the key names another unit)::
                   sign_width [m/s] (quasi-steady: smooths sgn(v_z) of eq. 1.9 as tanh)
     [solver]      steps_per_period (optional, default 128)
 
-Every error is a `InputError` with a one-line message naming the key and the value.
+Every error is a `InputError` with a one-line message naming the key and the value. The
+ranges of named values (`wing.thickness` positive, `aero.C` non-negative, ...) are those of
+`flapjax.params.REGISTRY`.
 """
 
 from __future__ import annotations
@@ -40,6 +42,7 @@ from __future__ import annotations
 import math
 
 from ..errors import InputError
+from ..params import REGISTRY, lookup
 from ..wing import RESERVED_NAMES
 
 NUMBER = "number"
@@ -184,9 +187,14 @@ def validate(cfg: dict) -> dict:
             if key not in aero:
                 raise InputError(f"missing config key aero.{key} (needed by normal-drag)")
     w = cfg["wing"]
+    # value ranges: one definition each, in flapjax.params.REGISTRY
     for key in ("span", "chord", "thickness", "youngs_modulus", "mass", "density"):
-        if key in w and any(v <= 0 for v in (w[key] if isinstance(w[key], list) else [w[key]])):
-            raise InputError(f"wing.{key} must be positive, got {w[key]!r}")
+        if key in w:
+            REGISTRY[f"wing.{key}"].check(w[key])
+    for la in w.get("layers", []):
+        for key in ("thickness", "width"):
+            if key in la:
+                lookup(f"wing.layers.{la['name']}.{key}").check(la[key])
     if "mass" not in w and "density" not in w:
         raise InputError("missing config key wing.mass (or wing.density)")
     m = cfg["modes"]
@@ -195,14 +203,12 @@ def validate(cfg: dict) -> dict:
     for key in ("elements", "chord_points"):
         if key in m and m[key] < 1:
             raise InputError(f"modes.{key} must be at least 1, got {m[key]!r}")
-    if w.get("root_offset", 0.0) < 0:
-        raise InputError(f"wing.root_offset must be non-negative, got {w['root_offset']!r}")
+    REGISTRY["wing.root_offset"].check(w.get("root_offset", 0.0))
     m = cfg["modes"]
     if m["count"] < 1:
         raise InputError(f"modes.count must be at least 1, got {m['count']!r}")
     zeta = m.get("damping_ratio", 0.0)
-    if any(z < 0 for z in (zeta if isinstance(zeta, list) else [zeta])):
-        raise InputError(f"modes.damping_ratio must be non-negative, got {zeta!r}")
+    REGISTRY["modes.damping_ratio"].check(zeta)
     if isinstance(zeta, list) and len(zeta) != m["count"]:
         raise InputError(
             f"modes.damping_ratio has {len(zeta)} values for modes.count = {m['count']}"
@@ -213,18 +219,13 @@ def validate(cfg: dict) -> dict:
             raise InputError(
                 f"modes.natural_frequency_hz has {len(fn)} values for modes.count = {m['count']}"
             )
-        if any(f <= 0 for f in fn):
-            raise InputError(f"modes.natural_frequency_hz must be positive, got {fn!r}")
+        REGISTRY["modes.natural_frequency_hz"].check(fn)
     k = cfg["kinematics"]
-    if k["frequency_hz"] <= 0:
-        raise InputError(f"kinematics.frequency_hz must be positive, got {k['frequency_hz']!r}")
-    if k["amplitude_deg"] < 0:
-        raise InputError(
-            f"kinematics.amplitude_deg must be non-negative, got {k['amplitude_deg']!r}"
-        )
+    REGISTRY["kinematics.frequency_hz"].check(k["frequency_hz"])
+    REGISTRY["kinematics.amplitude_deg"].check(k["amplitude_deg"])
     for key in ("C", "density"):
-        if key in aero and aero[key] < 0:
-            raise InputError(f"aero.{key} must be non-negative, got {aero[key]!r}")
+        if key in aero:
+            REGISTRY[f"aero.{key}"].check(aero[key])
     qp = m.get("quadrature_points")
     if qp is not None and qp < 2:
         raise InputError(f"modes.quadrature_points must be at least 2, got {qp!r}")

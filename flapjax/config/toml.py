@@ -7,6 +7,7 @@ import tomllib
 from pathlib import Path
 
 from ..errors import InputError
+from ..params import REGISTRY, lookup
 from .published import CONFIGS as PRESETS
 from .schema import BODY_ROTATION_SCHEMA, LAYER_SCHEMA, LIST, NUMBERS, SCHEMA, _is_number
 
@@ -44,13 +45,25 @@ def _parse_value(text: str):
 
 
 def apply_set(cfg: dict, assignment: str) -> dict:
-    """Return a copy of `cfg` with one `PATH=VALUE` applied (`aero.C=2.5`, `gauges.0.y=3e-3`)."""
+    """Return a copy of `cfg` with one `PATH=VALUE` applied (`aero.C=2.5`, `gauges.0.y=3e-3`).
+
+    A name of `flapjax.params.REGISTRY` is checked against its range, and a model path or
+    unit alias of a config key is converted to that key's units
+    (`kinematics.amplitude=0.5` [rad] sets `kinematics.amplitude_deg`)."""
     if "=" not in assignment:
         raise InputError(f"--set expects PATH=VALUE, got {assignment!r}")
     path, text = assignment.split("=", 1)
-    parts = path.strip().split(".")
+    path = path.strip()
     cfg = copy.deepcopy(cfg)
     value = _parse_value(text.strip())
+    param = lookup(path) if "[" not in path else None
+    if param is not None and _numbers(value):
+        param.check(value)
+        if param.config != param.name:  # another spelling of a config key: convert
+            scale = param.factor / REGISTRY[param.config].factor
+            value = [v * scale for v in value] if isinstance(value, list) else value * scale
+            path = param.config
+    parts = path.split(".")
     if parts[0] in cfg and not isinstance(cfg[parts[0]], (dict, list)):
         raise InputError(f"config section {parts[0]!r} must be a table, got {cfg[parts[0]]!r}")
     if parts[0] == "gauges":
@@ -99,6 +112,11 @@ def apply_set(cfg: dict, assignment: str) -> dict:
         value = [value] if SCHEMA[section][key] == LIST else value
     cfg.setdefault(section, {})[key] = value
     return cfg
+
+
+def _numbers(value) -> bool:
+    return _is_number(value) or (isinstance(value, list) and bool(value)
+                                 and all(_is_number(v) for v in value))
 
 
 def to_toml(cfg: dict) -> str:

@@ -38,7 +38,7 @@ as a constrained optimisation over a few spanwise design variables and solved wi
 from .file import DESIGN_KEYS, load_design
 from .objectives import OUTPUTS, Constraint, Objective
 from .optimizer import DesignResult, optimize
-from .parametrisation import Spanwise
+from .parametrisation import ModelLeaf, Spanwise
 from .problem import DesignProblem, Evaluation
 
 __all__ = [
@@ -48,6 +48,7 @@ __all__ = [
     "DesignProblem",
     "DesignResult",
     "Evaluation",
+    "ModelLeaf",
     "Objective",
     "Spanwise",
     "load_design",

@@ -8,8 +8,9 @@ from pathlib import Path
 import optax
 
 from ..errors import InputError
+from ..params import lookup
 from .objectives import Constraint, Objective
-from .parametrisation import Spanwise
+from .parametrisation import ModelLeaf, Spanwise
 from .problem import DesignProblem
 
 DESIGN_KEYS = {
@@ -26,9 +27,12 @@ def load_design(source, cfg) -> tuple[DesignProblem, Objective, list, dict]:
     """Parse a design file (TOML path or dict) for the config `cfg`: returns the problem,
     objective, constraints and keyword arguments for `optimize`. Layout::
 
-        [design]          variable = "thickness" | "layers.NAME.thickness" | ...,
-                          stations = [0, 0.5, 1] (omit for one uniform value),
-                          lower, upper (SI, a number or one per station)
+        [design]          variable = "wing.thickness" | "wing.layers.NAME.thickness" | ...
+                          (spanwise; `wing.` may be left out), or a model parameter such as
+                          "aero.C" or "kinematics.frequency_hz" (`flapjax.params`),
+                          stations = [0, 0.5, 1] (spanwise only; omit for one uniform value),
+                          lower, upper (units of the variable's name: SI for the wing, Hz
+                          for `kinematics.frequency_hz`; a number or one per station)
         [objective]       output = NAME (see OUTPUTS), sense = "minimize" | "maximize",
                           and the output's options (sensor, order, mode, axis, frame, y)
         [[constraints]]   output = NAME, lower and/or upper, options
@@ -62,10 +66,7 @@ def load_design(source, cfg) -> tuple[DesignProblem, Objective, list, dict]:
     for key in ("variable", "lower", "upper"):
         if key not in des:
             raise InputError(f"missing design key design.{key}")
-    param = Spanwise(target=des["variable"],
-                     stations=None if des.get("stations") is None else tuple(
-                         float(s) for s in des["stations"]),
-                     lower=des["lower"], upper=des["upper"])
+    param = _variable(des, d.get("operating_points"))
     opt = dict(d.get("optimizer", {}))
     bad = set(opt) - DESIGN_KEYS["optimizer"]
     if bad:
@@ -95,3 +96,27 @@ def load_design(source, cfg) -> tuple[DesignProblem, Objective, list, dict]:
     kwargs["steps"] = steps
     kwargs.update(opt)
     return problem, objective, constraints, kwargs
+
+
+_MODEL_SECTIONS = ("aero", "kinematics", "modes")
+
+
+def _variable(des, points):
+    """The parametrisation of `[design]`: a `ModelLeaf` for a model parameter, else a
+    `Spanwise` wing property."""
+    name = des["variable"]
+    if not isinstance(name, str):
+        raise InputError(f"design.variable must be a string, got {name!r}")
+    p = lookup(name)
+    if (p is not None and p.path is not None) or name.split(".")[0] in _MODEL_SECTIONS:
+        if des.get("stations") is not None:
+            raise InputError(f"design.stations: the model parameter {name!r} has one value")
+        key = {"kinematics.frequency": "frequency_hz",
+               "kinematics.amplitude": "amplitude_deg"}.get(p.path if p else name)
+        if key and any(key in pt for pt in points or []):
+            raise InputError(f"design variable {name!r} is also set by operating_points.{key}")
+        return ModelLeaf(target=name, lower=des["lower"], upper=des["upper"])
+    return Spanwise(target=name,
+                    stations=None if des.get("stations") is None else tuple(
+                        float(s) for s in des["stations"]),
+                    lower=des["lower"], upper=des["upper"])
