@@ -44,6 +44,7 @@ import jax.numpy as jnp
 import numpy as np
 from scipy.optimize import brentq
 
+from ._checks import concrete
 from .aero import NormalDrag, QuasiSteady, Vacuum, rigid_normal_velocity
 from .errors import InputError
 from .kinematics import BodyRotation
@@ -138,34 +139,55 @@ def loads(sol, *, wing=None) -> dict:
     return series
 
 
+def check_loads(model, what="loads") -> None:
+    """One-line `InputError` unless the aero model of `model` gives a pressure (`pressure`):
+    `Vacuum` (zero), `NormalDrag` or `QuasiSteady`."""
+    if not isinstance(model.aero, (Vacuum, NormalDrag, QuasiSteady)):
+        raise InputError(f"{what} needs an aero model with loads (quasi-steady, normal drag or "
+                          f"vacuum), not {type(model.aero).__name__}")
+
+
+def station_shapes(modes, y):
+    r"""Bending $W_k(0, y_s)$ [kg$^{-1/2}$] and twist $W_{k,x}(y_s)$ [rad kg$^{-1/2}$] of each
+    mode at the span station `y` [m] (module docstring): linear interpolation in y between the
+    quadrature's spanwise points. $W(0, y)$ of each point's strip is $W - xW_{,x}$; in the beam
+    model both are constant across the chord. Pure JAX (the points may be traced); a station
+    off the quadrature raises an `InputError` where the points are concrete."""
+    ys = concrete(modes.y)
+    if ys is not None and not (ys.min() <= float(y) <= ys.max()):
+        raise InputError(f"section y = {float(y):g} m lies outside the wing's quadrature "
+                          f"[{ys.min():g}, {ys.max():g}] m")
+    dx = jnp.zeros_like(modes.shape) if modes.shape_dx is None else modes.shape_dx
+    w0 = modes.shape - modes.x * dx
+    order = jnp.argsort(modes.y)
+    yy = modes.y[order]
+    at = jax.vmap(lambda row: jnp.interp(y, yy, row[order]))
+    return at(w0), at(dx)
+
+
+def section_angles(model, t, z, y):
+    r"""Flapping $\phi_s = \phi + W(0, y_s)/y_s$ and feathering $\theta_s = \theta_{rigid} +
+    W_{,x}(y_s)$ [rad] of the section at `y` [m] at the times `t` with the states `z` (module
+    docstring; `003_...txt` sect. 4): the rigid stroke and pitch are the kinematics'
+    `stroke_angles`. Pure JAX."""
+    n = model.modes.count
+    bend, twist = station_shapes(model.modes, y)
+    stroke, _, pitch = jax.vmap(model.kinematics.stroke_angles)(t)
+    q = z[:, :n]
+    return stroke + q @ bend / y, pitch + q @ twist
+
+
 def section_motion(sol, y) -> dict:
     """Flapping and feathering of the section at the distance `y` [m] from the flapping axis
     (module docstring): time series `flapping`, `feathering` [rad], and the amplitude [deg]
     and phase of the fundamental, `feathering_lead_deg` (feathering ahead of flapping)."""
-
-    model = sol.model
-    md = model.modes
-    n = md.count
-    q = np.asarray(sol.z[:, :n])
-    dx = np.zeros_like(np.asarray(md.shape)) if md.shape_dx is None else np.asarray(md.shape_dx)
-    x, yy = np.asarray(md.x), np.asarray(md.y)
-    w0 = np.asarray(md.shape) - x * dx  # W at x = 0 of each point's strip
-    ys, idx = np.unique(np.round(yy, 12), return_index=True)
-    if not (ys[0] <= y <= ys[-1]):
-        raise InputError(f"section y = {y:g} m lies outside the wing's quadrature "
-                          f"[{ys[0]:g}, {ys[-1]:g}] m")
-    shape_y = np.array([np.interp(y, ys, w0[k, idx]) for k in range(n)])
-    twist_y = np.array([np.interp(y, ys, dx[k, idx]) for k in range(n)])
-    kin = model.kinematics
-    t = np.asarray(sol.t)
-    a = jax.vmap(kin.stroke_angles)(jnp.asarray(t))
-    phi_rigid, pitch_rigid = np.asarray(a[0]), np.asarray(a[2])
-    flap = phi_rigid + q @ shape_y / y
-    feather = pitch_rigid + q @ twist_y
+    if sol.batched:
+        raise InputError("section_motion takes one steady state, not a batch")
+    flap, feather = (np.asarray(a) for a in section_angles(sol.model, sol.t, sol.z, y))
     cf = np.asarray(harmonic_coefficients(jnp.asarray(flap), (1,)))[0]
     ct = np.asarray(harmonic_coefficients(jnp.asarray(feather), (1,)))[0]
     lead = np.rad2deg(np.angle(ct / cf)) if abs(cf) > 0 else np.nan
-    return {"t": t, "flapping": flap, "feathering": feather,
+    return {"t": np.asarray(sol.t), "flapping": flap, "feathering": feather,
             # |c_1| is the amplitude of the fundamental (x = A cos(wt + phi) -> c_1 = A e^{i phi})
             "flapping_amplitude_deg": float(np.rad2deg(abs(cf))),
             "feathering_amplitude_deg": float(np.rad2deg(abs(ct))),

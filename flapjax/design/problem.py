@@ -10,8 +10,8 @@ import numpy as np
 
 from ..config import build_aero, build_kinematics, build_modes, build_wing, validate
 from ..errors import InputError
-from ..loads import _series, rigid_inertia
 from ..model import FlappingWing
+from ..outputs import Case
 from ..solve import steady_state
 from .parametrisation import _on_stations
 
@@ -19,22 +19,21 @@ from .parametrisation import _on_stations
 class Evaluation:
     """Everything an output may need at one design: `values` (the design variables),
     `wing`, `modes`, `models` (one `FlappingWing` per operating point) and, computed on first
-    use, `solutions` (their steady states) and `series` (their loads over the period)."""
+    use, `solutions` (their steady states) and `series` (their loads over the period).
+    `cases` holds one `flapjax.outputs.Case` per operating point, what registry outputs read."""
 
     def __init__(self, problem, values):
         self.problem = problem
         self.values = values
         self.wing = problem.wing(values)
         self.modes = problem.modes_of(self.wing)
-        self.models = [problem.parametrisation.apply_model(problem.model_of(self.modes, kin),
-                                                           values)
-                       for kin in problem.kinematics]
+        self.models = [problem.model_of(self.modes, kin) for kin in problem.kinematics]
         self._sol = None
-        self._series = None
+        self.cases = [Case(m, wing=self.wing, solve=lambda i=i: self.solutions[i])
+                      for i, m in enumerate(self.models)]
 
     @property
     def solutions(self):
-
         if self._sol is None:
             self._sol = [steady_state(m, throw=False, **self.problem.solver)
                          for m in self.models]
@@ -42,11 +41,7 @@ class Evaluation:
 
     @property
     def series(self):
-
-        if self._series is None:
-            ixx = rigid_inertia(self.wing)
-            self._series = [_series(s.model, s.t, s.z, ixx) for s in self.solutions]
-        return self._series
+        return [c.series for c in self.cases]
 
 
 class DesignProblem:
@@ -54,9 +49,8 @@ class DesignProblem:
 
     **Arguments:** `cfg` (a validated config dict with `[modes] source = "beam"`; measured
     natural frequencies in `[modes]` are dropped, as they would hide the design's effect),
-    `parametrisation` (a `Spanwise`, or a `ModelLeaf`: then any modes source),
-    `operating_points` (a list of dicts with `frequency_hz` and/or `amplitude_deg` overriding
-    `[kinematics]`; default: the config's own point), and
+    `parametrisation` (a `Spanwise`), `operating_points` (a list of dicts with `frequency_hz`
+    and/or `amplitude_deg` overriding `[kinematics]`; default: the config's own point), and
     `steps_per_period` for the periodic solves (default: the config's `[solver]` or 128).
     """
 
@@ -66,14 +60,15 @@ class DesignProblem:
         cfg = copy.deepcopy(cfg)
         cfg.get("modes", {}).pop("natural_frequency_hz", None)
         validate(cfg)
-        if parametrisation.rebuilds_wing and cfg["modes"].get("source", "cantilever") != "beam":
+        if cfg["modes"].get("source", "cantilever") != "beam":
             raise InputError("design needs [modes] source = \"beam\" (the modes must follow the "
                               "section properties)")
         self.cfg = cfg
         self.parametrisation = parametrisation
         wing = build_wing(cfg)
+        parametrisation._field(wing)  # the target exists
         stations = parametrisation.stations or (0.0, 1.0)
-        self.base_wing = _on_stations(wing, stations) if parametrisation.rebuilds_wing else wing
+        self.base_wing = _on_stations(wing, stations)
         with jax.ensure_compile_time_eval():
             self._quadrature_y = np.asarray(self.modes_of(self.base_wing).y)
         points = operating_points or [{}]
@@ -89,9 +84,6 @@ class DesignProblem:
                                           "amplitude_deg": k["amplitude_deg"]})
             self.kinematics.append(build_kinematics(k))
         self.aero = build_aero(cfg)
-        with jax.ensure_compile_time_eval():
-            self.base_model = self.model_of(self.modes_of(self.base_wing), self.kinematics[0])
-        parametrisation.check(self.base_wing, self.base_model)  # the variable exists
         steps = steps_per_period or cfg.get("solver", {}).get("steps_per_period")
         self.solver = {"steps_per_period": int(steps)} if steps else {}
 
@@ -105,7 +97,7 @@ class DesignProblem:
         return self._quadrature_y
 
     def initial(self):
-        return self.parametrisation.initial(self.base_wing, self.base_model)
+        return self.parametrisation.initial(self.base_wing)
 
     def wing(self, values):
         return self.parametrisation.apply(self.base_wing, values)
