@@ -109,3 +109,20 @@ def test_mkdocs_build_strict(tmp_path):
     targets = [m["target"] for m in map(ROW.match, index.splitlines()) if m and m["target"]]
     missing = [t for t in targets if t not in inventory]
     assert not missing, f"not in the built site's inventory: {missing}"
+
+
+def _python_blocks(path):
+    return re.findall(r"^```python\n(.*?)^```", path.read_text(), flags=re.M | re.S)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("page", ["README.md", "docs/index.md"])
+def test_quick_start_runs(page, tmp_path, monkeypatch):
+    """The quick-start code of the README and of the docs' home page runs as printed."""
+    blocks = _python_blocks(ROOT / page)
+    assert blocks
+    monkeypatch.chdir(tmp_path)  # the examples write results.nc
+    namespace = {}
+    for block in blocks:
+        exec(compile(block, page, "exec"), namespace)
+    assert namespace["ds"]["strain_pp"].sel(order=3, gauge="gauge").shape == (101, 31)
