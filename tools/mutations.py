@@ -51,6 +51,10 @@ MUTATIONS = [
     Mutation("inertial_sign", "sign of the inertial (Euler) forcing -alpha'' S^y (model eq.)",
              "flapjax/model.py", "inertial = -(", "inertial = (",
              [REFS, "tests/test_physics.py"], k="cross_products or two_way_lowers_3w"),
+    Mutation("inertial_sign_table3", "the same sign, against Table 3 of 000_...txt alone "
+             "(the 28-45 % window of the two-way 3w reduction)",
+             "flapjax/model.py", "inertial = -(", "inertial = (",
+             ["tests/test_physics.py"], k="two_way_lowers_3w"),
     Mutation("centrifugal_sign", "sign of the centrifugal softening -(W_x^2 + W_y^2) q",
              "flapjax/model.py",
              "stiffness = self.natural_frequency**2 - (w[0] ** 2 + w[1] ** 2)",
