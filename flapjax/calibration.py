@@ -275,11 +275,13 @@ def _build_problem(model, data, waveforms, spec, loss, steps_per_period) -> _Pro
         return m
 
     def condition_axes(conditions):
-        axes = [resolve(model, "kinematics.frequency_hz")]
-        for key in conditions:
+        axes = []
+        for key in ("kinematics.frequency_hz", *conditions):  # the flapping frequency first
             axis = resolve(model, key)
-            if axis.path in {p.axis.path for p in spec}:
-                raise InputError(f"{key!r} is both fitted and a per-row condition")
+            fitted = [p.name for p in spec if p.axis.path == axis.path]
+            if fitted:
+                raise InputError(f"{fitted[0]!r} is both fitted and a per-row condition "
+                                 f"({key})")
             axes.append(axis)
         return axes
 

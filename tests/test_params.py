@@ -226,7 +226,7 @@ def test_same_string_in_all_four_entry_points(tmp_path, capsys, air2):
     for f in (8.0, 12.0):
         m = set_value(base, resolve(base, "kinematics.frequency_hz"), f)
         h = np.asarray(fj.steady_state(m).harmonics("gauge", (1, 3)))
-        rows += [f"{f},1,{h[0]!r}", f"{f},3,{h[1]!r}"]
+        rows += [f"{f},1,{float(h[0])!r}", f"{f},3,{float(h[1])!r}"]
     table = _table(tmp_path, rows)
     fit = [n for n in NAMES if n != "kinematics.frequency_hz"]
     code = cli.main(["fit", "schwab2019-air", "--data", str(table), "--params",
