@@ -527,3 +527,32 @@ def test_modal_acceleration_against_cross_products(twisting_modes):
         model = fj.FlappingWing(md, Sinusoidal(frequency=10.0, amplitude=0.5), fj.Vacuum())
         acc = model.reduced()._acceleration(mo, jnp.asarray(q), jnp.asarray(qd))
         np.testing.assert_allclose(np.asarray(acc), ref, rtol=1e-12)
+
+
+def test_root_torque_is_the_rate_of_angular_momentum(twisting_modes):
+    """Drive torque of single-axis flapping at an instant with a given (q, q', q''):
+    $\\tau = dH_x/dt - M_{aero,x}$ with $H_x = \\dot\\alpha(I_{xx} + \\int W^2 dm) + \\int yW'\\,dm
+    = \\dot\\alpha(I_{xx} + q\\cdot q) + S^{(y)}\\cdot\\dot q$ (mass-normalised modes), the time
+    derivative taken by central differences along q(t) = q + q' s + q'' s^2/2 (loads docstring)."""
+    md = twisting_modes
+    kin = Sinusoidal(frequency=25.0, amplitude=np.deg2rad(45))
+    model = fj.FlappingWing(md, kin, fj.QuasiSteady(density=RHO_AIR,
+                                                    terms=(Translational(), Rotational())))
+    q, qd, qdd = np.array([0.02, -0.01, 0.005]), np.array([3.0, 2.0, -4.0]), np.array(
+        [900.0, -400.0, 700.0])
+    sy = np.asarray(md.mass_moment_y)
+    for t0, ixx in ((0.004, 0.0), (0.013, 3e-7)):
+        def H(s, t0=t0, ixx=ixx):
+            qs, qds = q + qd * s + qdd * s**2 / 2, qd + qdd * s
+            ad = float(kin.motion(jnp.asarray(t0 + s)).omega[0])
+            return ad * (ixx + qs @ qs) + sy @ qds
+
+        e = 1e-6
+        hdot = (H(e) - H(-e)) / (2 * e)
+        mo = kin.motion(jnp.asarray(t0))
+        m_aero = strip_reference(md, mo, q, qd, RHO_AIR, terms=("trans", "rot"))["moment"][0]
+        out = _instant(model, jnp.asarray(t0), jnp.asarray(np.r_[q, qd]),
+                       jnp.asarray(np.r_[qd, qdd]), ixx)
+        np.testing.assert_allclose(float(out["root_torque"]), hdot - m_aero, rtol=1e-6)
+        np.testing.assert_allclose(float(out["input_power"]),
+                                   (hdot - m_aero) * float(mo.omega[0]), rtol=1e-6)
