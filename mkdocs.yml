@@ -54,6 +54,11 @@ extra_javascript:
 extra_css:
   - _static/extra.css
 
+hooks:
+  - docs/hooks.py  # tables generated from flapjax's registries
+exclude_docs: |
+  hooks.py
+
 plugins:
   - search
   - autorefs
@@ -91,6 +96,7 @@ nav:
       - The model: model.md
       - Wing structures: wings.md
       - Kinematics and aerodynamics: kinematics-aero.md
+      - Named parameters and outputs: params-outputs.md
       - Sweeps: sweeps.md
       - Measured strain and calibration: calibration.md
       - Stiffness design: design.md
