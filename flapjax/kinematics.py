@@ -421,8 +421,8 @@ class BodyRotation(AbstractKinematics):
     ignores that the flapping turns the body-rate vector out of the wing's normal. It is there to
     compare with the thesis' analytic numbers (Table 5.1), not for physics: with the exact
     composition (`"inertial"`, the default) the twist forcing of a constant single-axis rotation
-    cancels identically (Euler term against the gyroscopic term), see `constant-rotation` in the
-    README. The rotation R(t) (gravity, outputs) is the exact one in both frames.
+    cancels identically (Euler term against the gyroscopic term), see "Inertial sensing" in
+    docs/validation.md. The rotation R(t) (gravity, outputs) is the exact one in both frames.
 
     The period is $1/\gcd(f_f, f_r)$ with $f_r = \Omega/2\pi$ for a constant rate (the body
     orientation, hence gravity, repeats then; `004_...txt`: 10 Hz and 3 Hz give 1 s): `cycles`
