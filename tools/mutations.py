@@ -5,7 +5,8 @@ to a temporary copy of the repository, runs the tests each mutation names there,
 whether the mutation was caught (the tests failed). Not part of CI: run it before resolving an
 issue that touches physics, and put its table in the note.
 
-    python tools/mutations.py                 # every mutation, table + tools/mutations.json
+    python tools/mutations.py                 # every mutation: progress lines, then a table
+    python tools/mutations.py --json out.json # and the JSON report
     python tools/mutations.py --only cp_025 inertial_sign
     python tools/mutations.py --list
 
@@ -213,8 +214,7 @@ def main(argv=None) -> int:
     ap.add_argument("--no-baseline", action="store_true", help="skip the unmutated run")
     ap.add_argument("--ref", help="copy this commit (git archive) instead of the working tree")
     ap.add_argument("--timeout", type=float, default=600.0, help="per test run [s]")
-    ap.add_argument("--json", default=str(ROOT / "tools" / "mutations.json"),
-                    help="where to write the JSON report ('-': stdout only)")
+    ap.add_argument("--json", help="also write the JSON report to this file ('-': stdout)")
     args = ap.parse_args(argv)
     todo = [m for m in MUTATIONS if not args.only or m.name in args.only]
     if args.list:
@@ -247,7 +247,9 @@ def main(argv=None) -> int:
                 rc, out, dt = run_tests(main_dir, m.tests, m.k, args.timeout)
             finally:
                 (main_dir / m.file).write_text(original)
-            caught = rc not in (0, 5) and baseline_ok  # 5: no test collected
+            # 1: tests failed. 2-5 (interrupted, internal or usage error, none collected) and
+            # timeouts are not a catch: the mutation itself may be broken.
+            caught = rc == 1 and baseline_ok
             m.result = {"caught": caught, "returncode": rc, "seconds": round(dt, 1),
                         "summary": summary_line(out)}
             print(f"{m.name:22s} {'caught' if caught else 'NOT CAUGHT':10s} {dt:6.0f} s  "
@@ -266,10 +268,10 @@ def main(argv=None) -> int:
           + ("" if baseline_ok or args.no_baseline else " (baseline failed: none counted)"))
     report = {"baseline_ok": baseline_ok, "caught": caught, "total": len(todo),
               "mutations": [asdict(m) for m in todo]}
-    if args.json != "-":
-        Path(args.json).write_text(json.dumps(report, indent=1) + "\n")
-    else:
+    if args.json == "-":
         print(json.dumps(report, indent=1))
+    elif args.json:
+        Path(args.json).write_text(json.dumps(report, indent=1) + "\n")
     return 0 if caught == len(todo) else 1
 
 
