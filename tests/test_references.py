@@ -37,7 +37,7 @@ BETA1 = 1.8751040687119611  # first root of cos(b) cosh(b) = -1
 
 
 # ---- wings -----------------------------------------------------------------------------------
-def rod_wing(elements_gauge=True):
+def rod_wing():
     """A plate with a carbon rod on top near the leading edge (chordwise offset: bending and
     twist couple) and the pitch axis x = 0 at a quarter chord behind the leading edge."""
     rod = fj.Layer(name="rod", thickness=0.8e-3, youngs_modulus=100e9, density=1500.0,
