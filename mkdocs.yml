@@ -66,6 +66,7 @@ plugins:
       cache: false  # no cache folder in the work tree
       execute: false  # the notebooks are executed by the test suite (tests/test_notebooks.py)
       include_source: true
+      no_prompt: true  # no empty In [ ] prompts: the pages show the notebooks unexecuted
       ignore_h1_titles: true
   - mkdocstrings:
       default_handler: python
