@@ -36,12 +36,14 @@ from .config import (
 from .data import Bridge, read_csv
 from .design import load_design, optimize
 from .errors import FlapjaxError, InputError
+from .outputs import OUTPUTS, evaluate, parse_list
+from .outputs import plan as plan_outputs
 from .presets import SCHWAB2019_PAPER
 from .ringdown import find_decays, fit_ringdown
 from .signal import sidebands, windowed_harmonics
 from .solve import RESULTS, steady_state
 from .study import paper_study
-from .sweeps import resolve, save, sweep
+from .sweeps import DEFAULT_OUTPUTS, resolve, save, sweep
 
 EXIT_BAD_INPUT = 2
 EXIT_SOLVE_FAILED = 1
@@ -61,6 +63,9 @@ def _parser() -> argparse.ArgumentParser:
     s.add_argument("--set", action="append", default=[], metavar="PATH=VALUE",
                    help="override a config key, e.g. aero.C=2.5 (repeatable)")
     s.add_argument("--json", action="store_true", help="print one JSON object")
+    s.add_argument("--outputs", default="", metavar="NAME,...",
+                   help="also report these outputs of flapjax.outputs, each NAME or "
+                        "NAME(key=value, ...), e.g. thrust,power,feathering_lead(y=0.085)")
     w = sub.add_parser("sweep", help="steady state over a grid of parameter values")
     w.add_argument("config", help="TOML file or preset name")
     w.add_argument("--grid", action="append", default=[], metavar="PATH=START:STOP:NUM",
@@ -69,6 +74,9 @@ def _parser() -> argparse.ArgumentParser:
     w.add_argument("--set", action="append", default=[], metavar="PATH=VALUE")
     w.add_argument("--zip", action="store_true", help="vary the grids together (equal lengths)")
     w.add_argument("--orders", default="1,3", help="harmonic orders (default 1,3)")
+    w.add_argument("--outputs", default=",".join(DEFAULT_OUTPUTS), metavar="NAME,...",
+                   help="outputs of flapjax.outputs, each NAME or NAME(key=value, ...) "
+                        f"(default {','.join(DEFAULT_OUTPUTS)}), e.g. thrust,power,harmonics")
     w.add_argument("--chunk-size", type=int, default=None,
                    help="points per compiled batch (default 2048 with several workers, else 4096)")
     w.add_argument("--workers", type=int, default=None,
@@ -145,10 +153,13 @@ EXAMPLES = {
   flapjax demo --out flapjax-demo      # Figs. 7-9 and Table 3 of Schwab et al. 2019""",
     "steady": """examples:
   flapjax steady schwab2019-air
-  flapjax steady wing.toml --set kinematics.frequency_hz=12 --set aero.C=2.5 --json""",
+  flapjax steady wing.toml --set kinematics.frequency_hz=12 --set aero.C=2.5 --json
+  flapjax steady resonant_wing_model2 --outputs thrust,power,feathering_lead(y=0.085)""",
     "sweep": """example:
   flapjax sweep schwab2019-air --grid kinematics.frequency_hz=5:15:101 \\
-      --grid kinematics.amplitude_deg=30,45 --out sweep.nc --plot sweep.png""",
+      --grid kinematics.amplitude_deg=30,45 --out sweep.nc --plot sweep.png
+  flapjax sweep resonant_wing_model2 --grid kinematics.frequency_hz=20:90:15 \\
+      --outputs thrust,power --out thrust.nc""",
     "harmonics": """example:
   flapjax harmonics log.csv --channel A0 --nominal-hz 10 --window 5 --append table.csv""",
     "fit": """example:
@@ -255,9 +266,8 @@ def _load_model(args):
 def _steady(args) -> int:
 
     cfg, model = _load_model(args)
-
-
-
+    wing = build_wing(cfg)
+    specs = plan_outputs(parse_list(args.outputs), model, wing)  # bad output: before the solve
     sol = steady_state(model, throw=False, **solver_options(cfg))
     k = cfg["kinematics"]
     f_flap = float(k["frequency_hz"])
@@ -287,6 +297,12 @@ def _steady(args) -> int:
     }
     if spectrum:
         result["spectrum_hz"] = spectrum
+    values = evaluate(specs, sol, wing)
+    if specs:
+        result["outputs"] = {
+            name: {"value": np.asarray(values[OUTPUTS[name].var]).tolist(),
+                   "units": OUTPUTS[name].units, "options": dict(opts)}
+            for name, opts in specs}
     if args.json:
         print(json.dumps(_finite(result)))
     else:
@@ -298,6 +314,12 @@ def _steady(args) -> int:
         for name, lines in spectrum.items():
             row = "  ".join(f"{hz} Hz {v:.4g}" for hz, v in lines.items())
             print(f"{name} spectrum (period {result['period_s']:g} s): {row}")
+        for name, out in result.get("outputs", {}).items():
+            opts = ", ".join(f"{k}={v}" for k, v in out["options"].items())
+            value = np.asarray(out["value"])
+            text = f"{float(value):.6g}" if value.ndim == 0 else np.array2string(
+                value, precision=6)
+            print(f"{name}{f' ({opts})' if opts else ''}: {text} [{out['units']}]")
     if status != "ok":
         print(f"flapjax: warning: steady state is {status}: {outcome.message}", file=sys.stderr)
         return EXIT_SOLVE_FAILED
@@ -455,14 +477,18 @@ def _sweep(args) -> int:
         grid[path] = values
     for name in grid:
         resolve(model, name)  # unknown path: one-line error before any work
-
-
-
+    outputs = parse_list(args.outputs)
+    if not outputs:
+        raise InputError("--outputs needs at least one output name")
+    if args.plot and "harmonics" not in [name for name, _ in outputs]:
+        raise InputError("--plot draws the strain harmonics: add harmonics to --outputs")
+    wing = build_wing(cfg)
+    plan_outputs(outputs, model, wing, kind="sweep output")  # one-line errors before work
     t0 = time.perf_counter()
-    ds = sweep(model, grid, orders=orders, mode="zip" if args.zip else "product",
+    ds = sweep(model, grid, outputs=outputs, orders=orders, mode="zip" if args.zip else "product",
                chunk_size=args.chunk_size, workers=args.workers,
                progress=False if args.quiet else None,
-               config=cfg, **solver_options(cfg))
+               config=cfg, wing=wing, **solver_options(cfg))
     elapsed = time.perf_counter() - t0
     fig = None
     if args.plot:
@@ -479,7 +505,8 @@ def _sweep(args) -> int:
         plot.save(fig, args.plot)
     counts = {r.name: int(np.sum(ds["status"].values == r)) for r in RESULTS}
     summary = {"points": int(ds["status"].size), "dims": dict(ds["status"].sizes),
-               "status": counts, "elapsed_s": elapsed, "out": args.out, "plot": args.plot}
+               "status": counts, "elapsed_s": elapsed, "out": args.out, "plot": args.plot,
+               "variables": {k: ds[k].attrs.get("units", "") for k in ds.data_vars}}
     if args.json:
         print(json.dumps(summary))
     else:

@@ -56,7 +56,7 @@ from jaxtyping import Array
 
 from .errors import InputError
 from .kinematics import BodyRotation
-from .loads import _series, check_loads, rigid_inertia, section_angles
+from .loads import _series, check_loads, rigid_inertia, section_angles, station_shapes
 from .signal import harmonic_coefficients
 from .wing import TIP_DEFLECTION_NAMES, TIP_TWIST_NAMES
 
@@ -304,6 +304,7 @@ def _check_station(model, opts):
     y = opts["y"]
     if isinstance(y, bool) or not isinstance(y, numbers.Real) or y <= 0:
         raise InputError(f"output option y must be a positive station [m], got {y!r}")
+    station_shapes(model.modes, y)  # off the wing: an InputError (concrete quadrature)
 
 
 def _fundamentals(case, y):

@@ -22,6 +22,7 @@ import os
 import sys
 import time
 from concurrent.futures import ThreadPoolExecutor
+from dataclasses import dataclass
 
 import equinox as eqx
 import jax
@@ -29,6 +30,7 @@ import jax.numpy as jnp
 import numpy as np
 import xarray as xr
 
+from . import outputs as _outputs
 from ._io import atomic_write
 from ._version import __version__
 from .config import to_toml
@@ -58,8 +60,10 @@ MAX_OMEGA_STEP = 0.6
 #: steps, and called unstable only if |mu| - 1 exceeds the change between the two solves.
 MARGIN = 1e-3
 
-#: outputs a sweep can compute, by name.
-OUTPUTS = ("harmonics", "tip_deflection", "floquet")
+#: outputs a sweep can compute, by name: every output of the registry `flapjax.outputs`.
+OUTPUTS = tuple(_outputs.OUTPUTS)
+#: what a sweep computes when not told.
+DEFAULT_OUTPUTS = ("harmonics", "floquet")
 
 def _grid_points(axes, values, mode):
     if mode == "product":
@@ -77,8 +81,9 @@ def _grid_points(axes, values, mode):
 
 
 @eqx.filter_jit
-def _solve_chunk(model, axes, columns, outputs, orders, steps):
-    """Outputs for one chunk of points: `columns` is a tuple of (chunk,) SI arrays."""
+def _solve_chunk(model, axes, columns, specs, steps, wing=None):
+    """Outputs for one chunk of points: `columns` is a tuple of (chunk,) SI arrays, `specs`
+    the planned outputs (`flapjax.outputs.plan`), each evaluated per point (vmap)."""
 
     def build(*vals):
         m = model
@@ -89,12 +94,7 @@ def _solve_chunk(model, axes, columns, outputs, orders, steps):
     batch = eqx.filter_vmap(build)(*columns)
     sol = steady_state_batch(batch, steps_per_period=steps)
     out = {"status": sol.status.astype(jnp.int32)}
-    if "harmonics" in outputs:
-        names = model.modes.gauge_names
-        out["strain_pp"] = jnp.stack([sol.harmonics(g, orders) for g in names], axis=1)
-    if "tip_deflection" in outputs:
-        tip = sol.output("tip")
-        out["tip_deflection_pp"] = jnp.max(tip, axis=-1) - jnp.min(tip, axis=-1)
+    out.update(_outputs.batch(specs, sol, wing))
     out["floquet_max_abs"] = sol.floquet_max_abs  # always: the margin check needs it
     return out
 
@@ -139,16 +139,17 @@ def _workers(workers) -> int:
     return int(workers)
 
 
-def _refine_marginal(merged, model, axes, si, chunk, outputs, orders, steps):
+def _refine_marginal(merged, model, plan):
     """Re-solve points with max|mu| within MARGIN of 1 at 2N steps (see `sweep`)."""
 
     mu = merged["floquet_max_abs"]
     idx = np.nonzero((np.abs(mu - 1.0) < MARGIN) & (merged["status"] != RESULTS.failed))[0]
+    chunk = plan.chunk
     for lo in range(0, idx.size, chunk):
         sel = idx[lo : lo + chunk]
         pad = chunk - sel.size
-        cols = tuple(np.concatenate([c[sel], np.repeat(c[sel[-1]], pad)]) for c in si)
-        fine = _chunk_numpy(model, axes, cols, outputs, orders, 2 * steps)
+        cols = tuple(np.concatenate([c[sel], np.repeat(c[sel[-1]], pad)]) for c in plan.si)
+        fine = _chunk_numpy(model, plan.axes, cols, plan.specs, 2 * plan.steps, plan.wing)
         fine = {k: v[: sel.size] for k, v in fine.items()}
         change = np.abs(fine["floquet_max_abs"] - mu[sel])
         unstable = fine["floquet_max_abs"] - 1.0 > np.maximum(STABILITY_TOL, change)
@@ -158,10 +159,9 @@ def _refine_marginal(merged, model, axes, si, chunk, outputs, orders, steps):
                                         np.where(unstable, RESULTS.unstable, RESULTS.ok))
 
 
-def _chunk_numpy(model, axes, columns, outputs, orders, steps):
+def _chunk_numpy(model, axes, columns, specs, steps, wing=None):
     """Run one chunk and return numpy arrays (what an executor task returns)."""
-    out = _solve_chunk(model, axes, tuple(jnp.asarray(c) for c in columns), outputs, orders,
-                       steps)
+    out = _solve_chunk(model, axes, tuple(jnp.asarray(c) for c in columns), specs, steps, wing)
     return {k: np.asarray(v) for k, v in out.items()}
 
 
@@ -192,7 +192,7 @@ def sweep(
     model,
     grid: dict,
     *,
-    outputs=("harmonics", "floquet"),
+    outputs=DEFAULT_OUTPUTS,
     orders=(1, 3),
     mode: str = "product",
     chunk_size: int | None = None,
@@ -201,6 +201,7 @@ def sweep(
     steps_per_period: int | None = None,
     config: dict | None = None,
     workers: int | None = None,
+    wing=None,
 ):
     """Steady-state outputs of `model` over a grid of parameter values.
 
@@ -209,10 +210,14 @@ def sweep(
     - `model`: the base `FlappingWing`.
     - `grid`: mapping of dotted paths (see module docstring) to 1-D arrays of values, in the
       units the path names (SI for model paths, Hz/deg for the `_hz`/`_deg` aliases).
-    - `outputs`: names from `OUTPUTS`: `"harmonics"` (peak-to-peak strain per gauge and order,
-      microstrain), `"tip_deflection"` (peak-to-peak tip deflection, m), `"floquet"` (largest
-      Floquet multiplier modulus and a stability flag). `status` is always included.
-    - `orders`: harmonic orders for `"harmonics"`.
+    - `outputs`: outputs of the registry `flapjax.outputs.OUTPUTS`, each a name,
+      `"NAME(key=value, ...)"` or `(NAME, {options})`, e.g. `("thrust", "power",
+      "harmonics")`. Each becomes a variable with its `units`: `"harmonics"` is `strain_pp`
+      (peak-to-peak strain per gauge and order, microstrain), `"tip_deflection"` is
+      `tip_deflection_pp` (m), `"floquet"` is `floquet_max_abs` with a `stable` flag; the
+      others keep their names (`thrust` [N], `power` [W], ...). Loads outputs need an aero
+      model with loads. `status` is always included.
+    - `orders`: harmonic orders for `"harmonics"` (unless its spec gives `orders`).
     - `mode`: `"product"` (every combination, one dimension per path) or `"zip"` (paths
       varied together, one `point` dimension).
     - `chunk_size`: most points per compiled batch; sets the peak memory (about 0.4 kB per
@@ -231,6 +236,8 @@ def sweep(
     `STABILITY_TOL` and the change of $|\\mu|$ between the two step counts (an error
     estimate), so a conservative (undamped) orbit is not flagged by integration error.
     - `config`: optional config dict of the base model, stored as TOML in the attributes.
+    - `wing`: the `Wing` of the model, for the outputs that need it (`mass`, `peak_torque`:
+      the rigid inertia of the root torque).
     - `workers`: local threads that solve chunks concurrently (default: the CPU cores this
       process may use). Each compiled chunk runs on one core, so a grid of at least
       `PARALLEL_MIN_POINTS` points is cut into a multiple of `workers` chunks; the values do not
@@ -240,20 +247,53 @@ def sweep(
     1 unstable, 2 solver failure; `flag_meanings` in its attributes), coordinates with `units`
     attributes, and the flapjax version and base model in the attributes.
     """
+    plan = _plan(model, grid, outputs=outputs, orders=orders, mode=mode, chunk_size=chunk_size,
+                 executor=executor, steps_per_period=steps_per_period, workers=workers,
+                 wing=wing)
+    show = sys.stderr.isatty() if progress is None else bool(progress)
+    merged = _execute(model, plan, executor, _Progress(plan.n_chunks, plan.total, show))
+    _refine_marginal(merged, model, plan)
+    return _assemble(model, plan, merged, config)
 
 
+@dataclass(frozen=True)
+class _Plan:
+    """What `sweep` solves: the axes and their values (user units), the SI columns of every
+    point, the grid shape, steps per period, the planned outputs and the chunking."""
+
+    axes: tuple
+    values: list
+    si: list
+    shape: tuple
+    steps: int
+    specs: tuple
+    mode: str
+    total: int
+    chunk: int
+    n_chunks: int
+    workers: int
+    wing: object
+
+    def columns(self, i):
+        """SI columns of chunk `i`, padded to the chunk size, and its number of points."""
+        lo, hi = i * self.chunk, min((i + 1) * self.chunk, self.total)
+        pad = self.chunk - (hi - lo)  # repeat the last point so every chunk has one shape
+        return tuple(np.concatenate([c[lo:hi], np.repeat(c[hi - 1], pad)])
+                     for c in self.si), hi - lo
+
+
+def _plan(model, grid, *, outputs, orders, mode, chunk_size, executor, steps_per_period,
+          workers, wing) -> _Plan:
+    """Check every argument (one-line `InputError`s before any solve) and plan the chunks."""
     if not isinstance(grid, dict) or not grid:
         raise InputError("grid must be a non-empty mapping of parameter path -> values")
     if isinstance(outputs, str):
         outputs = (outputs,)
-    bad = [o for o in outputs if o not in OUTPUTS]
-    if bad:
-        raise InputError(f"unknown sweep output {bad[0]!r} (known: {', '.join(OUTPUTS)})")
+    for spec in outputs:
+        _outputs.parse(spec, kind="sweep output")
     if chunk_size is not None and (isinstance(chunk_size, bool) or not isinstance(
             chunk_size, (int, np.integer)) or chunk_size < 1):
         raise InputError(f"chunk_size must be a positive integer, got {chunk_size!r}")
-    if "harmonics" in outputs and not model.modes.gauge_names:
-        raise InputError("the harmonics output needs at least one gauge ([[gauges]])")
     axes = tuple(resolve(model, name) for name in grid)
     seen = {}
     for a in axes:
@@ -277,13 +317,18 @@ def sweep(
         orders = tuple(int(k) for k in np.atleast_1d(orders))
     except (TypeError, ValueError):
         raise InputError(f"orders must be integers, got {orders!r}") from None
-    if not orders or len(set(orders)) != len(orders) or min(orders) < 1 or (
-            max(orders) >= steps_per_period // 2):
-        raise InputError(f"orders must be distinct integers in 1..{steps_per_period // 2 - 1}"
-                          f" (steps_per_period {steps_per_period}), got {orders}")
+    specs = _outputs.plan(outputs, model, wing, defaults={"harmonics": {"orders": orders}},
+                          kind="sweep output")
+    for name, opts in specs:
+        if name == "harmonics":
+            k = tuple(dict(opts)["orders"])
+            if not k or len(set(k)) != len(k) or min(k) < 1 or (
+                    max(k) >= steps_per_period // 2):
+                raise InputError(f"orders must be distinct integers in "
+                                  f"1..{steps_per_period // 2 - 1} (steps_per_period "
+                                  f"{steps_per_period}), got {k}")
 
     total = si[0].size
-    outputs = tuple(outputs)
     workers = _workers(workers) if executor is None else 1
     if chunk_size is None:
         chunk_size = 2048 if workers > 1 else 4096
@@ -295,23 +340,24 @@ def sweep(
     if workers > 1 and total >= PARALLEL_MIN_POINTS:
         n_chunks = workers * -(-n_chunks // workers)
     chunk = -(-total // n_chunks)
+    return _Plan(axes=axes, values=values, si=si, shape=shape, steps=steps_per_period,
+                 specs=specs, mode=mode, total=total, chunk=chunk, n_chunks=n_chunks,
+                 workers=workers, wing=wing)
 
-    def chunk_columns(i):
-        lo, hi = i * chunk, min((i + 1) * chunk, total)
-        pad = chunk - (hi - lo)  # repeat the last point so every chunk has one shape
-        return tuple(np.concatenate([c[lo:hi], np.repeat(c[hi - 1], pad)]) for c in si), hi - lo
 
-    show = sys.stderr.isatty() if progress is None else bool(progress)
-    bar = _Progress(n_chunks, total, show)
-    results = [None] * n_chunks
+def _execute(model, plan: _Plan, executor, bar) -> dict:
+    """Solve every chunk (in this process's threads or as tasks of a Dask `executor`) and
+    return the per-point arrays, concatenated."""
+    results = [None] * plan.n_chunks
+    workers, n_chunks = plan.workers, plan.n_chunks
     if executor is None:
         # `workers` threads each run one compiled chunk at a time (XLA releases the GIL, and a
         # chunk's elementwise work runs on one core); at most 2 x workers chunks are in flight,
         # and only their small per-point outputs are held, so memory stays bounded.
         def run(i):
-            cols, n = chunk_columns(i)
-            out = _solve_chunk(model, axes, tuple(jnp.asarray(c) for c in cols), outputs,
-                               orders, steps_per_period)
+            cols, n = plan.columns(i)
+            out = _solve_chunk(model, plan.axes, tuple(jnp.asarray(c) for c in cols),
+                               plan.specs, plan.steps, plan.wing)
             return {k: np.asarray(v)[:n] for k, v in out.items()}
 
         if n_chunks == 1 or workers == 1:
@@ -337,60 +383,49 @@ def sweep(
         model_f = executor.scatter(model, broadcast=True)
         futures = {}
         for i in range(n_chunks):
-            cols, n = chunk_columns(i)
-            fut = executor.submit(_chunk_numpy, model_f, axes, cols, outputs, orders,
-                                  steps_per_period, pure=False)
+            cols, n = plan.columns(i)
+            fut = executor.submit(_chunk_numpy, model_f, plan.axes, cols, plan.specs,
+                                  plan.steps, plan.wing, pure=False)
             futures[fut] = (i, n)
         for fut in as_completed(futures):
             i, n = futures[fut]
             results[i] = {k: v[:n] for k, v in fut.result().items()}
             bar.update()
+    return {k: np.concatenate([r[k] for r in results]) for k in results[0]}
 
-    merged = {k: np.concatenate([r[k] for r in results]) for k in results[0]}
-    _refine_marginal(merged, model, axes, si, chunk, outputs, orders, steps_per_period)
-    if "floquet" in outputs:
-        merged["stable"] = (merged["status"] != RESULTS.unstable).astype(np.int32)
-    else:
-        merged.pop("floquet_max_abs")
-    if mode == "product":
-        dims = tuple(a.name for a in axes)
-        coords = {a.name: (a.name, v, {"units": a.units}) for a, v in zip(axes, values,
-                                                                           strict=True)}
-    else:
-        dims = ("point",)
-        coords = {a.name: ("point", v, {"units": a.units}) for a, v in zip(axes, values,
-                                                                           strict=True)}
+
+def _assemble(model, plan: _Plan, merged: dict, config) -> xr.Dataset:
+    """The Dataset: status, one variable per output (with its units), coordinates, records."""
+    axes, values, shape = plan.axes, plan.values, plan.shape
+    dim = (lambda a: a.name) if plan.mode == "product" else (lambda a: "point")
+    dims = tuple(dict.fromkeys(dim(a) for a in axes))
+    coords = {a.name: (dim(a), v, {"units": a.units}) for a, v in zip(axes, values,
+                                                                      strict=True)}
     data = {}
-    status = merged.pop("status").reshape(shape).astype(np.int8)
+    status = merged["status"].reshape(shape).astype(np.int8)
     data["status"] = (dims, status, {
         "flag_values": np.arange(len(STATUS), dtype=np.int8),
         "flag_meanings": " ".join(STATUS),
         "long_name": "steady-state solve status",
     })
-    if "strain_pp" in merged:
-        arr = merged["strain_pp"].reshape(shape + merged["strain_pp"].shape[1:])
-        data["strain_pp"] = (dims + ("gauge", "order"), arr, {
-            "units": "microstrain",
-            "long_name": "peak-to-peak strain of harmonic (2|c_n|)",
-        })
-        coords["gauge"] = ("gauge", list(model.modes.gauge_names))
-        coords["order"] = ("order", np.asarray(orders, dtype=np.int32))
-    if "tip_deflection_pp" in merged:
-        data["tip_deflection_pp"] = (dims, merged["tip_deflection_pp"].reshape(shape),
-                                     {"units": "m", "long_name": "peak-to-peak tip deflection"})
-    if "floquet_max_abs" in merged:
-        data["floquet_max_abs"] = (dims, merged["floquet_max_abs"].reshape(shape), {
-            "units": "1", "long_name": "largest Floquet multiplier modulus"})
-        data["stable"] = (dims, merged["stable"].reshape(shape).astype(np.int8),
-                          {"long_name": "periodic orbit stable (1) or not (0)"})
+    for name, opts in plan.specs:
+        out = _outputs.OUTPUTS[name]
+        arr = merged[out.var]
+        extra = {} if out.coords is None else out.coords(model, dict(opts))
+        for d, v in extra.items():
+            coords[d] = (d, np.asarray(v, dtype=np.int32) if d == "order" else v)
+        data[out.var] = (dims + tuple(extra), arr.reshape(shape + arr.shape[1:]),
+                         {"units": out.units, "long_name": out.description})
+        if name == "floquet":
+            stable = (merged["status"] != RESULTS.unstable).reshape(shape).astype(np.int8)
+            data["stable"] = (dims, stable, {"long_name": "periodic orbit stable (1) or not (0)"})
     attrs = {
         "flapjax_version": __version__,
-        "sweep_mode": mode,
-        "steps_per_period": steps_per_period,
+        "sweep_mode": plan.mode,
+        "steps_per_period": plan.steps,
         "base_model": json.dumps(model_leaves(model)),
     }
     if config is not None:
-
         attrs["config"] = to_toml(config)
     return xr.Dataset(data, coords=coords, attrs=attrs)
 

@@ -89,7 +89,7 @@ def test_bad_zip_and_output(air2):
     with pytest.raises(fj.ConfigError, match="equal length"):
         sweep(air2, {"aero.C": [1.0, 2.0], "aero.density": [1.0]}, mode="zip")
     with pytest.raises(fj.ConfigError, match="unknown sweep output"):
-        sweep(air2, {"aero.C": [1.0]}, outputs=("lift",))
+        sweep(air2, {"aero.C": [1.0]}, outputs=("no_such_output",))
 
 
 # --- stability map against the Mathieu estimate ---------------------------------------------
