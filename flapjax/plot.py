@@ -141,6 +141,17 @@ def design(result, *, title: str | None = None):
     plt = _plt()
     fig, (a1, a2) = plt.subplots(1, 2, figsize=(9.0, 3.6), layout="constrained")
     par = result.problem.parametrisation
+    if not par.rebuilds_wing:  # one model parameter (a ModelLeaf): its value over the steps
+        a1.plot(np.arange(1, len(result.history["values"]) + 1),
+                np.asarray(result.history["values"]).reshape(-1, par.size)[:, 0])
+        a1.set_xlabel("step")
+        a1.set_ylabel(par.target)
+        a2.plot(np.arange(1, len(result.history["objective"]) + 1), result.history["objective"])
+        a2.set_xlabel("step")
+        a2.set_ylabel(result.objective_label)
+        if title:
+            fig.suptitle(title)
+        return fig
     s = np.linspace(0.0, 1.0, 101)
     stations = par.stations if par.stations is not None else (0.0, 1.0)
     for values, label, style in ((result.initial, "baseline", "--"),
