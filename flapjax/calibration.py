@@ -31,6 +31,7 @@ import numpy as np
 import optax
 
 from .errors import InputError
+from .outputs import OUTPUTS
 from .params import Axis, Transform, current_value, resolve, set_value
 from .signal import fit_sinusoids
 from .solve import steady_state_batch
@@ -439,7 +440,8 @@ def _table_problem(data, gauges, steps_per_period, condition_axes, solve_cases):
 
     def predict(u):
         sol = solve_cases(u, cond_axes, cases)
-        h = jnp.stack([sol.harmonics(g, orders) for g in gauges], axis=1)  # (cases, g, k)
+        # the registry's strain harmonics, (cases, gauges, orders), gauges in model order
+        h = OUTPUTS["harmonics"].batch(sol, orders=orders)
         return h[row_to_case, gidx, oidx]
 
     return predict, jnp.asarray(data.pp), jnp.asarray(sigma), []
