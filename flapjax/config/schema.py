@@ -42,7 +42,7 @@ from __future__ import annotations
 import math
 
 from ..errors import InputError
-from ..params import REGISTRY, lookup
+from ..params import REGISTRY
 from ..wing import RESERVED_NAMES
 
 NUMBER = "number"
@@ -194,7 +194,8 @@ def validate(cfg: dict) -> dict:
     for la in w.get("layers", []):
         for key in ("thickness", "width"):
             if key in la:
-                lookup(f"wing.layers.{la['name']}.{key}").check(la[key])
+                REGISTRY[f"wing.layers.*.{key}"].check(
+                    la[key], name=f"wing.layers.{la['name']}.{key}")
     if "mass" not in w and "density" not in w:
         raise InputError("missing config key wing.mass (or wing.density)")
     m = cfg["modes"]
