@@ -3,6 +3,8 @@
 below as references, on the unchanged `loads._series`), every output differentiable (jacfwd
 against central finite differences), and a sweep against a Python loop of solves."""
 
+import json
+
 import equinox as eqx
 import jax
 import jax.numpy as jnp
@@ -10,6 +12,7 @@ import numpy as np
 import pytest
 
 import flapjax as fj
+from flapjax import cli
 from flapjax import outputs as O
 from flapjax.aero import ProjectedNormalDrag
 from flapjax.config import build_model, build_wing
@@ -323,3 +326,30 @@ def test_output_errors(paper, rotor):
     assert isinstance(proj.aero, ProjectedNormalDrag)
     with pytest.raises(fj.InputError, match="needs an aero model with loads"):
         fj.sweep(proj, {"modes.damping_ratio": [0.01]}, outputs=("thrust",))
+
+
+def test_cli_steady_and_sweep_outputs(capsys):
+    """`flapjax steady --outputs` prints and --json-reports the registry outputs (equal to the
+    registry on the same solve); `flapjax sweep --outputs` writes them with units; bad names
+    and missing options are one-line errors (exit 2)."""
+    assert cli.main(["steady", "schwab2019-air", "--set", "solver.steps_per_period=32",
+                     "--outputs", "power,tip_deflection,natural_frequency", "--json"]) == 0
+    out = json.loads(capsys.readouterr().out)["outputs"]
+    cfg = PRESETS["schwab2019-air"]()
+    sol = fj.steady_state(build_model(cfg), steps_per_period=32)
+    close(out["power"]["value"], O.get("power")(sol), 1e-10)
+    assert out["power"]["units"] == "W" and out["natural_frequency"]["units"] == "Hz"
+    assert cli.main(["steady", "schwab2019-air", "--set", "solver.steps_per_period=32",
+                     "--outputs", "power"]) == 0
+    assert "power: " in capsys.readouterr().out
+    assert cli.main(["sweep", "schwab2019-air", "--grid", "aero.C=1,2", "--set",
+                     "solver.steps_per_period=32", "--outputs", "power,tip_deflection",
+                     "--json", "--quiet"]) == 0
+    summary = json.loads(capsys.readouterr().out)
+    assert summary["variables"] == {"status": "", "power": "W", "tip_deflection_pp": "m"}
+    for argv in (["steady", "schwab2019-air", "--outputs", "thrust,nope"],
+                 ["steady", "schwab2019-air", "--outputs", "feathering_lead"],
+                 ["sweep", "schwab2019-air", "--grid", "aero.C=1,2", "--outputs", "nope"]):
+        assert cli.main(argv) == 2
+        err = capsys.readouterr().err
+        assert err.startswith("flapjax: error:") and err.count("\n") == 1
