@@ -154,7 +154,7 @@ EXAMPLES = {
     "steady": """examples:
   flapjax steady schwab2019-air
   flapjax steady wing.toml --set kinematics.frequency_hz=12 --set aero.C=2.5 --json
-  flapjax steady resonant_wing_model2 --outputs thrust,power,feathering_lead(y=0.085)""",
+  flapjax steady resonant_wing_model2 --outputs 'thrust,power,feathering_lead(y=0.085)'""",
     "sweep": """example:
   flapjax sweep schwab2019-air --grid kinematics.frequency_hz=5:15:101 \\
       --grid kinematics.amplitude_deg=30,45 --out sweep.nc --plot sweep.png

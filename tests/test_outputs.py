@@ -299,6 +299,7 @@ def test_sweep_of_registry_outputs_equals_a_loop(resonant):
         # and the sweep's strain against its previous formula on a batch of one
         batch = fj.solve.steady_state_batch(fj.solve.stack_models([m]), steps_per_period=STEPS)
         close(ds["strain_pp"].values[i], old_sweep_harmonics(batch, (1, 3))[0], 1e-10)
+        close(O.get("tip_deflection").batch(batch), old_sweep_tip(batch))
 
 
 def test_output_errors(paper, rotor):
