@@ -167,7 +167,7 @@ EXAMPLES = {
       --plot fit.png""",
     "modes": """example:
   flapjax modes schwab2019-air-beam --set wing.thickness=0.2e-3 --plot modes.png""",
-    "optimize": """example (the design file is described in README, "flapjax optimize"):
+    "optimize": """example (the design file: docs/design.md, or flapjax.design.load_design):
   flapjax optimize schwab2019-air-beam --design design.toml --plot design.png""",
     "ringdown": """example:
   flapjax ringdown decay.csv --channel A0 --units microstrain --json""",

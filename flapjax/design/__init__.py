@@ -23,7 +23,7 @@ as a constrained optimisation over a few spanwise design variables and solved wi
   deflection, mean force, power, lift per power, peak root torque, feathering amplitude and
   lead at a station, Floquet multiplier. Each returns one value per operating point.
 - An `Objective` (an output to minimise or maximise, averaged over the operating points: a
-  robust objective) and `Constraint`\ s (an output between bounds at every operating point).
+  robust objective) and `Constraint`s (an output between bounds at every operating point).
 - `optimize` minimises the augmented Lagrangian (Powell-Hestenes-Rockafellar)
   $L = J/|J_0| + \sum_i [\max(0, \lambda_i + \mu g_i)^2 - \lambda_i^2]/(2\mu)$ with
   normalised constraint violations $g_i$ (e.g. $(f_{min} - f)/f_{min}$), updating the

@@ -27,7 +27,9 @@ class Evaluation:
         self.values = values
         self.wing = problem.wing(values)
         self.modes = problem.modes_of(self.wing)
-        self.models = [problem.model_of(self.modes, kin) for kin in problem.kinematics]
+        self.models = [problem.parametrisation.apply_model(problem.model_of(self.modes, kin),
+                                                           values)
+                       for kin in problem.kinematics]
         self._sol = None
         self.cases = [Case(m, wing=self.wing, solve=lambda i=i: self.solutions[i])
                       for i, m in enumerate(self.models)]
@@ -49,8 +51,9 @@ class DesignProblem:
 
     **Arguments:** `cfg` (a validated config dict with `[modes] source = "beam"`; measured
     natural frequencies in `[modes]` are dropped, as they would hide the design's effect),
-    `parametrisation` (a `Spanwise`), `operating_points` (a list of dicts with `frequency_hz`
-    and/or `amplitude_deg` overriding `[kinematics]`; default: the config's own point), and
+    `parametrisation` (a `Spanwise`, or a `ModelLeaf`: then any modes source),
+    `operating_points` (a list of dicts with `frequency_hz` and/or `amplitude_deg` overriding
+    `[kinematics]`; default: the config's own point), and
     `steps_per_period` for the periodic solves (default: the config's `[solver]` or 128).
     """
 
@@ -60,15 +63,14 @@ class DesignProblem:
         cfg = copy.deepcopy(cfg)
         cfg.get("modes", {}).pop("natural_frequency_hz", None)
         validate(cfg)
-        if cfg["modes"].get("source", "cantilever") != "beam":
+        if parametrisation.rebuilds_wing and cfg["modes"].get("source", "cantilever") != "beam":
             raise InputError("design needs [modes] source = \"beam\" (the modes must follow the "
                               "section properties)")
         self.cfg = cfg
         self.parametrisation = parametrisation
         wing = build_wing(cfg)
-        parametrisation._field(wing)  # the target exists
         stations = parametrisation.stations or (0.0, 1.0)
-        self.base_wing = _on_stations(wing, stations)
+        self.base_wing = _on_stations(wing, stations) if parametrisation.rebuilds_wing else wing
         with jax.ensure_compile_time_eval():
             self._quadrature_y = np.asarray(self.modes_of(self.base_wing).y)
         points = operating_points or [{}]
@@ -84,6 +86,9 @@ class DesignProblem:
                                           "amplitude_deg": k["amplitude_deg"]})
             self.kinematics.append(build_kinematics(k))
         self.aero = build_aero(cfg)
+        with jax.ensure_compile_time_eval():
+            self.base_model = self.model_of(self.modes_of(self.base_wing), self.kinematics[0])
+        parametrisation.check(self.base_wing, self.base_model)  # the variable exists
         steps = steps_per_period or cfg.get("solver", {}).get("steps_per_period")
         self.solver = {"steps_per_period": int(steps)} if steps else {}
 
@@ -97,7 +102,7 @@ class DesignProblem:
         return self._quadrature_y
 
     def initial(self):
-        return self.parametrisation.initial(self.base_wing)
+        return self.parametrisation.initial(self.base_wing, self.base_model)
 
     def wing(self, values):
         return self.parametrisation.apply(self.base_wing, values)
