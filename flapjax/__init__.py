@@ -8,7 +8,7 @@ import jax as _jax
 # float64 before any flapjax module creates an array (the modules below build constants).
 _jax.config.update("jax_enable_x64", True)
 
-from . import config, design, modes, plot, presets  # noqa: E402
+from . import config, design, modes, outputs, params, plot, presets  # noqa: E402
 from ._version import __version__  # noqa: E402
 from .aero import AbstractAero, NormalDrag, QuasiSteady, Vacuum  # noqa: E402
 from .calibration import calibrate  # noqa: E402
@@ -80,6 +80,8 @@ __all__ = [
     "mode_character",
     "modes",
     "motion_from_rotation",
+    "outputs",
+    "params",
     "peak_to_peak",
     "plot",
     "presets",

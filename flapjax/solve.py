@@ -332,7 +332,7 @@ def _finish(model, z_base, traj, Z, newton_steps, newton_ok, *, steps, throw):
         residual = jnp.zeros(())  # the affine step is exact; delta is the whole answer
     else:
         residual = jnp.linalg.norm(delta) / (jnp.linalg.norm(z[0]) + 1e-300)
-    mult = _eigvals(jax.lax.stop_gradient(M))
+    mult = _eigvals(M)  # differentiable: the `floquet` output and its design constraints
     # A conservative (undamped) orbit has |mu| = 1 exactly; the integration error of |mu| is
     # 1e-10..1e-8 at the default steps, so growth below STABILITY_TOL per period counts as
     # neutral, not unstable.

@@ -244,7 +244,7 @@ def output_function(model, wing, specs):
 #: outputs checked against finite differences, per model (the others: finite derivatives)
 FD_CHECKED = {
     "paper": ("strain_pp", "tip_deflection_pp", "power", "natural_frequency", "frequency_ratio",
-              "peak_strain", "peak_torque"),
+              "peak_strain", "peak_torque", "floquet_max_abs"),
     # the paper wing is given by its mass; this one by its densities
     "resonant": ("thrust", "power", "mean_force", "feathering_amplitude", "feathering_lead",
                  "mass"),
@@ -255,9 +255,9 @@ FD_CHECKED = {
 @pytest.mark.slow  # 15-25 s each (a jacfwd and six solves)
 @pytest.mark.parametrize("which", ["paper", "resonant", "rotor"])
 def test_every_output_is_differentiable(which, request):
-    """jacfwd of every registered output with respect to three model/wing leaves is finite
-    (floquet's is zero by design: solve.py takes the multipliers of stop_gradient(M)), and
-    matches central finite differences for representative outputs."""
+    """jacfwd of every registered output with respect to three model/wing leaves is finite and
+    matches central finite differences for representative outputs (the Floquet multiplier
+    included: the multipliers are eigenvalues of the differentiable monodromy matrix)."""
     model, wing, _ = request.getfixturevalue(which)
     specs = all_specs(model, wing, feathering=which == "resonant", rotor=which == "rotor")
     if which == "rotor":  # every registered output appears in one of the three models
