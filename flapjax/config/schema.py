@@ -136,9 +136,30 @@ def _check_type(key: str, value, kind: str) -> None:
 
 
 def validate(cfg: dict) -> dict:
-    """Check keys, types, choices and value ranges of a config dict; return it unchanged."""
+    """Check keys, types, choices and value ranges of a config dict; return it unchanged.
+
+    Phases, each raising a one-line `InputError` naming the key: keys and types of every
+    table, the required sections and keys, then the values of [wing], [modes], [kinematics]
+    and [aero], the gauges and [solver]. The value ranges come from `flapjax.params.REGISTRY`.
+    """
     if not isinstance(cfg, dict):
         raise InputError("config must be a TOML table")
+    _check_keys(cfg)
+    _check_required(cfg)
+    _check_wing(cfg["wing"])
+    _check_modes(cfg["modes"])
+    _check_kinematics_and_aero(cfg["kinematics"], cfg["aero"])
+    _check_gauges(cfg.get("gauges", []), cfg["wing"])
+    steps = cfg.get("solver", {}).get("steps_per_period")
+    if steps is not None and (steps < 16 or steps % 4):
+        raise InputError(
+            f"solver.steps_per_period must be a multiple of 4 and at least 16, got {steps!r}"
+        )
+    return cfg
+
+
+def _check_keys(cfg: dict) -> None:
+    """Every section and key known, of its type and among its choices."""
     for section, body in cfg.items():
         if section not in SCHEMA:
             raise InputError(f"unknown config section {section!r} (known: {', '.join(SCHEMA)})")
@@ -150,28 +171,34 @@ def validate(cfg: dict) -> dict:
             if not isinstance(table, dict):
                 raise InputError(f"{where} must be a table, got {table!r}")
             for key, value in table.items():
-                if key not in SCHEMA[section]:
-                    raise InputError(
-                        f"unknown config key {where}.{key} (known: {', '.join(SCHEMA[section])})"
-                    )
-                _check_type(f"{where}.{key}", value, SCHEMA[section][key])
-                if SCHEMA[section][key] == TABLES:
-                    _validate_layers(value)
-                if SCHEMA[section][key] == TABLE:
-                    for sub, v in value.items():
-                        if sub not in BODY_ROTATION_SCHEMA:
-                            raise InputError(
-                                f"unknown config key {where}.{key}.{sub} "
-                                f"(known: {', '.join(BODY_ROTATION_SCHEMA)})")
-                        _check_type(f"{where}.{key}.{sub}", v, BODY_ROTATION_SCHEMA[sub])
-                choices = CHOICES.get((section, key))
-                if choices and value not in choices:
-                    raise InputError(
-                        f"{where}.{key} must be one of {', '.join(choices)}, got {value!r}"
-                    )
+                _check_key(section, where, key, value)
             for key in REQUIRED.get(section, ()):
                 if key not in table:
                     raise InputError(f"missing config key {where}.{key}")
+
+
+def _check_key(section: str, where: str, key: str, value) -> None:
+    if key not in SCHEMA[section]:
+        raise InputError(
+            f"unknown config key {where}.{key} (known: {', '.join(SCHEMA[section])})"
+        )
+    _check_type(f"{where}.{key}", value, SCHEMA[section][key])
+    if SCHEMA[section][key] == TABLES:
+        _validate_layers(value)
+    if SCHEMA[section][key] == TABLE:
+        for sub, v in value.items():
+            if sub not in BODY_ROTATION_SCHEMA:
+                raise InputError(
+                    f"unknown config key {where}.{key}.{sub} "
+                    f"(known: {', '.join(BODY_ROTATION_SCHEMA)})")
+            _check_type(f"{where}.{key}.{sub}", v, BODY_ROTATION_SCHEMA[sub])
+    choices = CHOICES.get((section, key))
+    if choices and value not in choices:
+        raise InputError(f"{where}.{key} must be one of {', '.join(choices)}, got {value!r}")
+
+
+def _check_required(cfg: dict) -> None:
+    """The four sections, and the keys each aero model and mode source needs."""
     for section in ("wing", "modes", "kinematics", "aero"):
         if section not in cfg:
             raise InputError(f"missing config section [{section}]")
@@ -187,6 +214,14 @@ def validate(cfg: dict) -> dict:
             if key not in aero:
                 raise InputError(f"missing config key aero.{key} (needed by normal-drag)")
     w = cfg["wing"]
+    if "mass" not in w and "density" not in w:
+        raise InputError("missing config key wing.mass (or wing.density)")
+    m = cfg["modes"]
+    if m.get("source") == "table" and "table" not in m:
+        raise InputError("missing config key modes.table (needed by source = 'table')")
+
+
+def _check_wing(w: dict) -> None:
     # value ranges: one definition each, in flapjax.params.REGISTRY
     for key in ("span", "chord", "thickness", "youngs_modulus", "mass", "density"):
         if key in w:
@@ -196,16 +231,13 @@ def validate(cfg: dict) -> dict:
             if key in la:
                 REGISTRY[f"wing.layers.*.{key}"].check(
                     la[key], name=f"wing.layers.{la['name']}.{key}")
-    if "mass" not in w and "density" not in w:
-        raise InputError("missing config key wing.mass (or wing.density)")
-    m = cfg["modes"]
-    if m.get("source") == "table" and "table" not in m:
-        raise InputError("missing config key modes.table (needed by source = 'table')")
+    REGISTRY["wing.root_offset"].check(w.get("root_offset", 0.0))
+
+
+def _check_modes(m: dict) -> None:
     for key in ("elements", "chord_points"):
         if key in m and m[key] < 1:
             raise InputError(f"modes.{key} must be at least 1, got {m[key]!r}")
-    REGISTRY["wing.root_offset"].check(w.get("root_offset", 0.0))
-    m = cfg["modes"]
     if m["count"] < 1:
         raise InputError(f"modes.count must be at least 1, got {m['count']!r}")
     zeta = m.get("damping_ratio", 0.0)
@@ -221,17 +253,23 @@ def validate(cfg: dict) -> dict:
                 f"modes.natural_frequency_hz has {len(fn)} values for modes.count = {m['count']}"
             )
         REGISTRY["modes.natural_frequency_hz"].check(fn)
-    k = cfg["kinematics"]
+    qp = m.get("quadrature_points")
+    if qp is not None and qp < 2:
+        raise InputError(f"modes.quadrature_points must be at least 2, got {qp!r}")
+
+
+def _check_kinematics_and_aero(k: dict, aero: dict) -> None:
     REGISTRY["kinematics.frequency_hz"].check(k["frequency_hz"])
     REGISTRY["kinematics.amplitude_deg"].check(k["amplitude_deg"])
     for key in ("C", "density"):
         if key in aero:
             REGISTRY[f"aero.{key}"].check(aero[key])
-    qp = m.get("quadrature_points")
-    if qp is not None and qp < 2:
-        raise InputError(f"modes.quadrature_points must be at least 2, got {qp!r}")
+
+
+def _check_gauges(gauges: list, w: dict) -> None:
+    """Names unique and not reserved, lengths positive, every grid on the wing."""
     names = []
-    for i, g in enumerate(cfg.get("gauges", [])):
+    for i, g in enumerate(gauges):
         if g["name"] in RESERVED_NAMES:
             raise InputError(f"gauges[{i}].name {g['name']!r} is reserved for the tip output")
         if g["length"] <= 0:
@@ -245,12 +283,6 @@ def validate(cfg: dict) -> dict:
         if g["name"] in names:
             raise InputError(f"gauges[{i}].name {g['name']!r} is used twice")
         names.append(g["name"])
-    steps = cfg.get("solver", {}).get("steps_per_period")
-    if steps is not None and (steps < 16 or steps % 4):
-        raise InputError(
-            f"solver.steps_per_period must be a multiple of 4 and at least 16, got {steps!r}"
-        )
-    return cfg
 
 
 def _validate_layers(layers) -> None:
