@@ -118,6 +118,7 @@ def _tapered(t):
                    youngs_modulus=9.5e9, density=1200.0, gauges=(GAUGE,))
 
 
+@pytest.mark.slow
 def test_gradients_match_finite_differences():
     t0 = jnp.array([0.2e-3, 0.17e-3, 0.12e-3])
 
@@ -189,6 +190,7 @@ def test_flapjax_mass_normalised_to_1e10():
     np.testing.assert_allclose(V.T @ np.asarray(asm_M) @ V, np.eye(3), atol=1e-10)
 
 
+@pytest.mark.slow
 def test_mode_table_roundtrip(tmp_path):
     cfg = PRESETS["schwab2019-air-beam"]()
     wing = build_wing(cfg)

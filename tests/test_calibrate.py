@@ -27,6 +27,7 @@ def synthetic(air2):
                         std=0.03 * pp)
 
 
+@pytest.mark.slow
 def test_recovers_C_and_zeta(air2, synthetic):
     res = calibrate(air2, synthetic, ["aero.C", "modes.damping_ratio"], steps=40)
     assert res.converged
@@ -74,6 +75,7 @@ def test_bounds_respected(air2, synthetic):
     assert res.params["aero.C"] < 2.6  # pushed to the lower bound by the data (truth 2.2)
 
 
+@pytest.mark.slow
 def test_table_reader_and_cli(tmp_path, synthetic, capsys):
     p = tmp_path / "table.csv"
     lines = ["frequency_hz,order,pp_microstrain,std_microstrain,gauge"]

@@ -61,6 +61,7 @@ def paper_problem():
                          steps_per_period=64)
 
 
+@pytest.mark.slow
 def test_design_gradient_matches_finite_differences(paper_problem):
     """d(3w strain)/d(thickness at 3 stations) through the beam eigen-solve and the two-way
     (nonlinear drag) periodic solve, against central differences (relative step 1e-4)."""

@@ -129,6 +129,7 @@ def test_grid_names_map_onto_the_model(air2):
         resolve(m, "wing.thickness")
 
 
+@pytest.mark.slow
 def test_design_file_variables(tmp_path):
     cfg = load_config("schwab2019-air")
     for name in NAMES:

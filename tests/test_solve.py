@@ -150,6 +150,7 @@ def test_unrolled_rk_equals_diffeqsolve(air2):
     np.testing.assert_allclose(ta.z, tb.z, rtol=1e-12, atol=1e-18)
 
 
+@pytest.mark.slow
 def test_grad_through_nonlinear_newton_by_ift(air2):
     model = eqx.tree_at(lambda m: m.aero, air2, fj.NormalDrag(3.0, 1.22, linearised=False))
 
