@@ -146,12 +146,17 @@ def design(result, *, title: str | None = None):
                 np.asarray(result.history["values"]).reshape(-1, par.size)[:, 0])
         a1.set_xlabel("step")
         a1.set_ylabel(par.target)
-        a2.plot(np.arange(1, len(result.history["objective"]) + 1), result.history["objective"])
-        a2.set_xlabel("step")
-        a2.set_ylabel(result.objective_label)
-        if title:
-            fig.suptitle(title)
-        return fig
+    else:  # the spanwise distribution, baseline and optimum
+        _design_distribution(a1, result, par)
+    a2.plot(np.arange(1, len(result.history["objective"]) + 1), result.history["objective"])
+    a2.set_xlabel("step")
+    a2.set_ylabel(result.objective_label)
+    if title:
+        fig.suptitle(title)
+    return fig
+
+
+def _design_distribution(a1, result, par) -> None:
     s = np.linspace(0.0, 1.0, 101)
     stations = par.stations if par.stations is not None else (0.0, 1.0)
     for values, label, style in ((result.initial, "baseline", "--"),
@@ -166,12 +171,6 @@ def design(result, *, title: str | None = None):
     a1.set_xlabel("span fraction [-]")
     a1.set_ylabel(f"{par.target} [SI]")
     a1.legend()
-    a2.plot(np.arange(1, len(result.history["objective"]) + 1), result.history["objective"])
-    a2.set_xlabel("step")
-    a2.set_ylabel(result.objective_label)
-    if title:
-        fig.suptitle(title)
-    return fig
 
 
 def save(fig, path) -> None:
