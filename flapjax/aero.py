@@ -19,10 +19,10 @@ import equinox as eqx
 import jax.numpy as jnp
 from jaxtyping import Array, Float
 
-from ._checks import check_nonnegative
 from .errors import InputError
 from .kinematics import FrameMotion
 from .modes import Modes
+from .params import check_leaf
 
 
 def _f(x) -> Array:
@@ -91,8 +91,8 @@ class NormalDrag(AbstractAero):
     linearised: bool = eqx.field(static=True, default=True)
 
     def __check_init__(self):
-        check_nonnegative("aero.C", self.C)
-        check_nonnegative("aero.density", self.density)
+        check_leaf("aero.C", self.C)
+        check_leaf("aero.density", self.density)
         if self.coupling not in ("two-way", "one-way"):
             raise InputError(
                 f"aero.coupling must be 'two-way' or 'one-way', got {self.coupling!r}"
@@ -313,7 +313,7 @@ class QuasiSteady(AbstractAero):
     coupling: Literal["two-way", "one-way"] = eqx.field(static=True, default="two-way")
 
     def __check_init__(self):
-        check_nonnegative("aero.density", self.density)
+        check_leaf("aero.density", self.density)
         if self.coupling not in ("two-way", "one-way"):
             raise InputError(
                 f"aero.coupling must be 'two-way' or 'one-way', got {self.coupling!r}")

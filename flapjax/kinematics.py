@@ -19,8 +19,9 @@ import jax.numpy as jnp
 import numpy as np
 from jaxtyping import Array, Float
 
-from ._checks import check_nonnegative, check_positive, concrete
+from ._checks import check_positive, concrete
 from .errors import InputError
+from .params import check_leaf
 
 
 def _f(x) -> Array:
@@ -76,6 +77,13 @@ class AbstractKinematics(eqx.Module):
     def single_axis(self) -> bool:
         """True if the rotation is about the fixed wing-frame x axis alone (static)."""
         return False
+
+    @property
+    def period_fixed_paths(self) -> tuple[str, ...]:
+        """Model paths (`kinematics.frequency`, ...) that may not be swept or fitted on a built
+        model, because the response period was fixed from them when it was built. Static;
+        none unless overridden."""
+        return ()
 
     @property
     def reversal_phases(self) -> tuple[float, ...]:
@@ -193,8 +201,8 @@ class Sinusoidal(AbstractSingleAxis):
     amplitude: Float[Array, ""] = eqx.field(converter=_f)
 
     def __check_init__(self):
-        check_positive("kinematics.frequency", self.frequency)
-        check_nonnegative("kinematics.amplitude", self.amplitude)
+        check_leaf("kinematics.frequency", self.frequency)
+        check_leaf("kinematics.amplitude", self.amplitude)
 
     def angle_of_phase(self, phase):
         return self.amplitude * jnp.sin(2 * jnp.pi * phase)
@@ -366,7 +374,7 @@ class StrokeDeviationPitch(AbstractKinematics):
     pitch: AbstractShape | None = None
 
     def __check_init__(self):
-        check_positive("kinematics.frequency", self.frequency)
+        check_leaf("kinematics.frequency", self.frequency)
 
     @property
     def period(self):
@@ -516,6 +524,13 @@ class BodyRotation(AbstractKinematics):
     @property
     def period(self):
         return self.cycles * self.flapping.period
+
+    @property
+    def period_fixed_paths(self):
+        # the period 1/gcd(f_f, f_r) holds `cycles` flapping cycles, fixed when built
+        if self.cycles == 1:
+            return ()
+        return ("kinematics.frequency", "kinematics.rate", "kinematics.flapping.frequency")
 
     def stroke_angles(self, t):
         return self.flapping.stroke_angles(t)

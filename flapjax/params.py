@@ -33,8 +33,8 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
+from ._checks import concrete
 from .errors import InputError
-from .kinematics import BodyRotation
 
 POSITIVE = "positive"
 NON_NEGATIVE = "non-negative"
@@ -207,6 +207,10 @@ REGISTRY: dict[str, Parameter] = {p.name: p for p in (
        "modes.natural_frequency_hz", "natural frequency"),
     _p("modes.natural_frequency_hz", "modes.natural_frequency", 2 * math.pi, "Hz", POSITIVE,
        doc="natural frequency"),
+    _p("modes.mass_proportional_damping", None, 1.0, "s-1", NON_NEGATIVE,
+       doc="mass-proportional damping eta of C = eta M (004_...txt eq. 3.53)"),
+    _p("aero.sign_width", None, 1.0, "m s-1", NON_NEGATIVE,
+       doc="normal velocity over which sgn(v_z) of the quasi-steady force is smoothed"),
     _p("wing.span", None, 1.0, "m", POSITIVE, doc="span"),
     _p("wing.chord", None, 1.0, "m", POSITIVE, doc="chord (per station)"),
     _p("wing.thickness", None, 1.0, "m", POSITIVE, doc="plate thickness (per station)"),
@@ -240,6 +244,16 @@ def lookup(name: str) -> Parameter | None:
         p = REGISTRY[f"wing.layers.*.{m.group(2)}"]
         return Parameter(base, p.path, p.factor, p.units, p.range, base, p.doc)
     return None
+
+
+def check_leaf(name: str, value, label: str | None = None) -> None:
+    """The range check of the registered `name` on a constructor's value (SI units of the
+    model leaf), skipped where `value` is traced (under jit/vmap the leaf was checked where it
+    entered). `label` names the value in the message (default `name`). Model classes call
+    this, so each range is written once, in `REGISTRY`."""
+    v = concrete(value)
+    if v is not None:
+        REGISTRY[name].check(v, name=label or name)
 
 
 def parameter(name: str) -> Parameter:
@@ -286,15 +300,17 @@ def resolve(model, name: str, *, what: str = "sweep path") -> Axis:
         raise InputError(f"{what} {name!r} is not a dotted path like aero.C")
     p = parameter(name)
     path = p.path
-    if path is None:
+    if path is None and name.startswith("wing."):
         raise InputError(f"{what} {name!r} is a property of the wing, built into the modes; "
                          "change it with --set (or a design variable) and rebuild the model")
+    if path is None:
+        raise InputError(f"{what} {name!r} is a config setting used when the model is built; "
+                         "change it with --set and rebuild the model")
     if path in DERIVED:
         raise InputError(f"{what} {name!r} is derived from the wing when the modes are "
                          "built; change the wing and rebuild the model instead")
     index = int(name[name.index("[") + 1 : -1]) if "[" in name else None
-    if isinstance(model.kinematics, BodyRotation) and model.kinematics.cycles > 1 and (
-            path in ("kinematics.frequency", "kinematics.rate", "kinematics.flapping.frequency")):
+    if path in model.kinematics.period_fixed_paths:
         raise InputError(f"{what} {name!r}: with a body rotation the response period "
                          "1/gcd(f_f, f_r) is fixed when the model is built; rebuild the model "
                          "for each frequency instead")

@@ -37,6 +37,7 @@ from jaxtyping import Array, Float
 
 from ._checks import check_finite, check_nonnegative, check_positive, concrete
 from .errors import InputError
+from .params import check_leaf
 
 #: names of the tip outputs of `FlappingWing.output`; a gauge may not take them.
 TIP_DEFLECTION_NAMES = ("tip", "tip_deflection")
@@ -130,11 +131,11 @@ class Layer(eqx.Module):
 
     def __check_init__(self):
         key = f"wing.layers[{self.name}]"
-        check_positive(f"{key}.thickness", self.thickness)
+        check_leaf("wing.layers.*.thickness", self.thickness, f"{key}.thickness")
         check_positive(f"{key}.youngs_modulus", self.youngs_modulus)
         check_nonnegative(f"{key}.density", self.density)
         if self.width is not None:
-            check_positive(f"{key}.width", self.width)
+            check_leaf("wing.layers.*.width", self.width, f"{key}.width")
         if self.shear_modulus is not None:
             check_positive(f"{key}.shear_modulus", self.shear_modulus)
         nu = concrete(self.poisson_ratio)
@@ -219,18 +220,16 @@ class Wing(eqx.Module):
     layers: tuple[Layer, ...] = ()
 
     def __check_init__(self):
-        check_positive("wing.span", self.span)
-        for key in ("chord", "thickness", "youngs_modulus"):
-            check_positive(f"wing.{key}", getattr(self, key))
-        check_nonnegative("wing.root_offset", self.root_offset)
+        for key in ("span", "chord", "thickness", "youngs_modulus", "root_offset"):
+            check_leaf(f"wing.{key}", getattr(self, key))
         if self.mass is None and self.density is None:
             raise InputError("wing needs wing.mass or wing.density")
         if self.mass is not None and self.density is not None:
             raise InputError("wing.mass and wing.density are both given; give one")
         if self.mass is not None:
-            check_positive("wing.mass", self.mass)
+            check_leaf("wing.mass", self.mass)
         if self.density is not None:
-            check_positive("wing.density", self.density)
+            check_leaf("wing.density", self.density)
         if self.shear_modulus is not None:
             check_positive("wing.shear_modulus", self.shear_modulus)
         nu = concrete(self.poisson_ratio)

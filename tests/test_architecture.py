@@ -110,6 +110,49 @@ def test_no_module_imports_a_face_above_it():
                 assert not m.startswith(t + "."), f"{m} imports its own package face {t}"
 
 
+#: the layers of DESIGN.md's data flow, lowest first: a module imports only from its own layer
+#: or below (within a layer the no-cycle test rules). A package's face sits with its modules.
+LAYERS = [
+    ("flapjax.errors", "flapjax._version"),
+    ("flapjax._checks", "flapjax._io"),
+    ("flapjax.params", "flapjax.signal", "flapjax.data"),
+    ("flapjax.wing",),
+    ("flapjax.modes",),
+    ("flapjax.kinematics",),
+    ("flapjax.aero",),
+    ("flapjax.model",),
+    ("flapjax.solve",),
+    ("flapjax.loads", "flapjax.ringdown"),
+    ("flapjax.outputs",),
+    ("flapjax.config",),
+    ("flapjax.presets", "flapjax.sweeps", "flapjax.calibration", "flapjax.study"),
+    ("flapjax.design",),
+    ("flapjax.plot",),
+    ("flapjax.cli", "flapjax.__main__"),
+    ("flapjax",),
+]
+
+
+def _layer(module: str) -> int:
+    best = None
+    for i, group in enumerate(LAYERS):
+        for g in group:
+            if (module == g or module.startswith(g + ".")) and (best is None
+                                                               or len(g) > len(best[1])):
+                best = (i, g)
+    assert best is not None, f"{module} is in no layer of LAYERS: add it"
+    return best[0]
+
+
+def test_imports_point_down_the_layers():
+    mods, edges, _ = _graph()
+    for m in mods:
+        _layer(m)
+    up = [(m, t) for m, ts in edges.items() for t in ts if _layer(t) > _layer(m)]
+    assert not up, "imports from a lower layer to a higher one: " + ", ".join(
+        f"{m} -> {t}" for m, t in sorted(up))
+
+
 def test_lazy_imports_are_few_and_explained():
     mods, _, lazy = _graph()
     package_lazy = [(m, line, t) for m, line, t in lazy if t in mods]

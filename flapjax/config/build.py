@@ -13,6 +13,7 @@ from ..aero import AddedMass, NormalDrag, QuasiSteady, Rotational, Translational
 from ..errors import InputError
 from ..model import FlappingWing
 from ..modes import beam_modes, cantilever_modes, table_modes
+from ..params import REGISTRY
 from ..wing import Layer, StrainGauge, Wing
 from .schema import QS_TERMS, validate
 
@@ -54,8 +55,7 @@ def build_modes(cfg: dict, wing=None):
         if "damping_ratio" in m:
             raise InputError("modes.damping_ratio and modes.mass_proportional_damping are both "
                               "given; give one")
-        if eta < 0:
-            raise InputError(f"modes.mass_proportional_damping must be non-negative, got {eta!r}")
+        REGISTRY["modes.mass_proportional_damping"].check(eta)
         modes = modes.with_measured(damping_ratio=eta / (2.0 * modes.natural_frequency))
     return modes
 
@@ -141,8 +141,7 @@ def build_aero(cfg: dict):
         aero = Vacuum()
     elif a["model"] == "quasi-steady":
         width = a.get("sign_width", 0.0)
-        if width < 0:
-            raise InputError(f"aero.sign_width must be non-negative, got {width!r}")
+        REGISTRY["aero.sign_width"].check(width)
         make = {"translational": lambda: Translational(sign_width=float(width)),
                 "rotational": Rotational, "added-mass": AddedMass}
         terms = tuple(make[t]() for t in a.get("terms", list(QS_TERMS)))

@@ -142,7 +142,8 @@ def mohren2015_config(rotation: str | None = None, axis: str = "x",
       difference at the probes), 3 modes (first bending, first torsion, second bending). The
       release test
       (ch. 4.3) measured 22.5 Hz (bending) and 122.5 Hz (twisting) and states that the computed
-      (FE) eigenfrequencies are "quite a bit lower"; the beam with plate torsion gives 13.1 and 68.5 Hz.
+      (FE) eigenfrequencies are "quite a bit lower"; the beam with plate torsion gives 13.1
+      and 68.5 Hz.
     - Damping: mass-proportional, eta = 0.66 1/s (eq. 3.53), i.e. zeta_k = eta / (2 w_k).
     - Aerodynamics: none, as the Euler-Lagrange model of ch. 3.1 (Q_i = 0, eq. 3.54).
     """

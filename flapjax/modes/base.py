@@ -13,8 +13,9 @@ import jax.numpy as jnp
 import numpy as np
 from jaxtyping import Array, Float
 
-from .._checks import check_nonnegative, check_positive, concrete
+from .._checks import concrete
 from ..errors import InputError
+from ..params import check_leaf
 from ..wing import Wing
 
 
@@ -69,8 +70,8 @@ class Modes(eqx.Module):
     character: tuple[str, ...] = eqx.field(static=True, default=())
 
     def __check_init__(self):
-        check_positive("modes.natural_frequency", self.natural_frequency)
-        check_nonnegative("modes.damping_ratio", self.damping_ratio)
+        check_leaf("modes.natural_frequency", self.natural_frequency)
+        check_leaf("modes.damping_ratio", self.damping_ratio)
         if self.damping_ratio.shape != self.natural_frequency.shape:
             raise InputError(
                 f"modes.damping_ratio has {self.damping_ratio.shape[-1:]} values for "
@@ -103,7 +104,7 @@ class Modes(eqx.Module):
                 raise InputError(
                     f"modes.natural_frequency_hz has {f.shape[0]} values for modes.count = {n}"
                 )
-            check_positive("modes.natural_frequency_hz", f)
+            check_leaf("modes.natural_frequency_hz", f)
             out = eqx.tree_at(lambda m: m.natural_frequency, out, 2 * jnp.pi * f)
         if damping_ratio is not None:
             out = eqx.tree_at(lambda m: m.damping_ratio, out, _damping(damping_ratio, n))
@@ -117,7 +118,7 @@ def _damping(damping_ratio, count: int) -> Array:
             f"modes.damping_ratio has {zeta_c.size} values for modes.count = {count}"
         )
     zeta = jnp.broadcast_to(jnp.asarray(damping_ratio, dtype=jnp.float64), (count,))
-    check_nonnegative("modes.damping_ratio", zeta)
+    check_leaf("modes.damping_ratio", zeta)
     return zeta
 
 

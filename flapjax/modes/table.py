@@ -44,6 +44,7 @@ from scipy.interpolate import CloughTocher2DInterpolator, CubicSpline
 from .._checks import concrete
 from .._io import write_text
 from ..errors import InputError
+from ..params import REGISTRY
 from ..wing import Wing
 from .base import Modes, check_count, mode_character
 
@@ -107,12 +108,10 @@ def read_mode_table(path) -> ModeTable:
         kind = r[0]
         vals = np.array([_num(v, where) for v in r[4:]])
         if kind == "frequency_hz":
-            if np.any(vals <= 0):
-                raise InputError(f"{where}: frequency_hz must be positive")
+            REGISTRY["modes.natural_frequency_hz"].check(vals, where, "frequency_hz")
             freq = vals
         elif kind == "damping_ratio":
-            if np.any(vals < 0):
-                raise InputError(f"{where}: damping_ratio must be non-negative")
+            REGISTRY["modes.damping_ratio"].check(vals, where, "damping_ratio")
             damping = vals
         elif kind == "shape":
             xs.append(_num(r[2], where))
