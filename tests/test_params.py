@@ -114,6 +114,29 @@ def test_config_and_model_spellings():
     assert lookup("aero.nope") is None
 
 
+def test_indexed_names_set_one_entry_of_a_list_key():
+    """--set NAME[k]=VALUE sets entry k of a list-valued config key (a scalar is broadcast to
+    modes.count first), checked against the registry range and converted to the key's units."""
+    cfg = apply_set(load_config("schwab2019-air"), "modes.count=2")
+    cfg["modes"]["damping_ratio"] = 0.01
+    del cfg["modes"]["natural_frequency_hz"]
+    c = apply_set(cfg, "modes.damping_ratio[1]=0.02")
+    assert c["modes"]["damping_ratio"] == [0.01, 0.02]
+    model = fj.config.build_model(c)
+    np.testing.assert_array_equal(np.asarray(model.modes.damping_ratio), [0.01, 0.02])
+    c = apply_set(apply_set(cfg, "modes.natural_frequency_hz=[30, 180]"),
+                  f"modes.natural_frequency[1]={2 * math.pi * 200.0}")  # rad/s -> Hz
+    assert c["modes"]["natural_frequency_hz"] == pytest.approx([30.0, 200.0], rel=1e-14)
+    with pytest.raises(InputError, match=r"modes.damping_ratio\[2\].*index 2 out of range"):
+        apply_set(cfg, "modes.damping_ratio[2]=0.02")
+    with pytest.raises(InputError, match=r"modes.damping_ratio\[1\] must be non-negative"):
+        apply_set(cfg, "modes.damping_ratio[1]=-0.02")
+    with pytest.raises(InputError, match="unknown config key"):
+        apply_set(cfg, "modes.nope[1]=0.02")
+    with pytest.raises(InputError, match="not a list"):
+        apply_set(cfg, "aero.C[0]=2.5")
+
+
 def test_grid_names_map_onto_the_model(air2):
     m = air2
     for name, v, path, si in [("aero.C", 2.5, "aero.C", 2.5),

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import copy
+import re
 import tomllib
 from pathlib import Path
 
@@ -49,14 +50,17 @@ def apply_set(cfg: dict, assignment: str) -> dict:
 
     A name of `flapjax.params.REGISTRY` is checked against its range, and a model path or
     unit alias of a config key is converted to that key's units
-    (`kinematics.amplitude=0.5` [rad] sets `kinematics.amplitude_deg`)."""
+    (`kinematics.amplitude=0.5` [rad] sets `kinematics.amplitude_deg`). `NAME[k]=VALUE` sets
+    entry k of a list-valued key (`modes.damping_ratio[1]=0.02`)."""
     if "=" not in assignment:
         raise InputError(f"--set expects PATH=VALUE, got {assignment!r}")
     path, text = assignment.split("=", 1)
     path = path.strip()
     cfg = copy.deepcopy(cfg)
     value = _parse_value(text.strip())
-    param = lookup(path) if "[" not in path else None
+    if "[" in path:
+        return _apply_indexed(cfg, path, value)
+    param = lookup(path)
     if param is not None and _numbers(value):
         param.check(value)
         if param.config != param.name:  # another spelling of a config key: convert
@@ -111,6 +115,47 @@ def apply_set(cfg: dict, assignment: str) -> dict:
     if SCHEMA[section][key] in (NUMBERS, LIST) and _is_number(value):
         value = [value] if SCHEMA[section][key] == LIST else value
     cfg.setdefault(section, {})[key] = value
+    return cfg
+
+
+_INDEXED = re.compile(r"^([A-Za-z_][A-Za-z0-9_.]*)\[(\d+)\]$")
+
+
+def _apply_indexed(cfg: dict, path: str, value) -> dict:
+    """Set entry k of a list-valued config key from `NAME[k]=VALUE` (`modes.damping_ratio[1]`);
+    NAME is a registered parameter, checked and converted to the config key's units. A scalar
+    config value is broadcast to `modes.count` entries first."""
+    m = _INDEXED.match(path)
+    param = lookup(m.group(1)) if m else None
+    if param is None or param.config is None or param.config not in REGISTRY:
+        raise InputError(f"--set {path}: unknown config key {path!r} (an index [k] is allowed "
+                         "for list-valued parameters such as modes.damping_ratio[1])")
+    section, key = param.config.split(".", 1)
+    if SCHEMA.get(section, {}).get(key) not in (NUMBERS, LIST):
+        raise InputError(f"--set {path}: {param.config} is not a list; drop the index [k]")
+    if not _is_number(value):
+        raise InputError(f"--set {path}: expects one number, got {value!r}")
+    param.check(value, name=path)
+    value = value * param.factor / REGISTRY[param.config].factor  # to the config key's units
+    index = int(m.group(2))
+    body = cfg.setdefault(section, {})
+    if not isinstance(body, dict):
+        raise InputError(f"config section {section!r} must be a table, got {body!r}")
+    current = body.get(key, 0.0 if param.config == "modes.damping_ratio" else None)
+    if _is_number(current):
+        count = cfg.get("modes", {}).get("count") if section == "modes" else None
+        if not isinstance(count, int) or isinstance(count, bool):
+            raise InputError(f"--set {path}: {param.config} is one number and modes.count is "
+                             "not set; give the whole list instead")
+        current = [current] * count
+    if not isinstance(current, list):
+        raise InputError(f"--set {path}: {param.config} is not set; give the whole list instead")
+    if index >= len(current):
+        raise InputError(f"--set {path}: index {index} out of range for {param.config} "
+                         f"({len(current)} entries)")
+    current = list(current)
+    current[index] = value
+    body[key] = current
     return cfg
 
 
