@@ -1,5 +1,5 @@
 """Cycle-averaged lift coefficient of the dragonfly-like rotor wing (`002_...txt`), flexible and
-rigid, at a few rotor speeds: the numbers quoted in the README ("Kinematics ... aerodynamics").
+rigid, at a few rotor speeds: the numbers quoted in docs/validation.md ("Flapping rotor").
 
     python examples/rotor_coefficients.py      # about 2 minutes on 2 cores
 """

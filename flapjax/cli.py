@@ -59,9 +59,10 @@ def _parser() -> argparse.ArgumentParser:
     d = sub.add_parser("demo", help="paper-wing study of Schwab et al. 2019 (Figs. 7-9, Table 3)")
     d.add_argument("--out", default="flapjax-demo", help="output folder (default flapjax-demo)")
     s = sub.add_parser("steady", help="periodic steady state of one configuration")
-    s.add_argument("config", help="TOML file or preset name (schwab2019-air, schwab2019-vacuum)")
+    s.add_argument("config", help="TOML file or preset name (list: flapjax presets)")
     s.add_argument("--set", action="append", default=[], metavar="PATH=VALUE",
-                   help="override a config key, e.g. aero.C=2.5 (repeatable)")
+                   help="override a config key, e.g. aero.C=2.5 or "
+                        "modes.damping_ratio[1]=0.02 (repeatable)")
     s.add_argument("--json", action="store_true", help="print one JSON object")
     s.add_argument("--outputs", default="", metavar="NAME,...",
                    help="also report these outputs of flapjax.outputs, each NAME or "

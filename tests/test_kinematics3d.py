@@ -272,7 +272,8 @@ def test_constant_rotation_gives_no_twist_in_the_modal_model():
     """For flapping about x on a body turning at a constant rate, the twist forcing
     -(W_z W_x - W'_y) S^x reduces to -W_bx W_z S^x, zero for rotation about one body axis:
     the modal model has no left-right difference at f_f (Table 5.1: 4.15e-6 analytic, 7.30e-6
-    FE), see the README. The bending strain still changes (centrifugal softening)."""
+    FE), see docs/validation.md ("Inertial sensing"). The bending strain still changes
+    (centrifugal softening)."""
     from flapjax.presets import mohren2015
 
     for axis in ("x", "y"):
