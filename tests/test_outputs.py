@@ -354,3 +354,23 @@ def test_cli_steady_and_sweep_outputs(capsys):
         assert cli.main(argv) == 2
         err = capsys.readouterr().err
         assert err.startswith("flapjax: error:") and err.count("\n") == 1
+
+
+@pytest.mark.slow  # about 30 s on 2 cores: 15 points of the 2-mode resonant wing
+def test_issue16_acceptance_command(tmp_path, capsys):
+    """The acceptance command of issue 16, verbatim: thrust and power swept over the flapping
+    frequency of the resonant wing. Near its first natural frequency (about 86 Hz, in the
+    grid) the aerodynamic damping of the resonance turns the rise of thrust over, so the mean
+    thrust peaks inside the grid, not at an end; drive power is positive."""
+    out = tmp_path / "t.nc"
+    assert cli.main(["sweep", "resonant_wing_model2", "--grid", "kinematics.frequency_hz=20:90:15",
+                     "--outputs", "thrust,power", "--out", str(out), "--json"]) == 0
+    summary = json.loads(capsys.readouterr().out)
+    assert summary["status"]["ok"] == 15 and summary["variables"]["thrust"] == "N"
+    ds = fj.sweep_load(out)
+    assert ds["thrust"].attrs["units"] == "N" and ds["power"].attrs["units"] == "W"
+    thrust, power = ds["thrust"].values, ds["power"].values
+    assert thrust.shape == power.shape == (15,)
+    assert np.all(np.isfinite(thrust)) and np.all(np.isfinite(power)) and np.all(power > 0)
+    peak = int(np.argmax(thrust))
+    assert 0 < peak < 14, thrust
