@@ -54,8 +54,11 @@ from .solve import RESULTS, STABILITY_TOL, STATUS, auto_steps, steady_state_batc
 SWEEP_STEPS = 64
 
 #: largest w_max h (fastest natural frequency times the phase step) a sweep accepts before it
-#: raises its step count: Tsit5 at w h = 0.6 keeps the strain harmonics to ~1e-5.
-MAX_OMEGA_STEP = 0.6
+#: raises its step count: Tsit5 at w h = 0.6 keeps the strain harmonics to ~1e-5. Deliberately
+#: twice `solve.MAX_OMEGA_STEP` (0.3, the single-solve rule of `steady_state`): a sweep trades
+#: accuracy for throughput over many points, as `SWEEP_STEPS` (64 against 128) does, and a
+#: ~1e-5 deviation is far below what a grid resolves.
+SWEEP_MAX_OMEGA_STEP = 0.6
 #: points whose largest Floquet modulus is within this of 1 are re-solved with twice the
 #: steps, and called unstable only if |mu| - 1 exceeds the change between the two solves.
 MARGIN = 1e-3
@@ -101,7 +104,7 @@ def _solve_chunk(model, axes, columns, specs, steps, wing=None):
 
 def _grid_steps(model, axes, si) -> int:
     """Steps per period for a grid (`solve.auto_steps` with `SWEEP_STEPS` and
-    `MAX_OMEGA_STEP`): the fastest natural frequency is resolved at every grid point."""
+    `SWEEP_MAX_OMEGA_STEP`): the fastest natural frequency is resolved at every grid point."""
     f = np.full(si[0].shape, float(1.0 / model.period))
     w = np.full(si[0].shape, float(np.max(np.asarray(model.modes.natural_frequency))))
     for axis, v in zip(axes, si, strict=True):
@@ -109,7 +112,7 @@ def _grid_steps(model, axes, si) -> int:
             f = v
         elif axis.path == "modes.natural_frequency":
             w = np.maximum(w, v) if axis.index is not None else v
-    return auto_steps(model, SWEEP_STEPS, MAX_OMEGA_STEP, omega=w, period=1.0 / f)
+    return auto_steps(model, SWEEP_STEPS, SWEEP_MAX_OMEGA_STEP, omega=w, period=1.0 / f)
 
 
 #: grids smaller than this are solved in one chunk (threads do not pay below it).
@@ -228,7 +231,7 @@ def sweep(
     - `executor`: optional `dask.distributed.Client`; chunks become tasks on its workers.
     - `steps_per_period`: fixed steps per period of the periodic solve. Default: 64
       (`SWEEP_STEPS`), raised to a multiple of 4 that keeps $\\omega_{max} T / N$ at most
-      `MAX_OMEGA_STEP` over the whole grid (low flapping frequencies need more steps per
+      `SWEEP_MAX_OMEGA_STEP` over the whole grid (low flapping frequencies need more steps per
       flapping period to resolve the wing's own vibration). Pass 128 to match `steady_state`.
 
     Stability: points whose largest Floquet modulus is within `MARGIN` of 1 are solved again
