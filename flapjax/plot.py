@@ -213,7 +213,7 @@ def sweep_lines(ds, x: str, *, hue: str | None = None, var: str = "strain_pp", g
     da = _select(ds, var, gauge, order)
     other = [d for d in da.dims if d not in (x, hue)]
     if other:
-        raise ValueError(f"select the other swept dimensions first: {other}")
+        raise InputError(f"select the other swept dimensions first: {other}")
     fig, ax = _figure()
     hues = ds[hue].values if hue else [None]
     for h in hues:

@@ -12,6 +12,8 @@ from __future__ import annotations
 import jax.numpy as jnp
 import numpy as np
 
+from .errors import InputError
+
 
 def harmonic_coefficients(x, orders):
     """Complex amplitudes $c_n = 2X_n/N$ of harmonics `orders` of one period along the last axis."""
@@ -19,7 +21,7 @@ def harmonic_coefficients(x, orders):
     N = x.shape[-1]
     orders = tuple(int(k) for k in np.atleast_1d(orders))
     if any(k < 1 or k >= N / 2 for k in orders):
-        raise ValueError(f"harmonic orders must be in 1..{N // 2 - 1}, got {orders}")
+        raise InputError(f"harmonic orders must be in 1..{N // 2 - 1}, got {orders}")
     X = jnp.fft.rfft(x, axis=-1)
     return 2.0 * X[..., list(orders)] / N
 
@@ -78,7 +80,7 @@ def estimate_fundamental(t, x, *, nominal_hz=None, band=0.3, harmonics=3):
     else:
         sel = f > 2.0 / (t[-1] - t[0])
     if not sel.any():
-        raise ValueError("no frequency in the search band")
+        raise InputError("no frequency in the search band")
     f0 = f[sel][np.argmax(X[sel])]
 
     def power(ff):
@@ -163,10 +165,10 @@ def windowed_harmonics(t, x, *, orders=(1, 2, 3), window_s=5.0, start_s=None, st
     lo = t[0] if start_s is None else start_s
     hi = t[-1] if stop_s is None else stop_s
     if not window_s > 0:
-        raise ValueError(f"window must be positive, got {window_s!r}")
+        raise InputError(f"window must be positive, got {window_s!r}")
     n_win = int(np.floor((hi - lo) / window_s + 1e-9))
     if n_win < 1:
-        raise ValueError(f"no complete {window_s:g} s window between {lo:g} and {hi:g} s")
+        raise InputError(f"no complete {window_s:g} s window between {lo:g} and {hi:g} s")
     if frequency_hz is None:
         sel = (t >= lo) & (t <= hi)
         f_all = estimate_fundamental(t[sel], x[sel], nominal_hz=nominal_hz)
@@ -175,7 +177,7 @@ def windowed_harmonics(t, x, *, orders=(1, 2, 3), window_s=5.0, start_s=None, st
         a = lo + w * window_s
         sel = (t >= a) & (t < a + window_s)
         if sel.sum() < 4 * max(orders) + 2:
-            raise ValueError(f"window at {a:g} s has too few samples ({int(sel.sum())})")
+            raise InputError(f"window at {a:g} s has too few samples ({int(sel.sum())})")
         f0 = frequency_hz or estimate_fundamental(t[sel], x[sel], nominal_hz=f_all, band=0.05)
         c, _, _ = fit_sinusoids(t[sel] - a, x[sel], [k * f0 for k in orders])
         starts.append(a)
@@ -198,7 +200,7 @@ def sidebands(t, x, f_carrier, f_mod, *, window_s=5.0, start_s=None, stop_s=None
     freqs = [f_carrier - f_mod, f_carrier, f_carrier + f_mod]
     n_win = int(np.floor((hi - lo) / window_s + 1e-9))
     if n_win < 1:
-        raise ValueError(f"no complete {window_s:g} s window between {lo:g} and {hi:g} s")
+        raise InputError(f"no complete {window_s:g} s window between {lo:g} and {hi:g} s")
     amps = []
     for w in range(n_win):
         a = lo + w * window_s
