@@ -183,15 +183,23 @@ def section_motion(sol, y) -> dict:
     and phase of the fundamental, `feathering_lead_deg` (feathering ahead of flapping)."""
     if sol.batched:
         raise InputError("section_motion takes one steady state, not a batch")
-    flap, feather = (np.asarray(a) for a in section_angles(sol.model, sol.t, sol.z, y))
-    cf = np.asarray(harmonic_coefficients(jnp.asarray(flap), (1,)))[0]
-    ct = np.asarray(harmonic_coefficients(jnp.asarray(feather), (1,)))[0]
-    lead = np.rad2deg(np.angle(ct / cf)) if abs(cf) > 0 else np.nan
-    return {"t": np.asarray(sol.t), "flapping": flap, "feathering": feather,
-            # |c_1| is the amplitude of the fundamental (x = A cos(wt + phi) -> c_1 = A e^{i phi})
-            "flapping_amplitude_deg": float(np.rad2deg(abs(cf))),
-            "feathering_amplitude_deg": float(np.rad2deg(abs(ct))),
-            "feathering_lead_deg": float(lead)}
+    flap, feather = section_angles(sol.model, sol.t, sol.z, y)
+    flap_amp, feather_amp, lead = section_fundamentals(flap, feather)
+    return {"t": np.asarray(sol.t), "flapping": np.asarray(flap),
+            "feathering": np.asarray(feather), "flapping_amplitude_deg": float(flap_amp),
+            "feathering_amplitude_deg": float(feather_amp), "feathering_lead_deg": float(lead)}
+
+
+def section_fundamentals(flapping, feathering):
+    """Amplitudes [deg] of the fundamentals of the `flapping` and `feathering` series [rad]
+    (one period, as `section_angles` gives them) and the lead [deg] of feathering ahead of
+    flapping (NaN if flapping has no fundamental). Pure JAX, differentiable."""
+    cf = harmonic_coefficients(flapping, (1,))[0]
+    ct = harmonic_coefficients(feathering, (1,))[0]
+    # |c_1| is the amplitude of the fundamental (x = A cos(wt + phi) -> c_1 = A e^{i phi})
+    moving = jnp.abs(cf) > 0
+    lead = jnp.where(moving, jnp.angle(ct / jnp.where(moving, cf, 1.0)), jnp.nan)
+    return jnp.rad2deg(jnp.abs(cf)), jnp.rad2deg(jnp.abs(ct)), jnp.rad2deg(lead)
 
 
 def rotor_coefficients(mean_lift, mean_drag, *, density, area, frequency, stroke_amplitude,

@@ -56,8 +56,14 @@ from jaxtyping import Array
 
 from .errors import InputError
 from .kinematics import BodyRotation
-from .loads import _series, check_loads, rigid_inertia, section_angles, station_shapes
-from .signal import harmonic_coefficients
+from .loads import (
+    _series,
+    check_loads,
+    rigid_inertia,
+    section_angles,
+    section_fundamentals,
+    station_shapes,
+)
 from .wing import TIP_DEFLECTION_NAMES, TIP_TWIST_NAMES
 
 #: marks an option without a default (the user must give it).
@@ -308,19 +314,17 @@ def _check_station(model, opts):
 
 
 def _fundamentals(case, y):
+    """(flapping amplitude, feathering amplitude, feathering lead) [deg] at the station `y`."""
     sol = case.solution
-    flap, feather = section_angles(case.model, sol.t, sol.z, y)
-    return (harmonic_coefficients(flap, (1,))[0], harmonic_coefficients(feather, (1,))[0])
+    return section_fundamentals(*section_angles(case.model, sol.t, sol.z, y))
 
 
 def _feathering_amplitude(case, y):
-    # |c_1| is the amplitude of the fundamental (x = A cos(wt + phi) -> c_1 = A e^{i phi})
-    return jnp.rad2deg(jnp.abs(_fundamentals(case, y)[1]))
+    return _fundamentals(case, y)[1]
 
 
 def _feathering_lead(case, y):
-    cf, ct = _fundamentals(case, y)
-    return jnp.rad2deg(jnp.angle(ct / cf))
+    return _fundamentals(case, y)[2]
 
 
 def _floquet(case):
