@@ -227,12 +227,12 @@ def test_same_string_in_all_four_entry_points(tmp_path, capsys, air2):
     sets = ["aero.C=2.5", "aero.density=1.2", "kinematics.frequency_hz=11",
             "kinematics.amplitude_deg=40", "modes.damping_ratio=0.02"]
     argv = ["steady", "schwab2019-air", "--json"]
-    for s in sets:
-        argv += ["--set", s]
+    for s in sets:  # the damping ratio as the indexed entry modes.damping_ratio[0]
+        argv += ["--set", s.replace("modes.damping_ratio=", "modes.damping_ratio[0]=")]
     assert cli.main(argv) == 0
     out = json.loads(capsys.readouterr().out)
     assert out["frequency_hz"] == 11.0 and out["amplitude_deg"] == 40.0
-    # the same values on the grid (one point) give the same strain
+    # the same values on the grid (one point, damping_ratio without an index) give the same strain
     argv = ["sweep", "schwab2019-air", "--json", "--quiet", "--out", str(tmp_path / "s.nc")]
     for s in sets:
         argv += ["--grid", s]
