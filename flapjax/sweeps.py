@@ -343,6 +343,7 @@ def _plan(model, grid, *, outputs, orders, mode, chunk_size, executor, steps_per
     if workers > 1 and total >= PARALLEL_MIN_POINTS:
         n_chunks = workers * -(-n_chunks // workers)
     chunk = -(-total // n_chunks)
+    n_chunks = -(-total // chunk)  # more workers than chunks of one point: no empty chunks
     return _Plan(axes=axes, values=values, si=si, shape=shape, steps=steps_per_period,
                  specs=specs, mode=mode, total=total, chunk=chunk, n_chunks=n_chunks,
                  workers=workers, wing=wing)

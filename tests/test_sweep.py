@@ -242,3 +242,15 @@ def test_threaded_chunks_equal_one_thread(air2):
                                rtol=1e-13)
     with pytest.raises(fj.ConfigError, match="workers"):
         sweep(air2, grid, workers=0)
+
+
+def test_more_workers_than_points_per_chunk(air2):
+    """Issue 15, item 1: 300 points on 64 workers gave chunks past the end of the grid
+    (`cannot reshape array of size 315 into shape (300,)`). Each point is solved on its own, so
+    the values equal those of one worker."""
+    grid = {"aero.C": np.linspace(1.0, 2.0, 300)}
+    many = sweep(air2, grid, workers=64, chunk_size=144)
+    one = sweep(air2, grid, workers=1, chunk_size=144)
+    assert many["strain_pp"].shape == one["strain_pp"].shape
+    np.testing.assert_array_equal(many["status"].values, one["status"].values)
+    np.testing.assert_allclose(many["strain_pp"].values, one["strain_pp"].values, rtol=1e-13)
