@@ -127,6 +127,13 @@ def test_design_file_errors(tmp_path):
         ({"design": {"variable": "layers.rod.thickness", "lower": 1e-4, "upper": 1e-3}},
          "no layer 'rod'"),
         ({"optimizer": {"name": "newton"}}, "optimizer.name"),
+        # issue 15 item 4: these raised optax/numpy errors, or ran to a non-finite gradient
+        ({"optimizer": {"steps": 0}}, "optimizer.steps must be a positive integer"),
+        ({"optimizer": {"learning_rate": float("nan")}}, "optimizer.learning_rate"),
+        ({"optimizer": {"inner": 1.5}}, "optimizer.inner"),
+        ({"design": {"variable": "thickness", "stations": "abc", "lower": 3e-5,
+                     "upper": 5e-4}}, "design.stations must be a list"),
+        ({"design": {"variable": {"a": 1}, "lower": 1, "upper": 2}}, "design.variable"),
     ]
     for change, match in bad:
         d = {k: dict(v) for k, v in good.items()}

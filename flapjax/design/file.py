@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 import tomllib
 from pathlib import Path
 
@@ -51,6 +52,8 @@ def load_design(source, cfg) -> tuple[DesignProblem, Objective, list, dict]:
             d = tomllib.loads(path.read_text())
         except tomllib.TOMLDecodeError as e:
             raise InputError(f"design file {path}: {e}") from None
+        except UnicodeDecodeError:
+            raise InputError(f"design file {path}: not a UTF-8 text file") from None
     for section in d:
         if section not in DESIGN_KEYS:
             raise InputError(f"unknown design section {section!r} (known: "
@@ -72,6 +75,7 @@ def load_design(source, cfg) -> tuple[DesignProblem, Objective, list, dict]:
     if bad:
         raise InputError(f"unknown design key optimizer.{sorted(bad)[0]} (known: "
                           f"{', '.join(sorted(DESIGN_KEYS['optimizer']))})")
+    _check_optimizer(opt)
     points = d.get("operating_points")
     problem = DesignProblem(cfg, param, operating_points=points,
                             steps_per_period=opt.pop("steps_per_period", None))
@@ -101,6 +105,30 @@ def load_design(source, cfg) -> tuple[DesignProblem, Objective, list, dict]:
 _MODEL_SECTIONS = ("aero", "kinematics", "modes")
 
 
+def _check_optimizer(opt: dict) -> None:
+    """Types and ranges of the [optimizer] keys, before any model is built."""
+    for key in ("steps", "inner", "steps_per_period"):
+        v = opt.get(key)
+        if v is not None and (isinstance(v, bool) or not isinstance(v, int) or v < 1):
+            raise InputError(f"optimizer.{key} must be a positive integer, got {v!r}")
+    for key in ("learning_rate", "penalty"):
+        v = opt.get(key)
+        if v is not None and (isinstance(v, bool) or not isinstance(v, (int, float))
+                              or not math.isfinite(v) or v <= 0):
+            raise InputError(f"optimizer.{key} must be a positive finite number, got {v!r}")
+
+
+def _stations(des) -> tuple[float, ...] | None:
+    s = des.get("stations")
+    if s is None:
+        return None
+    if not isinstance(s, list) or not all(
+            isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v)
+            for v in s):
+        raise InputError(f"design.stations must be a list of numbers from 0 to 1, got {s!r}")
+    return tuple(float(v) for v in s)
+
+
 def _variable(des, points):
     """The parametrisation of `[design]`: a `ModelLeaf` for a model parameter, else a
     `Spanwise` wing property."""
@@ -116,7 +144,5 @@ def _variable(des, points):
         if key and any(key in pt for pt in points or []):
             raise InputError(f"design variable {name!r} is also set by operating_points.{key}")
         return ModelLeaf(target=name, lower=des["lower"], upper=des["upper"])
-    return Spanwise(target=name,
-                    stations=None if des.get("stations") is None else tuple(
-                        float(s) for s in des["stations"]),
+    return Spanwise(target=name, stations=_stations(des),
                     lower=des["lower"], upper=des["upper"])
