@@ -406,6 +406,12 @@ class StrokeDeviationPitch(AbstractKinematics):
         return rot_x(phi) @ rot_z(theta) @ rot_y(alpha)
 
 
+#: most flapping cycles in the response period of a body rotation (each is solved, so the
+#: cost grows with it; 004_...txt's 10 Hz and 3 Hz give 10; beyond it the step count and its
+#: phase denominators overflow).
+MAX_CYCLES = 10_000
+
+
 def _rational_gcd(a: float, b: float) -> float:
 
     fa, fb = Fraction(a).limit_denominator(10_000), Fraction(b).limit_denominator(10_000)
@@ -492,6 +498,11 @@ class BodyRotation(AbstractKinematics):
                                or np.linalg.norm(ax) == 0):
             raise InputError(f"kinematics.body_rotation.axis must be a non-zero 3-vector, "
                               f"got {ax.tolist()}")
+        if not 1 <= self.cycles <= MAX_CYCLES:
+            raise InputError(
+                f"kinematics.body_rotation: the response period 1/gcd(f_f, f_r) holds "
+                f"{self.cycles} flapping cycles (at most {MAX_CYCLES}); choose rates with a "
+                "simpler ratio")
 
     def body_angle(self, t):
         if self.rate is not None:

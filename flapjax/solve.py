@@ -98,7 +98,8 @@ MAX_OMEGA_STEP = 0.3
 
 def auto_steps(model, base: int = DEFAULT_STEPS, max_omega_step: float = MAX_OMEGA_STEP, *,
                omega=None, period=None) -> int:
-    """`base` steps per period, raised to the multiple of 4 that keeps w_max T / N at most
+    """`base` steps per period, raised to the multiple of 4 (and of the stroke reversals'
+    phase denominators, so that a step falls on each reversal) that keeps w_max T / N at most
     `max_omega_step`. At low flapping frequency the wing vibrates many times per flapping period
     and needs more steps.
 
@@ -110,11 +111,21 @@ def auto_steps(model, base: int = DEFAULT_STEPS, max_omega_step: float = MAX_OME
     w = concrete(model.modes.natural_frequency) if omega is None else np.asarray(omega, float)
     T = concrete(model.period) if period is None else np.asarray(period, float)
     if w is None or T is None:
-        return base
+        m = _step_multiple(model)
+        return m * -(-base // m)
     if omega is None:  # the model's own: one row of frequencies per (batched) period
         w = np.max(w, axis=-1)
-    need = float(np.max(w * T)) / max_omega_step
-    return max(base, 4 * int(np.ceil(need / 4)))
+    need = max(float(np.max(w * T)) / max_omega_step, float(base))
+    m = _step_multiple(model)
+    return m * int(np.ceil(need / m))
+
+
+def _step_multiple(model) -> int:
+    """The step counts that put a step on every stroke reversal are the multiples of this
+    (and of 4): the least common multiple of the reversal phases' denominators."""
+    dens = (Fraction(p).limit_denominator(10_000).denominator
+            for p in model.kinematics.reversal_phases)
+    return math.lcm(4, *dens)
 
 
 def _check_steps(model: FlappingWing, steps: int) -> int:

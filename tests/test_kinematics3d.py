@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 import flapjax as fj
-from flapjax.config import build_model
+from flapjax.config import apply_set, build_model, load_config
 from flapjax.kinematics import (
     BaseExcitation,
     BodyRotation,
@@ -20,6 +20,8 @@ from flapjax.kinematics import (
     flapping_rotor,
 )
 from flapjax.presets import PRESETS
+from flapjax.solve import _check_steps, auto_steps
+from flapjax.sweeps import SWEEP_MAX_OMEGA_STEP, SWEEP_STEPS
 
 D = np.deg2rad
 KINEMATICS = {
@@ -316,3 +318,25 @@ def test_sweep_refuses_body_rotation_frequencies():
     for path in ("kinematics.frequency_hz", "kinematics.flapping.frequency"):
         with pytest.raises(fj.ConfigError, match="1/gcd"):
             sweep(m, {path: [2.0, 3.0]})
+
+
+def test_automatic_steps_fall_on_every_reversal_of_a_body_rotation():
+    """Issue 15 item 7: 10 Hz flapping on a 3 Hz rotation reverses at phases (j + 1/4)/10 of
+    the 1 s period, so the step count must be a multiple of 40; the automatic count was a
+    multiple of 4 only (308) and the solver refused its own choice."""
+    cfg = apply_set(load_config("schwab2019-air"), "kinematics.body_rotation.rate_hz=3")
+    model = build_model(cfg)
+    assert model.kinematics.cycles == 10
+    for n in (auto_steps(model), auto_steps(model, SWEEP_STEPS, SWEEP_MAX_OMEGA_STEP)):
+        assert n % 40 == 0
+        assert _check_steps(model, n) == n
+        # still enough steps for the fastest mode (w1 T / N <= 0.6)
+        assert float(model.modes.natural_frequency[0] * model.period) / n <= 0.6
+
+
+def test_body_rotation_with_too_many_cycles_is_refused():
+    """Issue 15 item 7: rate_hz = 1e-4 makes the period 1/gcd(10, 1e-4) = 1e4 s of 1e5 flaps;
+    it raised a 4300-digit overflow."""
+    cfg = apply_set(load_config("schwab2019-air"), "kinematics.body_rotation.rate_hz=0.0001")
+    with pytest.raises(fj.InputError, match="100000 flapping cycles"):
+        build_model(cfg)
