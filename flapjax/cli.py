@@ -18,7 +18,7 @@ from pathlib import Path
 
 import numpy as np
 
-from . import plot
+from . import limits, plot
 from ._io import append_text, check_destination, check_folder, write_text
 from ._version import __version__
 from .calibration import calibrate, read_table
@@ -40,7 +40,7 @@ from .outputs import OUTPUTS, evaluate, parse_list
 from .outputs import plan as plan_outputs
 from .presets import SCHWAB2019_PAPER
 from .ringdown import find_decays, fit_ringdown
-from .signal import sidebands, windowed_harmonics
+from .signal import SCALING_UNITS, check_scaling, scale, sidebands, windowed_harmonics
 from .solve import RESULTS, steady_state
 from .study import paper_study
 from .sweeps import DEFAULT_OUTPUTS, resolve, save, sweep
@@ -96,7 +96,13 @@ def _parser() -> argparse.ArgumentParser:
     h.add_argument("--sidebands", type=float, metavar="F_R",
                    help="also fit f_f - F_R and f_f + F_R (rig rotation frequency [Hz])")
     h.add_argument("--append", metavar="TABLE.csv",
-                   help="append rows frequency_hz,order,pp_microstrain,std_microstrain,gauge")
+                   help="append rows frequency_hz,order,pp_microstrain,std_microstrain,gauge "
+                        "(always peak-to-peak, the table of `flapjax fit`)")
+    h.add_argument("--all-windows", action="store_true",
+                   help="average every window (default: steady windows only; start-up, "
+                        "run-out and outlier windows are listed in rejected_windows)")
+    h.add_argument("--windows-csv", metavar="FILE.csv", help="write the per-window table")
+    _scaling_flag(h)
     h.add_argument("--json", action="store_true")
     fp = sub.add_parser("fit", help="fit model parameters to a harmonic table")
     fp.add_argument("config", help="TOML file or preset name")
@@ -138,6 +144,10 @@ def _parser() -> argparse.ArgumentParser:
     c.add_argument("--set", action="append", default=[], metavar="PATH=VALUE",
                    help="override a config key before printing (repeatable)")
     for name, command in sub.choices.items():  # every --help ends with an example
+        if name not in ("presets", "config"):
+            command.add_argument("--allow-large", action="store_true",
+                                 help="lift the size limits of flapjax.limits (steps, modes, "
+                                      "elements, grid points, ...)")
         command.epilog = EXAMPLES[name]
         command.formatter_class = argparse.RawDescriptionHelpFormatter
     return p
@@ -195,6 +205,13 @@ def _record_flags(p) -> None:
     p.add_argument("--gauge-factor", type=float, default=2.0)
 
 
+def _scaling_flag(p) -> None:
+    p.add_argument("--scaling", default="pp",
+                   help="spectral scaling of the harmonics: pp = 2|c_n| (peak-to-peak, "
+                        "default), amplitude = |c_n|, dft = |X_n|/N of a two-sided DFT "
+                        "(= pp/4)")
+
+
 def _read_microstrain(args):
 
     bridge = Bridge(bridge=args.bridge, gauge_factor=args.gauge_factor, excitation=args.excitation,
@@ -216,7 +233,8 @@ def main(argv=None) -> int:
                 "ringdown": _ringdown, "fit": _fit, "modes": _modes, "optimize": _optimize,
                 "presets": _presets, "config": _config}
     try:
-        return commands[args.command](args)
+        with limits.lifted(getattr(args, "allow_large", False)):
+            return commands[args.command](args)
     except FlapjaxError as e:
         message = "; ".join(x.strip() for x in str(e).splitlines() if x.strip())
         message = message or type(e).__name__
@@ -425,6 +443,8 @@ def parse_params(text: str):
             except ValueError:
                 raise InputError(f"--params {item!r}: expected NAME or NAME=LO:HI") from None
             bounds[name] = (lo, hi)
+        if name in names:
+            raise InputError(f"--params names {name!r} twice")
         names.append(name)
     if not names:
         raise InputError("--params names no parameter")
@@ -443,6 +463,7 @@ def parse_grid(text: str):
             n = int(num)
             if n < 1:
                 raise ValueError
+            limits.check("grid points", n, where=f"--grid {path} NUM")
             values = np.linspace(float(start), float(stop), n)
         else:
             values = np.array([float(v) for v in spec.split(",")])
@@ -532,13 +553,21 @@ def _harmonics(args) -> int:
             from None
     if args.window <= 0:
         raise InputError(f"--window must be positive, got {args.window!r}")
+    try:
+        check_scaling(args.scaling)
+    except InputError:
+        raise InputError(f"--scaling must be pp, amplitude or dft, got {args.scaling!r}")\
+            from None
     if args.append:
         check_destination(args.append)
+    if args.windows_csv:
+        check_destination(args.windows_csv)
     rec, micro = _read_microstrain(args)
     try:
         table = windowed_harmonics(rec.t, micro, orders=orders, window_s=args.window,
                                    start_s=args.start, stop_s=args.stop,
-                                   nominal_hz=args.nominal_hz)
+                                   nominal_hz=args.nominal_hz, all_windows=args.all_windows,
+                                   scaling=args.scaling)
         sb = None
         if args.sidebands is not None:
             sb = sidebands(rec.t, micro, table.mean_frequency, args.sidebands,
@@ -548,15 +577,16 @@ def _harmonics(args) -> int:
     dt = np.diff(rec.t)
     gaps = rec.gaps(5 * float(np.median(dt)))
     result = table.as_dict()
-    result.update({"channel": args.channel, "units": "microstrain peak-to-peak (2|c_n|)",
+    result.update({"channel": args.channel,
+                   "units": f"microstrain {SCALING_UNITS[args.scaling]}",
                    "samples": int(rec.t.size), "median_rate_hz": float(1 / np.median(dt)),
                    "gaps": len(gaps), "longest_gap_s": max((g[1] for g in gaps), default=0.0),
                    "notes": rec.notes})
     if sb is not None:
         result["sidebands"] = {
             "frequencies_hz": sb["frequencies"].tolist(),
-            "pp": (2 * sb["amplitude_mean"]).tolist(),
-            "std": (2 * sb["amplitude_std"]).tolist(),
+            args.scaling: scale(2 * sb["amplitude_mean"], args.scaling).tolist(),
+            "std": scale(2 * sb["amplitude_std"], args.scaling).tolist(),
         }
     if args.append:
         path = Path(args.append)
@@ -565,6 +595,9 @@ def _harmonics(args) -> int:
         for k, m, sd in zip(orders, table.mean_pp, table.std_pp, strict=True):
             lines.append(f"{table.mean_frequency:.6f},{k},{m:.6f},{sd:.6f},{args.channel}\n")
         append_text(path, "".join(lines))
+    if args.windows_csv:
+        table.write_windows_csv(args.windows_csv)
+    label = {"pp": "p-p", "amplitude": "amplitude", "dft": "|X_n|/N"}[args.scaling]
     if args.json:
         print(json.dumps(_finite(result)))
     else:
@@ -573,12 +606,14 @@ def _harmonics(args) -> int:
               f"(longest {result['longest_gap_s'] * 1e3:.1f} ms)")
         print(f"fundamental {table.mean_frequency:.4f} +- {table.std_frequency:.4f} Hz over "
               f"{len(table.frequency)} windows of {args.window:g} s")
-        for k, m, sd in zip(orders, table.mean_pp, table.std_pp, strict=True):
-            print(f"  {k}w: {m:10.3f} +- {sd:.3f} microstrain p-p")
+        for k, m, sd in zip(orders, table.mean_value, table.std_value, strict=True):
+            print(f"  {k}w: {m:10.3f} +- {sd:.3f} microstrain {label}")
         if sb is not None:
-            for f, p, sd in zip(sb["frequencies"], 2 * sb["amplitude_mean"],
-                                2 * sb["amplitude_std"], strict=True):
-                print(f"  {f:7.3f} Hz: {p:10.3f} +- {sd:.3f} microstrain p-p")
+            for f, p, sd in zip(sb["frequencies"], scale(2 * sb["amplitude_mean"], args.scaling),
+                                scale(2 * sb["amplitude_std"], args.scaling), strict=True):
+                print(f"  {f:7.3f} Hz: {p:10.3f} +- {sd:.3f} microstrain {label}")
+        for w in table.rejected:
+            print(f"  window [{w['start_s']:.2f}, {w['stop_s']:.2f}] s left out: {w['reason']}")
         for n in rec.notes:
             print(f"note: {n}")
     return 0
