@@ -18,7 +18,7 @@ from pathlib import Path
 
 import numpy as np
 
-from . import limits, plot
+from . import plot
 from ._io import append_text, check_destination, check_folder, write_text
 from ._version import __version__
 from .calibration import calibrate, read_table
@@ -144,10 +144,6 @@ def _parser() -> argparse.ArgumentParser:
     c.add_argument("--set", action="append", default=[], metavar="PATH=VALUE",
                    help="override a config key before printing (repeatable)")
     for name, command in sub.choices.items():  # every --help ends with an example
-        if name not in ("presets", "config"):
-            command.add_argument("--allow-large", action="store_true",
-                                 help="lift the size limits of flapjax.limits (steps, modes, "
-                                      "elements, grid points, ...)")
         command.epilog = EXAMPLES[name]
         command.formatter_class = argparse.RawDescriptionHelpFormatter
     return p
@@ -233,8 +229,7 @@ def main(argv=None) -> int:
                 "ringdown": _ringdown, "fit": _fit, "modes": _modes, "optimize": _optimize,
                 "presets": _presets, "config": _config}
     try:
-        with limits.lifted(getattr(args, "allow_large", False)):
-            return commands[args.command](args)
+        return commands[args.command](args)
     except FlapjaxError as e:
         message = "; ".join(x.strip() for x in str(e).splitlines() if x.strip())
         message = message or type(e).__name__
@@ -443,8 +438,6 @@ def parse_params(text: str):
             except ValueError:
                 raise InputError(f"--params {item!r}: expected NAME or NAME=LO:HI") from None
             bounds[name] = (lo, hi)
-        if name in names:
-            raise InputError(f"--params names {name!r} twice")
         names.append(name)
     if not names:
         raise InputError("--params names no parameter")
@@ -463,7 +456,6 @@ def parse_grid(text: str):
             n = int(num)
             if n < 1:
                 raise ValueError
-            limits.check("grid points", n, where=f"--grid {path} NUM")
             values = np.linspace(float(start), float(stop), n)
         else:
             values = np.array([float(v) for v in spec.split(",")])
