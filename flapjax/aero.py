@@ -122,7 +122,8 @@ class NormalDrag(AbstractAero):
     def prepare(self, modes, kinematics):
         # Separable when u_r = Omega_x y (no translation of the origin) and the pressure is
         # polynomial in Wdot: u_r|u_r| = Omega_x|Omega_x| y^2 and |u_r| = |Omega_x| y (y >= 0).
-        if kinematics.translating or not kinematics.single_axis or not self.linear_in_state:
+        if (kinematics.translating or not kinematics.single_axis or not self.linear_in_state
+                or kinematics.flight_velocity is not None):
             return self
         k = -0.5 * self.density * self.C
         w = modes.area

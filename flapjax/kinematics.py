@@ -28,6 +28,25 @@ def _f(x) -> Array:
     return jnp.asarray(x, dtype=jnp.float64)
 
 
+class _Flight(eqx.Module):
+    """Mixin of the flapping kinematics with the fields `flight_speed` (a leaf [m/s], default
+    0) and `flight_direction` (static unit 3-vector in body axes, or None: hover, the default).
+
+    Hover is a static choice (`flight_direction` None), so that the hover solve keeps its exact
+    structure (the projected normal drag of `NormalDrag.prepare`); the speed then has no
+    effect. Give a direction (config: `flight_velocity`, even [0, 0, 0]) to sweep or fit the
+    speed."""
+
+    @property
+    def flight_velocity(self):
+        if self.flight_direction is None:
+            return None
+        return self.flight_speed * jnp.asarray(self.flight_direction, dtype=jnp.float64)
+
+    def _check_flight(self):
+        _flight_fields(self.flight_speed, self.flight_direction)
+
+
 def rot_x(angle):
     c, s = jnp.cos(angle), jnp.sin(angle)
     one, zero = jnp.ones_like(angle), jnp.zeros_like(angle)
@@ -72,6 +91,21 @@ class AbstractKinematics(eqx.Module):
     def translating(self) -> bool:
         """True if the origin moves (r0 not constant). Static; False unless overridden."""
         return False
+
+    @property
+    def flight_velocity(self) -> Array | None:
+        """Flight velocity of the body in body axes [m/s] (3,), or None (hover, the default).
+
+        The free stream seen by the wing is its opposite. It enters every aerodynamic velocity
+        (as part of `FrameMotion.velocity`, read in wing axes through `body_rotation`) and no
+        inertial load: the flight is steady (constant velocity in body axes)."""
+        return None
+
+    def body_rotation(self, t) -> Float[Array, "3 3"]:
+        """Rotation from wing axes to body axes at time t (the flapping, pitching and
+        deviation relative to the body). The body is the inertial frame unless a
+        `BodyRotation` turns it, so the default is `rotation`."""
+        return self.rotation(t)
 
     @property
     def single_axis(self) -> bool:
@@ -124,8 +158,8 @@ def motion_from_rotation(kin: AbstractKinematics, t) -> FrameMotion:
     omega, omega_dot = jax.jvp(omega_fn, (t,), (jnp.ones_like(t),))
     if not kin.translating:
         zero = jnp.zeros(3, dtype=omega.dtype)
-        return FrameMotion(omega=omega, omega_dot=omega_dot, velocity=zero,
-                           acceleration=zero)
+        return FrameMotion(omega=omega, omega_dot=omega_dot,
+                           velocity=with_flight(kin, t, zero), acceleration=zero)
 
     def origin_vel(t):
         return jax.jvp(kin.origin, (t,), (jnp.ones_like(t),))[1]
@@ -133,8 +167,43 @@ def motion_from_rotation(kin: AbstractKinematics, t) -> FrameMotion:
     v0, a0 = jax.jvp(origin_vel, (t,), (jnp.ones_like(t),))
     R = kin.rotation(t)
     return FrameMotion(omega=omega, omega_dot=omega_dot,
-                       velocity=jnp.sum(R * v0[:, None], axis=0),
+                       velocity=with_flight(kin, t, jnp.sum(R * v0[:, None], axis=0)),
                        acceleration=jnp.sum(R * a0[:, None], axis=0))
+
+
+def with_flight(kin: AbstractKinematics, t, velocity, rotation=None):
+    """`velocity` (wing axes) plus the flight velocity read in wing axes,
+    $R_{wb}^\top U_b$ with $R_{wb}$ = `kin.body_rotation(t)` (or `rotation`); unchanged in
+    hover (no flight velocity)."""
+    u = kin.flight_velocity
+    if u is None:
+        return velocity
+    R = kin.body_rotation(t) if rotation is None else rotation
+    return velocity + jnp.sum(R * u[:, None], axis=0)
+
+
+def _flight_fields(flight_speed, flight_direction):
+    """Check the speed (a registered leaf) and the direction (None, or a unit 3-vector)."""
+    check_leaf("kinematics.flight_speed", flight_speed)
+    if flight_direction is None:
+        return
+    d = np.asarray(flight_direction, dtype=float)
+    if d.shape != (3,) or not np.all(np.isfinite(d)) or abs(np.linalg.norm(d) - 1) > 1e-9:
+        raise InputError(f"kinematics flight direction must be a unit 3-vector, got {d.tolist()}")
+
+
+def flight_from_velocity(velocity) -> tuple[float, tuple | None]:
+    """(flight_speed, flight_direction) of a flight velocity [U_x, U_y, U_z] in body axes
+    [m/s]; None is hover (0, None); a zero velocity is the speed 0 along +x (the leading
+    edge), which reproduces hover's numbers with the speed free to sweep."""
+    if velocity is None:
+        return 0.0, None
+    v = np.asarray(velocity, dtype=float)
+    if v.shape != (3,) or not np.all(np.isfinite(v)):
+        raise InputError(f"kinematics.flight_velocity must be 3 finite numbers [m/s], got "
+                         f"{np.asarray(velocity).tolist()}")
+    speed = float(np.linalg.norm(v))
+    return speed, ((1.0, 0.0, 0.0) if speed == 0 else tuple(float(x) for x in v / speed))
 
 
 class AbstractSingleAxis(AbstractKinematics):
@@ -177,15 +246,19 @@ class AbstractSingleAxis(AbstractKinematics):
         f = 1.0 / self.period
         alpha_dot, alpha_ddot = f * d1, f * f * d2
         zero = jnp.zeros((), dtype=alpha_dot.dtype)
+        velocity = jnp.zeros(3, dtype=alpha_dot.dtype)
+        if self.flight_velocity is not None:
+            velocity = with_flight(self, None, velocity,
+                                   rotation=rot_x(self.angle_of_phase(tau)))
         return FrameMotion(
             omega=jnp.stack([alpha_dot, zero, zero]),
             omega_dot=jnp.stack([alpha_ddot, zero, zero]),
-            velocity=jnp.zeros(3, dtype=alpha_dot.dtype),
+            velocity=velocity,
             acceleration=jnp.zeros(3, dtype=alpha_dot.dtype),
         )
 
 
-class Sinusoidal(AbstractSingleAxis):
+class Sinusoidal(_Flight, AbstractSingleAxis):
     r"""Single-axis flapping $\alpha(t) = A\sin(2\pi f t)$ about the wing-frame x axis.
 
     The x axis is the chordwise root axis (the flapping axis), so $\Omega = (\dot\alpha, 0, 0)$
@@ -195,14 +268,22 @@ class Sinusoidal(AbstractSingleAxis):
 
     - `frequency`: flapping frequency f [1/s] (config and command line take Hz: same number).
     - `amplitude`: stroke amplitude A [rad] (config takes `amplitude_deg`).
+    - `flight_speed`, `flight_direction`: the flight velocity of the body, speed [m/s] along
+      the unit vector in body axes (+x is towards the leading edge); direction None (the
+      default) is hover (config: `flight_velocity = [U_x, U_y, U_z]`). The body axes are the
+      wing axes at rest.
     """
 
     frequency: Float[Array, ""] = eqx.field(converter=_f)
     amplitude: Float[Array, ""] = eqx.field(converter=_f)
+    flight_speed: Float[Array, ""] = eqx.field(converter=_f, default=0.0)
+    # static: a setting (the direction of flight); the speed is the swept/fitted leaf
+    flight_direction: tuple[float, float, float] | None = eqx.field(static=True, default=None)
 
     def __check_init__(self):
         check_leaf("kinematics.frequency", self.frequency)
         check_leaf("kinematics.amplitude", self.amplitude)
+        self._check_flight()
 
     def angle_of_phase(self, phase):
         return self.amplitude * jnp.sin(2 * jnp.pi * phase)
@@ -355,7 +436,7 @@ class RotorPitch(AbstractShape):
 
 
 # ---- composed kinematics ------------------------------------------------------------------------
-class StrokeDeviationPitch(AbstractKinematics):
+class StrokeDeviationPitch(_Flight, AbstractKinematics):
     r"""Insect-like flapping: stroke $\phi$ about the wing-frame x axis (the stroke axis, as for
     `Sinusoidal`), deviation $\theta$ about z and pitch (feathering) $\alpha$ about the span
     axis y, each an `AbstractShape` of the phase $p = ft$:
@@ -365,16 +446,21 @@ class StrokeDeviationPitch(AbstractKinematics):
     drag model); $\alpha = 90$ deg is edge-on. The pitch axis is the wing-frame y axis: put the
     leading edge at x = 0 (`Wing.leading_edge`) to pitch about it.
 
-    **Arguments:** `frequency` [1/s]; `stroke`, `deviation`, `pitch`: shapes (None: zero).
+    **Arguments:** `frequency` [1/s]; `stroke`, `deviation`, `pitch`: shapes (None: zero);
+    `flight_speed` [m/s] and `flight_direction` (body axes) as for `Sinusoidal`.
     """
 
     frequency: Float[Array, ""] = eqx.field(converter=_f)
     stroke: AbstractShape
     deviation: AbstractShape | None = None
     pitch: AbstractShape | None = None
+    flight_speed: Float[Array, ""] = eqx.field(converter=_f, default=0.0)
+    # static: a setting (the direction of flight); the speed is the swept/fitted leaf
+    flight_direction: tuple[float, float, float] | None = eqx.field(static=True, default=None)
 
     def __check_init__(self):
         check_leaf("kinematics.frequency", self.frequency)
+        self._check_flight()
 
     @property
     def period(self):
@@ -533,6 +619,19 @@ class BodyRotation(AbstractKinematics):
         return self.flapping.translating
 
     @property
+    def flight_velocity(self):
+        # given in the axes of the (rotating) body that carries the flapping
+        return self.flapping.flight_velocity
+
+    @property
+    def flight_speed(self):
+        """The flapping's `flight_speed` (so that `kinematics.flight_speed` addresses it)."""
+        return self.flapping.flight_speed
+
+    def body_rotation(self, t):
+        return self.flapping.rotation(t)
+
+    @property
     def period(self):
         return self.cycles * self.flapping.period
 
@@ -573,6 +672,15 @@ class BaseExcitation(AbstractKinematics):
         return True
 
     @property
+    def flight_velocity(self):
+        return self.flapping.flight_velocity
+
+    @property
+    def flight_speed(self):
+        """The flapping's `flight_speed` (so that `kinematics.flight_speed` addresses it)."""
+        return self.flapping.flight_speed
+
+    @property
     def period(self):
         return self.flapping.period
 
@@ -589,7 +697,8 @@ ROTOR_PITCH_DOWN, ROTOR_PITCH_UP = -math.pi / 18, math.pi / 6
 
 
 def flapping_rotor(frequency, stroke_amplitude, rotation_rate, *, pitch_down=ROTOR_PITCH_DOWN,
-                   pitch_up=ROTOR_PITCH_UP, pitch_duration=0.2) -> BodyRotation:
+                   pitch_up=ROTOR_PITCH_UP, pitch_duration=0.2, flight_speed=0.0,
+                   flight_direction=None) -> BodyRotation:
     r"""Flapping-wing rotor kinematics of `002_587c5dec4a8e472e.txt` eqs. 1-2: stroke
     $\phi = \tfrac12\Phi\cos(2\pi f t)$ (`stroke_amplitude` $\Phi$ [rad], peak to peak), the
     passive pitch `RotorPitch` ($\alpha_d$ = -10 deg, $\alpha_u$ = 30 deg in sect. 2.2;
@@ -610,6 +719,7 @@ def flapping_rotor(frequency, stroke_amplitude, rotation_rate, *, pitch_down=ROT
                         reversals=(0.0, 0.5)),
         pitch=RotorPitch(down=-jnp.asarray(pitch_down), up=-jnp.asarray(pitch_up),
                          duration=pitch_duration),
+        flight_speed=flight_speed, flight_direction=flight_direction,
     )
     return BodyRotation(flapping=flap, axis=(0.0, 0.0, 1.0), rate=-jnp.asarray(rotation_rate),
                         cycles=1)

@@ -82,8 +82,10 @@ def build_kinematics(k: dict):
     d = np.deg2rad
     kind = k.get("type", "sinusoidal")
     f = k["frequency_hz"]
+    speed, direction = K.flight_from_velocity(k.get("flight_velocity"))
+    flight = dict(flight_speed=speed, flight_direction=direction)
     if kind == "sinusoidal":
-        kin = K.Sinusoidal(frequency=f, amplitude=d(k["amplitude_deg"]))
+        kin = K.Sinusoidal(frequency=f, amplitude=d(k["amplitude_deg"]), **flight)
         if k.get("heave_amplitude"):
             kin = K.BaseExcitation(flapping=kin, heave=K.Harmonic(k["heave_amplitude"]))
     elif kind == "stroke-deviation-pitch":
@@ -103,12 +105,13 @@ def build_kinematics(k: dict):
         dev = None
         if "deviation_deg" in k:
             dev = K.Harmonic(d(k["deviation_deg"]), d(k.get("deviation_phase_deg", 0.0)))
-        kin = K.StrokeDeviationPitch(frequency=f, stroke=stroke, deviation=dev, pitch=pitch)
+        kin = K.StrokeDeviationPitch(frequency=f, stroke=stroke, deviation=dev, pitch=pitch,
+                                     **flight)
     else:  # flapping-rotor
         kin = K.flapping_rotor(f, d(k["amplitude_deg"]), 2 * np.pi * k.get("rotation_hz", 0.0),
                                pitch_down=d(k.get("pitch_down_deg", -10.0)),
                                pitch_up=d(k.get("pitch_up_deg", 30.0)),
-                               pitch_duration=k.get("pitch_duration", 0.2))
+                               pitch_duration=k.get("pitch_duration", 0.2), **flight)
     b = k.get("body_rotation")
     if b:
         axis = b.get("axis", [1.0, 0.0, 0.0])

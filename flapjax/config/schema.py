@@ -22,7 +22,9 @@ Schema (SI units unless the key names another unit)::
                   pitch_shape = "sine" | "square", pitch_sharpness (C), pitch_timing_deg,
                   pitch_offset_deg, deviation_deg, deviation_phase_deg; flapping-rotor
                   (002_...txt eqs. 1-2): amplitude_deg (Phi, peak to peak), rotation_hz,
-                  pitch_down_deg, pitch_up_deg, pitch_duration
+                  pitch_down_deg, pitch_up_deg, pitch_duration; every type: flight_velocity =
+                  [U_x, U_y, U_z] (body axes [m/s]; the body's flight, the free stream is its
+                  opposite; absent or zero: hover)
     [kinematics.body_rotation]  axis = [x, y, z], rate_hz (constant, rev/s) or
                   amplitude_deg and frequency_hz (periodic); frame = "inertial" (exact,
                   default) | "wing" (body rate fixed in wing axes, 004_...txt eq. 3.20)
@@ -83,7 +85,7 @@ SCHEMA: dict[str, dict[str, str]] = {
         "pitch_shape": STR, "pitch_sharpness": NUMBER, "pitch_timing_deg": NUMBER,
         "pitch_offset_deg": NUMBER, "deviation_deg": NUMBER, "deviation_phase_deg": NUMBER,
         "rotation_hz": NUMBER, "pitch_down_deg": NUMBER, "pitch_up_deg": NUMBER,
-        "pitch_duration": NUMBER, "body_rotation": TABLE,
+        "pitch_duration": NUMBER, "body_rotation": TABLE, "flight_velocity": LIST,
     },
     "aero": {"model": STR, "C": NUMBER, "density": NUMBER, "coupling": STR, "linearised": BOOL,
              "terms": STRS, "sign_width": NUMBER},
@@ -267,6 +269,9 @@ def _check_kinematics_and_aero(k: dict, aero: dict) -> None:
 
 
 def _check_gauges(gauges: list, w: dict) -> None:
+    if "flight_velocity" in k and len(k["flight_velocity"]) != 3:
+        raise InputError(f"kinematics.flight_velocity must have 3 values [U_x, U_y, U_z] (m/s), "
+                         f"got {k['flight_velocity']!r}")
     """Names unique and not reserved, lengths positive, every grid on the wing."""
     names = []
     for i, g in enumerate(gauges):
