@@ -20,6 +20,7 @@ chi-square $s^2 = 2L/(R - P)$ when the table has no standard deviations.
 from __future__ import annotations
 
 import csv
+import io
 import math
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -29,7 +30,9 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 import optax
+from scipy.stats import chi2 as chi2_dist
 
+from ._read import excerpt, read_text
 from .errors import InputError
 from .outputs import OUTPUTS
 from .params import Axis, Transform, current_value, resolve, set_value
@@ -74,33 +77,45 @@ class WaveformData:
 def read_table(path) -> HarmonicData:
     """Read a harmonic table CSV: columns `frequency_hz, order, pp_microstrain` and optionally
     `std_microstrain`, `gauge`, `amplitude_deg` and any sweep path (e.g. `aero.density`) as
-    per-row conditions."""
+    per-row conditions.
+
+    A file that is not a regular file (folder, FIFO, device), binary or not UTF-8 is refused
+    before parsing (`flapjax._read.read_text`); an offending value is quoted in short."""
     path = Path(path)
-    try:
-        with open(path, newline="") as fh:
-            rows = list(csv.DictReader(fh))
-    except OSError as e:
-        raise InputError(f"{path}: cannot read: {e.strerror}") from None
-    if not rows:
-        raise InputError(f"{path}: no data rows")
-    cols = list(rows[0])
+    text = read_text(path, "data table")
+    reader = csv.reader(io.StringIO(text, newline=""))
+    header = [h.strip() for h in next(reader, [])]
+    if not header:
+        raise InputError(f"{path}: no header line")
     for c in REQUIRED_COLUMNS:
-        if c not in cols:
-            raise InputError(f"{path}: missing column {c!r} (have: {', '.join(cols)})")
+        if c not in header:
+            raise InputError(f"{path}: missing column {c!r} (have: "
+                             f"{excerpt(', '.join(header), 80)})")
+    if len(set(header)) != len(header):
+        dup = next(h for h in header if header.count(h) > 1)
+        raise InputError(f"{path}: column {excerpt(dup)} appears twice")
 
     def num(line, key, value):
         try:
             v = float(value)
         except (TypeError, ValueError):
-            raise InputError(f"{path}:{line}: {key} is not a number: {value!r}") from None
+            raise InputError(f"{path}:{line}: {key} is not a number: {excerpt(value)}") from None
         if not math.isfinite(v):
-            raise InputError(f"{path}:{line}: {key} is not finite: {value!r}")
+            raise InputError(f"{path}:{line}: {key} is not finite: {excerpt(value)}")
         return v
 
-    data = {c: [] for c in cols}
-    for line, row in enumerate(rows, start=2):
-        for c in cols:
-            data[c].append(row[c] if c == "gauge" else num(line, c, row[c]))
+    data = {c: [] for c in header}
+    for line, row in enumerate(reader, start=2):
+        if not row or all(not x.strip() for x in row):
+            continue
+        if len(row) != len(header):
+            raise InputError(f"{path}:{line}: {len(row)} fields, expected {len(header)}: "
+                             f"{excerpt(','.join(row))}")
+        for c, value in zip(header, row, strict=True):
+            data[c].append(value.strip() if c == "gauge" else num(line, c, value))
+    if not data[header[0]]:
+        raise InputError(f"{path}: no data rows")
+    cols = header
     order = np.asarray(data["order"])
     if np.any(order != np.round(order)) or np.any(order < 1):
         raise InputError(f"{path}: order must be positive integers")
@@ -118,10 +133,34 @@ def read_table(path) -> HarmonicData:
     )
 
 
+#: thresholds of the fit diagnostics (`CalibrationResult.warnings`).
+DIAGNOSTICS = {
+    # converged: the loss decrease a full Gauss-Newton step still promises, relative to max(1, L)
+    "optimality": 1e-6,
+    # a logistic-mapped parameter sits at a bound when sigma(u) is this close to 0 or 1
+    "bound_fraction": 1e-6,
+    # a log-mapped parameter (range >= 0) sits at its bound 0 (or runs away to infinity) when it
+    # moved this many decades from its start
+    "log_decades": 6.0,
+    "correlation": 0.95,
+    "condition": 1e8,
+    # chi^2 "far from 1": outside the central 99 % of the chi^2_dof distribution
+    "chi2_tail": 0.005,
+}
+
+
 @dataclass
 class CalibrationResult:
     """Fitted values (physical units of the paths), standard errors, loss history,
-    convergence, per-row predictions and residuals."""
+    convergence, per-row predictions and residuals, and the fit diagnostics.
+
+    `converged` is true only when the Gauss-Newton optimality measure `optimality` (the loss
+    decrease a full Gauss-Newton step still promises) is below `DIAGNOSTICS["optimality"]`
+    x max(1, loss) and no parameter sits at a bound. `warnings` lists, in words: a bound hit,
+    no residual degrees of freedom (rows <= fitted parameters: null standard errors), strong
+    correlation or a large condition number, chi^2/dof far from 1. `correlation` is the
+    parameter correlation matrix (order of `params`), `rows` the per-row table (measured,
+    predicted, std, normalised residual) of a harmonic fit."""
 
     params: dict
     stderr: dict
@@ -137,12 +176,39 @@ class CalibrationResult:
     residual_fn: object = None
     jacobian_fn: object = None
     u: np.ndarray | None = None
+    warnings: list = field(default_factory=list)
+    correlation: np.ndarray | None = None
+    condition_number: float = float("nan")
+    optimality: float = float("nan")
+    dof: int = 0
+    chi2: float = float("nan")
+    at_bound: dict = field(default_factory=dict)
+    rows: list = field(default_factory=list)
+    #: for `flapjax.posterior`: the prediction of `u` (jax), the measured values and the
+    #: per-row std of the residuals, the fitted leaves, the Gauss-Newton covariance of `u`
+    #: (None if singular) and the standard-error scale s^2 applied to it
+    predict_fn: object = None
+    measured: np.ndarray | None = None
+    sigma: np.ndarray | None = None
+    spec: tuple = ()
+    covariance_u: np.ndarray | None = None
+    s2: float = 1.0
 
     def as_dict(self) -> dict:
+        names = list(self.params)
+        corr = None if self.correlation is None else [
+            [float(x) for x in row] for row in np.asarray(self.correlation)]
         return {"params": self.params, "stderr": self.stderr, "loss": self.loss,
                 "converged": self.converged, "message": self.message,
-                "iterations": len(self.history),
-                "residuals": [float(r) for r in self.residuals]}
+                "warnings": list(self.warnings),
+                "iterations": len(self.history), "optimality": self.optimality,
+                "dof": self.dof, "chi2": self.chi2,
+                "chi2_per_dof": self.chi2 / self.dof if self.dof > 0 else None,
+                "condition_number": self.condition_number,
+                "at_bound": self.at_bound,
+                "correlation": {"names": names, "matrix": corr},
+                "residuals": [float(r) for r in self.residuals],
+                "rows": self.rows}
 
 
 @dataclass(frozen=True)
@@ -203,6 +269,9 @@ class _Problem:
     n_rows: int
     custom_loss: object
     has_std: bool
+    measured: object = None
+    sigma: object = None
+    data: HarmonicData | None = None
 
 
 def calibrate(model, data: HarmonicData, params=("aero.C", "modes.damping_ratio"), *,
@@ -238,10 +307,10 @@ def calibrate(model, data: HarmonicData, params=("aero.C", "modes.damping_ratio"
     opt = optimizer if optimizer is not None else optax.adam(0.05)
     best = None
     for st in (starts or [None]):
-        fit = _optimise(problem, _start_vector(model, problem, st), opt, steps, gauss_newton,
-                        tol)
+        u0 = _start_vector(model, problem, st)
+        fit = _optimise(problem, u0, opt, steps, gauss_newton, tol)
         if best is None or fit[1] < best[1]:
-            best = fit
+            best = (*fit, u0)
     return _assemble(problem, *best)
 
 
@@ -325,7 +394,8 @@ def _build_problem(model, data, waveforms, spec, loss, steps_per_period) -> _Pro
     return _Problem(spec=spec, predict=predict, residual=residual, jacobian=jac,
                     loss_fn=loss_fn, loss_grad=jax.jit(jax.value_and_grad(loss_fn)),
                     build=build, extra0=list(extra0), n_rows=int(meas.shape[0]),
-                    custom_loss=custom_loss, has_std=has_std)
+                    custom_loss=custom_loss, has_std=has_std, measured=meas, sigma=sig,
+                    data=data if waveforms is None else None)
 
 
 def _start_vector(model, problem: _Problem, values):
@@ -383,8 +453,9 @@ def _optimise(problem: _Problem, u, opt, steps, gauss_newton, tol):
     return u, val, converged, history
 
 
-def _assemble(problem: _Problem, u, val, converged, history) -> CalibrationResult:
-    """The result at the optimum `u`: physical values, Gauss-Newton standard errors."""
+def _assemble(problem: _Problem, u, val, lm_converged, history, u0) -> CalibrationResult:
+    """The result at the optimum `u`: physical values, Gauss-Newton standard errors and the
+    diagnostics (`CalibrationResult`)."""
     spec, P = problem.spec, len(problem.spec)
     r = np.asarray(problem.residual(u))
     pred = np.asarray(problem.predict(u))
@@ -394,25 +465,130 @@ def _assemble(problem: _Problem, u, val, converged, history) -> CalibrationResul
         [p.to_physical(x) for p, x in zip(spec, uu[:P], strict=True)] + list(uu[P:])))(u))
     dof = problem.n_rows - len(u)
     s2 = 2 * val / dof if (not problem.has_std and dof > 0) else 1.0
+    cov_u = cov = None
     try:
-        with np.errstate(divide="raise", invalid="raise"):
+        with np.errstate(divide="raise", invalid="raise", over="raise"):
             Jp = J / np.diag(dtheta)[None, :]
-        cov = s2 * np.linalg.inv(Jp.T @ Jp)
+            cov = s2 * np.linalg.inv(Jp.T @ Jp)
+            cov_u = s2 * np.linalg.inv(J.T @ J)
         se = np.sqrt(np.maximum(np.diag(cov), 0))[:P]
     except (np.linalg.LinAlgError, FloatingPointError):  # at a bound, or not identifiable
         se = np.full(P, np.inf)
+        cov = None
     if dof <= 0:
         se = np.full(P, np.nan)
-    message = "converged" if converged else (
-        "did not converge: the loss was still changing after the Gauss-Newton iterations")
+    diag = _diagnose(problem, u, u0, r, J, cov, val, dof)
+    converged = (lm_converged if problem.custom_loss is not None
+                 else diag["optimality"] <= DIAGNOSTICS["optimality"] * max(1.0, val))
+    converged = bool(converged) and not diag["at_bound"]
+    if converged:
+        message = "converged"
+    elif diag["at_bound"]:
+        message = ("did not converge: " + ", ".join(diag["at_bound"]) + " at a bound")
+    else:
+        message = (f"did not converge: a Gauss-Newton step still promises a loss decrease of "
+                   f"{diag['optimality']:.3g}")
+    if problem.custom_loss is not None and not converged and not diag["at_bound"]:
+        message = "did not converge: the loss was still changing after the optax steps"
+    params = {p.name: float(p.to_physical(uk)) / p.axis.factor
+              for p, uk in zip(spec, u[:P], strict=True)}
     return CalibrationResult(
-        params={p.name: float(p.to_physical(uk)) / p.axis.factor
-                for p, uk in zip(spec, u[:P], strict=True)},
+        params=params,
         stderr={p.name: float(s) / p.axis.factor for p, s in zip(spec, se, strict=True)},
-        loss=float(val), converged=bool(converged), history=history, predicted=pred,
+        loss=float(val), converged=converged, history=history, predicted=pred,
         residuals=r, model=problem.build(u), message=message, residual_fn=problem.residual,
-        jacobian_fn=problem.jacobian, u=np.asarray(u),
+        jacobian_fn=problem.jacobian, u=np.asarray(u), warnings=diag["warnings"],
+        correlation=diag["correlation"], condition_number=diag["condition"],
+        optimality=diag["optimality"], dof=int(dof), chi2=diag["chi2"],
+        at_bound=diag["at_bound"], rows=_rows(problem, pred, r),
+        predict_fn=problem.predict, measured=np.asarray(problem.measured),
+        sigma=np.asarray(problem.sigma), spec=spec, covariance_u=cov_u, s2=float(s2),
     )
+
+
+def _diagnose(problem: _Problem, u, u0, r, J, cov, val, dof) -> dict:
+    """Optimality, bound hits, correlation, condition number, chi^2 and the warnings."""
+    spec, P = problem.spec, len(problem.spec)
+    u, u0 = np.asarray(u, dtype=float), np.asarray(u0, dtype=float)
+    warnings = []
+    # optimality: the loss decrease of a full Gauss-Newton step, |P_J r|^2 / 2 (zero at a
+    # stationary point of the squared residuals, whatever the scale of the parameters)
+    step = np.linalg.lstsq(J, r, rcond=None)[0] if J.size else np.zeros(0)
+    optimality = float(0.5 * np.sum((J @ step) ** 2))
+    at_bound = {}
+    for k, p in enumerate(spec):
+        value = float(np.ravel(p.to_physical(u[k]))[0]) / p.axis.factor
+        if p.kind in ("logistic", "log-logistic"):
+            frac = float(jax.nn.sigmoid(u[k]))
+            lo, hi = np.ravel(p.lo)[0] / p.axis.factor, np.ravel(p.hi)[0] / p.axis.factor
+            if frac < DIAGNOSTICS["bound_fraction"]:
+                at_bound[p.name] = f"lower bound {lo:g}"
+            elif frac > 1 - DIAGNOSTICS["bound_fraction"]:
+                at_bound[p.name] = f"upper bound {hi:g}"
+        elif p.kind == "log":
+            decades = (u[k] - u0[k]) / math.log(10)
+            if decades < -DIAGNOSTICS["log_decades"]:
+                at_bound[p.name] = "lower bound 0"
+            elif decades > DIAGNOSTICS["log_decades"]:
+                at_bound[p.name] = "upper bound infinity"
+        if p.name in at_bound:
+            warnings.append(f"{p.name} = {value:.3g} sits at its {at_bound[p.name]}: the data "
+                            "do not determine it there (converged is false; give bounds, a "
+                            "start or more rows)")
+    if dof <= 0:
+        extra = len(u) - P
+        what = f"{len(u)} fitted parameters" + (f" ({extra} of them alignment)" if extra else "")
+        warnings.append(f"no residual degrees of freedom: {problem.n_rows} rows for {what}; "
+                        "the standard errors are null (need more rows than parameters)")
+    corr, cond = None, float("nan")
+    if cov is not None:
+        sd = np.sqrt(np.maximum(np.diag(cov), 0))
+        with np.errstate(divide="ignore", invalid="ignore"):
+            full = cov / np.outer(sd, sd)
+        corr = full[:P, :P]
+        cond = float(np.linalg.cond(full)) if np.all(np.isfinite(full)) else float("inf")
+        names = [p.name for p in spec]
+        for i in range(P):
+            for j in range(i + 1, P):
+                if abs(corr[i, j]) > DIAGNOSTICS["correlation"]:
+                    warnings.append(f"strong correlation r({names[i]}, {names[j]}) = "
+                                    f"{corr[i, j]:+.3f}: the data determine a combination "
+                                    "of the two, not each")
+    else:
+        cond = float("inf")
+    if cond > DIAGNOSTICS["condition"] and dof > 0:
+        warnings.append(f"large condition number {cond:.3g} of the parameter correlation "
+                        "matrix: the fit is nearly degenerate")
+    chi2 = float(np.sum(r * r))
+    if problem.has_std and problem.custom_loss is None and dof > 0:
+        tail = DIAGNOSTICS["chi2_tail"]
+        if chi2_dist.sf(chi2, dof) < tail or chi2_dist.cdf(chi2, dof) < tail:
+            lo, hi = chi2_dist.ppf(tail, dof) / dof, chi2_dist.isf(tail, dof) / dof
+            why = ("the std underestimates the scatter, or the model misses the data"
+                   if chi2 / dof > hi else "the std overestimates the scatter")
+            warnings.append(f"chi^2/dof = {chi2 / dof:.3g}, outside [{lo:.2f}, {hi:.2f}] "
+                            f"(99 % for {dof} dof): {why}; the standard errors are not "
+                            "rescaled")
+    return {"optimality": optimality, "at_bound": at_bound, "warnings": warnings,
+            "correlation": corr, "condition": cond, "chi2": chi2}
+
+
+def _rows(problem: _Problem, pred, r) -> list:
+    """The per-row table of a harmonic fit (empty for waveforms)."""
+    data = problem.data
+    if data is None:
+        return []
+    sig = np.asarray(problem.sigma)
+    out = []
+    for i in range(len(data)):
+        row = {"frequency_hz": float(data.frequency_hz[i]), "order": int(data.order[i]),
+               "gauge": None if data.gauge is None else data.gauge[i],
+               "measured_pp": float(data.pp[i]), "predicted_pp": float(pred[i]),
+               "std": float(sig[i]), "residual": float(r[i])}
+        for key, v in data.conditions.items():
+            row[key] = float(np.asarray(v)[i])
+        out.append(row)
+    return out
 
 
 def _table_problem(data, gauges, steps_per_period, condition_axes, solve_cases):
@@ -498,4 +674,5 @@ def _waveform_problem(model, waveforms, gauges, steps_per_period, condition_axes
     return predict, jnp.asarray(meas), jnp.asarray(sig), extra0
 
 
-__all__ = ["CalibrationResult", "HarmonicData", "WaveformData", "calibrate", "read_table"]
+__all__ = ["DIAGNOSTICS", "CalibrationResult", "HarmonicData", "WaveformData", "calibrate",
+           "read_table"]

@@ -38,6 +38,8 @@ from .design import load_design, optimize
 from .errors import FlapjaxError, InputError
 from .outputs import OUTPUTS, evaluate, parse_list
 from .outputs import plan as plan_outputs
+from .posterior import posterior as sample_posterior
+from .posterior import require_blackjax
 from .presets import SCHWAB2019_PAPER
 from .ringdown import find_decays, fit_ringdown
 from .signal import SCALING_UNITS, check_scaling, scale, sidebands, windowed_harmonics
@@ -113,6 +115,7 @@ def _parser() -> argparse.ArgumentParser:
     fp.add_argument("--set", action="append", default=[], metavar="PATH=VALUE")
     fp.add_argument("--steps", type=int, default=100, help="optax (Adam) iterations")
     fp.add_argument("--plot", help="write data against the fitted model (PNG)")
+    _posterior_flags(fp)
     fp.add_argument("--json", action="store_true")
     mo = sub.add_parser("modes", help="natural frequencies, modal strain and shapes of a wing")
     mo.add_argument("config", help="TOML file or preset name")
@@ -611,12 +614,66 @@ def _harmonics(args) -> int:
     return 0
 
 
+def _posterior_flags(p) -> None:
+    p.add_argument("--posterior", type=int, default=0, metavar="N",
+                   help="also sample the posterior by NUTS, N draws per chain (needs the "
+                        "'posterior' extra: blackjax)")
+    p.add_argument("--chains", type=int, default=4, help="NUTS chains (default 4)")
+    p.add_argument("--warmup", type=int, default=300, help="NUTS adaptation steps (default 300)")
+    p.add_argument("--seed", type=int, default=0, help="random seed of the NUTS chains")
+
+
+def _check_posterior_flags(args) -> None:
+    for flag, least in (("posterior", 0), ("chains", 1), ("warmup", 1), ("seed", 0)):
+        v = getattr(args, flag)
+        if v < least:
+            kind = "non-negative" if least == 0 else "positive"
+            raise InputError(f"--{flag} must be a {kind} integer, got {v}")
+    if args.posterior:
+        require_blackjax()  # refuse now, not after the fit, when blackjax is missing
+
+
+def _fit_report(res, args, out: dict, n_rows: int) -> int:
+    """The common end of `fit` and `calibrate`: posterior, warnings on stderr, the summary,
+    the exit status (1 if the fit did not converge)."""
+    post = None
+    if args.posterior and res.converged:
+        post = sample_posterior(res, args.posterior, warmup=args.warmup,
+                                chains=args.chains, seed=args.seed)
+        out["posterior"] = post.as_dict()
+    elif args.posterior:
+        res.warnings.append("no posterior: the fit did not converge")
+        out["warnings"] = list(res.warnings)
+    if args.json:
+        # null standard errors (no residual dof) are results, not a failure: plain _finite
+        print(json.dumps(_finite(out)))
+    else:
+        for k, v in res.params.items():
+            print(f"{k} = {v:.6g} +- {res.stderr[k]:.3g}")
+        print(f"loss {res.loss:.6g} ({n_rows} rows, {res.dof} dof); {res.message}")
+        if post is not None:
+            print(f"posterior (NUTS, {post.chains} chains x {post.draws} draws, "
+                  f"{post.divergences} divergences):")
+            for k, sm in post.summary.items():
+                gn = sm["gauss_newton"]
+                print(f"  {k}: mean {sm['mean']:.6g}, 90 % [{sm['q05']:.6g}, {sm['q95']:.6g}] "
+                      f"(Gauss-Newton [{gn['q05']:.6g}, {gn['q95']:.6g}]), "
+                      f"R-hat {sm['rhat']:.3f}, ESS {sm['ess']:.0f}")
+    for w in res.warnings:
+        print(f"flapjax: warning: {w}", file=sys.stderr)
+    if not res.converged:
+        print(f"flapjax: warning: the fit {res.message}", file=sys.stderr)
+        return EXIT_SOLVE_FAILED
+    return 0
+
+
 def _fit(args) -> int:
 
     if args.plot:
         plot.check_writable(args.plot, image=True)
     if args.steps < 0:
         raise InputError(f"--steps must be non-negative, got {args.steps}")
+    _check_posterior_flags(args)
     cfg, model = _load_model(args)
     names, bounds = parse_params(args.params)
     for n in names:
@@ -638,16 +695,7 @@ def _fit(args) -> int:
         title = ", ".join(f"{k} = {v:.4g} +- {res.stderr[k]:.2g}" for k, v in res.params.items())
         plot._finish(ax, "flapping frequency [Hz]", "strain [microstrain p-p]", title)
         plot.save(fig, args.plot)
-    if args.json:
-        print(json.dumps(_finite(out)))
-    else:
-        for k, v in res.params.items():
-            print(f"{k} = {v:.6g} +- {res.stderr[k]:.3g}")
-        print(f"loss {res.loss:.6g} ({len(data)} rows); {res.message}")
-    if not res.converged:
-        print("flapjax: warning: the fit did not converge", file=sys.stderr)
-        return EXIT_SOLVE_FAILED
-    return 0
+    return _fit_report(res, args, out, len(data))
 
 
 def _ringdown(args) -> int:

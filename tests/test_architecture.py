@@ -13,7 +13,7 @@ from pathlib import Path
 
 PKG = Path(__file__).resolve().parents[1] / "flapjax"
 #: optional dependencies that may be imported lazily (with a comment).
-OPTIONAL = {"matplotlib", "distributed", "dask", "netCDF4"}
+OPTIONAL = {"matplotlib", "distributed", "dask", "netCDF4", "blackjax"}
 
 
 def _modules() -> dict[str, Path]:
@@ -114,7 +114,7 @@ def test_no_module_imports_a_face_above_it():
 #: or below (within a layer the no-cycle test rules). A package's face sits with its modules.
 LAYERS = [
     ("flapjax.errors", "flapjax._version"),
-    ("flapjax._checks", "flapjax._io"),
+    ("flapjax._checks", "flapjax._io", "flapjax._read", "flapjax.limits"),
     ("flapjax.params", "flapjax.signal", "flapjax.data"),
     ("flapjax.wing",),
     ("flapjax.modes",),
@@ -126,6 +126,7 @@ LAYERS = [
     ("flapjax.outputs",),
     ("flapjax.config",),
     ("flapjax.presets", "flapjax.sweeps", "flapjax.calibration", "flapjax.study"),
+    ("flapjax.posterior", "flapjax.manifest"),
     ("flapjax.design",),
     ("flapjax.plot",),
     ("flapjax.cli", "flapjax.__main__"),

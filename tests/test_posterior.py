@@ -1,0 +1,119 @@
+"""Posterior of a calibration by NUTS (flapjax.posterior, issue 13 item 4).
+
+The model is the real solver on the paper wing (1 mode, two-way drag), made cheap by few rows
+(5 frequencies x 1w, 3w) and 64 steps per period; the synthetic data come from the same solver
+at the same resolution, so the only error is the noise that the test draws.
+"""
+
+import equinox as eqx
+import jax
+import jax.numpy as jnp
+import numpy as np
+import pytest
+
+import flapjax as fj
+from flapjax.calibration import HarmonicData, calibrate
+
+blackjax = pytest.importorskip("blackjax")
+from flapjax.posterior import make_sampler, posterior, summarise  # noqa: E402
+
+TRUE_C, TRUE_ZETA = 2.2, 0.02
+FREQS = np.linspace(6.0, 14.0, 5)
+SPP = 64
+NOISE = 0.02  # relative std of every row
+
+
+@pytest.fixture(scope="module")
+def clean(air2):
+    truth = eqx.tree_at(lambda m: (m.aero.C, m.modes.damping_ratio), air2,
+                        (jnp.asarray(TRUE_C), jnp.array([TRUE_ZETA])))
+    batch = eqx.filter_vmap(lambda x: eqx.tree_at(lambda m: m.kinematics.frequency, truth, x))(
+        jnp.asarray(FREQS))
+    return np.asarray(fj.steady_state_batch(batch, steps_per_period=SPP).harmonics(
+        "gauge", (1, 3))).ravel()
+
+
+def _data(clean, pp):
+    return HarmonicData(frequency_hz=np.repeat(FREQS, 2), order=np.tile([1, 3], FREQS.size),
+                        pp=pp, std=NOISE * clean)
+
+
+@pytest.fixture(scope="module")
+def fit(air2, clean):
+    rng = np.random.default_rng(0)
+    data = _data(clean, clean + NOISE * clean * rng.normal(size=clean.size))
+    return calibrate(air2, data, ["aero.C", "modes.damping_ratio"], steps=0,
+                     steps_per_period=SPP)
+
+
+@pytest.mark.slow
+def test_posterior_agrees_with_gauss_newton_where_nearly_linear(fit):
+    """2 % noise: the likelihood is nearly Gaussian in (log C, log zeta), so the posterior
+    mean and sd equal the Gauss-Newton value and standard error to within the Monte Carlo
+    error and the curvature of the log map (a few per cent of the sd)."""
+    assert fit.converged and not fit.warnings, fit.warnings
+    post = posterior(fit, 300, warmup=200, chains=2, seed=1)
+    assert post.divergences == 0
+    for name in ("aero.C", "modes.damping_ratio"):
+        s = post.summary[name]
+        gn = s["gauss_newton"]
+        assert s["rhat"] < 1.05 and s["ess"] > 100, s
+        # mean within 0.25 sd (Monte Carlo error of ESS > 100 draws: 0.1 sd; log-map skew)
+        assert abs(s["mean"] - gn["value"]) < 0.25 * gn["stderr"], (name, s)
+        assert abs(s["sd"] / gn["stderr"] - 1) < 0.2, (name, s)
+        assert abs(s["q05"] - gn["q05"]) < 0.3 * gn["stderr"], (name, s)
+        assert abs(s["q95"] - gn["q95"]) < 0.3 * gn["stderr"], (name, s)
+    d = post.as_dict()
+    assert set(d["params"]["aero.C"]) >= {"mean", "q05", "q95", "rhat", "ess", "gauss_newton"}
+
+
+def _gauss_newton(fit, measured, iterations=4):
+    """Per replicate: Gauss-Newton from the first fit's optimum (vmapped), then the value and
+    the standard error of each parameter in its units."""
+    sig = jnp.asarray(fit.sigma)
+    spec = fit.spec
+
+    def res(u, y):
+        return (fit.predict_fn(u) - y) / sig
+
+    def one(y):
+        u = jnp.asarray(fit.u)
+        for _ in range(iterations):
+            J = jax.jacfwd(res)(u, y)
+            u = u - jnp.linalg.solve(J.T @ J, J.T @ res(u, y))
+        J = jax.jacfwd(res)(u, y)
+        cov = jnp.linalg.inv(J.T @ J)
+        theta = jnp.stack([p.to_physical(u[k]) for k, p in enumerate(spec)])
+        dth = jnp.stack([jax.grad(p.to_physical)(u[k]) for k, p in enumerate(spec)])
+        return theta, dth * jnp.sqrt(jnp.diag(cov))
+
+    return jax.jit(jax.vmap(one))(measured)
+
+
+@pytest.mark.slow
+def test_posterior_intervals_cover_the_truth(fit, clean):
+    """Coverage over 60 synthetic replicates with known truth: the 90 % posterior intervals of
+    C and zeta contain the truth in 80-97 % of them (binomial: with the nominal 90 %, 60
+    replicates fall in that range with probability 0.98). The Gauss-Newton intervals are
+    counted beside. One chain per replicate: R-hat is not needed for coverage."""
+    n = 60
+    rng = np.random.default_rng(7)
+    measured = jnp.asarray(clean[None, :] * (1 + NOISE * rng.normal(size=(n, clean.size))))
+    run = make_sampler(fit, draws=150, warmup=120, chains=1)
+    keys = jax.random.split(jax.random.key(3), n)
+    with jax.numpy_dtype_promotion("standard"):
+        theta, div = jax.jit(jax.vmap(run))(keys, measured)
+        gn_theta, gn_se = _gauss_newton(fit, measured)
+    theta, gn_theta, gn_se = np.asarray(theta), np.asarray(gn_theta), np.asarray(gn_se)
+    truth = np.array([TRUE_C, TRUE_ZETA])
+    lo = np.quantile(theta, 0.05, axis=(1, 2))  # (n, P)
+    hi = np.quantile(theta, 0.95, axis=(1, 2))
+    cover = np.mean((lo <= truth) & (truth <= hi), axis=0)
+    gn_cover = np.mean(np.abs(gn_theta - truth) <= 1.6448536 * gn_se, axis=0)
+    print(f"posterior 90 % coverage C {cover[0]:.3f} zeta {cover[1]:.3f}; Gauss-Newton "
+          f"{gn_cover[0]:.3f} {gn_cover[1]:.3f}; divergences {int(np.sum(div))}")
+    assert np.all((cover >= 0.80) & (cover <= 0.97)), cover
+    assert np.all(gn_cover >= 0.75), gn_cover  # reported beside, not the acceptance
+    # the summary of one replicate has the reported fields
+    s = summarise(fit, theta[0], div[0], warmup=120).summary["aero.C"]
+    assert s["q05"] < s["mean"] < s["q95"]
