@@ -17,6 +17,11 @@ and never replaces something that is not a regular file:
 
 `check_folder` does the same checks for an output folder that may not exist yet
 (`flapjax demo --out`).
+
+Reading has its one helper too: `read_text` refuses a path that is not a regular file (a FIFO
+would block, a device never ends), a file over `MAX_READ_BYTES`, and bytes that are not UTF-8,
+each with one line naming the file; `excerpt` shortens an offending line for an error message,
+so that an error never echoes a whole line of a file it was pointed at.
 """
 
 from __future__ import annotations
@@ -45,6 +50,52 @@ def _kind(mode: int) -> str:
     if stat.S_ISSOCK(mode):
         return "a socket"
     return "not a regular file"
+
+
+#: largest input file `read_text` reads [bytes] (2 GiB): a record this size holds ~100 M rows.
+MAX_READ_BYTES = 2 * 1024**3
+
+
+def read_text(path, what: str = "file") -> str:
+    """The text of the regular UTF-8 file `path` (a byte-order mark is dropped).
+
+    Raises a one-line `InputError` naming `path` if it does not exist or cannot be read, is
+    not a regular file (checked before opening, and the file is opened non-blocking, so that a
+    FIFO never blocks), is larger than `MAX_READ_BYTES`, or is not UTF-8 (latin-1, UTF-16 and
+    binary files). `what` names the kind of file in the messages ("record", "mode table").
+    """
+    path = Path(path)
+    try:
+        info = os.stat(path)
+    except OSError as e:
+        raise InputError(f"{path}: cannot read the {what}: {e.strerror}") from None
+    if not stat.S_ISREG(info.st_mode):
+        raise InputError(f"{path}: the {what} is {_kind(info.st_mode)}, not a regular file")
+    if info.st_size > MAX_READ_BYTES:
+        raise InputError(f"{path}: the {what} is {info.st_size / 1024**3:.1f} GiB, larger than "
+                         f"the {MAX_READ_BYTES / 1024**3:.0f} GiB limit")
+    try:
+        fd = os.open(path, os.O_RDONLY | getattr(os, "O_NONBLOCK", 0))
+        with os.fdopen(fd, "rb") as fh:
+            if not stat.S_ISREG(os.fstat(fh.fileno()).st_mode):  # swapped since the stat
+                raise InputError(f"{path}: the {what} is not a regular file")
+            data = fh.read()
+    except OSError as e:
+        raise InputError(f"{path}: cannot read the {what}: {e.strerror}") from None
+    if b"\x00" in data[:65536]:
+        raise InputError(f"{path}: the {what} is a binary file (or UTF-16), not UTF-8 text")
+    try:
+        return data.decode("utf-8-sig")
+    except UnicodeDecodeError as e:
+        line = data[:e.start].count(b"\n") + 1
+        raise InputError(f"{path}:{line}: the {what} is not UTF-8 text "
+                         f"(byte 0x{data[e.start]:02x}); save it as UTF-8") from None
+
+
+def excerpt(text, limit: int = 40) -> str:
+    """`repr` of `text` shortened to about `limit` characters, for error messages."""
+    text = str(text)
+    return repr(text) if len(text) <= limit else repr(text[:limit]) + "..."
 
 
 def _check_folder_writable(folder: Path, path) -> None:

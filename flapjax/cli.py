@@ -18,7 +18,7 @@ from pathlib import Path
 
 import numpy as np
 
-from . import plot
+from . import limits, plot
 from ._io import append_text, check_destination, check_folder, write_text
 from ._version import __version__
 from .calibration import calibrate, read_table
@@ -35,7 +35,7 @@ from .config import (
 )
 from .data import Bridge, read_csv
 from .design import load_design, optimize
-from .errors import FlapjaxError, InputError
+from .errors import FlapjaxError, InputError, SolveError
 from .outputs import OUTPUTS, evaluate, parse_list
 from .outputs import plan as plan_outputs
 from .posterior import posterior as sample_posterior
@@ -43,7 +43,7 @@ from .posterior import require_blackjax
 from .presets import SCHWAB2019_PAPER
 from .ringdown import find_decays, fit_ringdown
 from .signal import SCALING_UNITS, check_scaling, scale, sidebands, windowed_harmonics
-from .solve import RESULTS, steady_state
+from .solve import RESULTS, steady_state, validity_warnings
 from .study import paper_study
 from .sweeps import DEFAULT_OUTPUTS, resolve, save, sweep
 
@@ -152,6 +152,10 @@ def _parser() -> argparse.ArgumentParser:
     return p
 
 
+        if name not in ("presets", "config"):
+            command.add_argument("--allow-large", action="store_true",
+                                 help="lift the size limits of flapjax.limits (steps, modes, "
+                                      "elements, grid points, ...)")
 #: the example that ends each command's --help (every command has one; tests check it).
 EXAMPLES = {
     "flapjax": """examples:
@@ -232,7 +236,8 @@ def main(argv=None) -> int:
                 "ringdown": _ringdown, "fit": _fit, "modes": _modes, "optimize": _optimize,
                 "presets": _presets, "config": _config}
     try:
-        return commands[args.command](args)
+        with limits.lifted(getattr(args, "allow_large", False)):
+            return commands[args.command](args)
     except FlapjaxError as e:
         message = "; ".join(x.strip() for x in str(e).splitlines() if x.strip())
         message = message or type(e).__name__
@@ -306,8 +311,10 @@ def _steady(args) -> int:
         "amplitude_deg": float(k["amplitude_deg"]),
         "period_s": float(model.period),
         "harmonics": harmonics,
+    tip_pp = np.ptp(np.asarray(sol.output("tip")))
+    warnings = validity_warnings(model, tip_pp) if status == "ok" else []
         "units": "microstrain peak-to-peak (2|c_n|)",
-        "tip_deflection_pp_m": float(np.ptp(np.asarray(sol.output("tip")))),
+        "tip_deflection_pp_m": float(tip_pp),
         "floquet_max_abs": float(sol.floquet_max_abs),
         "stable": bool(sol.stable),
         "status": status,
@@ -316,18 +323,20 @@ def _steady(args) -> int:
         result["spectrum_hz"] = spectrum
     values = evaluate(specs, sol, wing)
     if specs:
+        "warnings": warnings,
         result["outputs"] = {
             name: {"value": np.asarray(values[OUTPUTS[name].var]).tolist(),
                    "units": OUTPUTS[name].units, "options": dict(opts)}
             for name, opts in specs}
     if args.json:
-        print(json.dumps(_finite(result)))
+        _print_json(result)
     else:
         print(f"flapping {result['frequency_hz']:g} Hz, {result['amplitude_deg']:g} deg; "
               f"max |Floquet multiplier| {result['floquet_max_abs']:.4f} ({status})")
         for name, h in harmonics.items():
             row = "  ".join(f"{o}w {v:9.3f}" for o, v in h.items())
             print(f"{name}: {row}  [microstrain p-p]")
+        _require_finite(result)
         for name, lines in spectrum.items():
             row = "  ".join(f"{hz} Hz {v:.4g}" for hz, v in lines.items())
             print(f"{name} spectrum (period {result['period_s']:g} s): {row}")
@@ -342,6 +351,8 @@ def _steady(args) -> int:
         return EXIT_SOLVE_FAILED
     return 0
 
+    for text in warnings:
+        print(f"flapjax: warning: {text}", file=sys.stderr)
 
 def _optimize(args) -> int:
 
@@ -354,7 +365,7 @@ def _optimize(args) -> int:
         plot.save(plot.design(res, title=f"{args.config}: {res.objective_label}"), args.plot)
     out = res.summary()
     if args.json:
-        print(json.dumps(_finite(out)))
+        _print_json(out)
     else:
         print(f"{out['objective']}: {out['baseline']:.6g} -> {out['optimum']:.6g} "
               f"({100 * out['improvement']:+.2f} %), {out['steps']} steps, "
@@ -397,13 +408,14 @@ def _modes(args) -> int:
     if args.plot:
         plot.save(plot.mode_shapes(modes, wing, title=f"{args.config}: mode shapes"), args.plot)
     if args.json:
-        print(json.dumps(_finite(result)))
+        _print_json(result)
         return 0
     print(f"modes of {args.config} ({result['source']}):")
     names = list(strain)
     print("  mode  frequency [Hz]  character  " + "  ".join(f"{n:>12}" for n in names))
     for k, fk in enumerate(f):
         row = "  ".join(f"{strain[n][k]:12.4g}" for n in names)
+    _require_finite(result)
         ch = modes.character[k] if modes.character else "-"
         print(f"  {k + 1:4d}  {fk:14.3f}  {ch:9s}  {row}")
     if names:
@@ -420,6 +432,38 @@ def _finite(obj):
 
     if isinstance(obj, float):
         return obj if math.isfinite(obj) else None
+def _nonfinite(obj, path="") -> list[str]:
+    """The key paths of every non-finite float in a result (nested dicts and lists)."""
+    if isinstance(obj, float | np.floating):
+        return [] if math.isfinite(obj) else [path or "value"]
+    if isinstance(obj, dict):
+        return [p for k, v in obj.items() for p in _nonfinite(v, f"{path}.{k}" if path else k)]
+    if isinstance(obj, list | tuple):
+        return [p for i, v in enumerate(obj) for p in _nonfinite(v, f"{path}[{i}]")]
+    if isinstance(obj, np.ndarray):
+        return _nonfinite(obj.tolist(), path)
+    return []
+
+
+def _require_finite(result) -> None:
+    """A result holding NaN or inf is a failed solve, never exit 0: raise `SolveError` (exit 1)
+    naming the first such value. `_print_json` prints the result first, `"status": "failed"`."""
+    bad = _nonfinite(result)
+    if bad:
+        more = f" and {len(bad) - 1} more" if len(bad) > 1 else ""
+        raise SolveError(f"the result is not finite at {bad[0]}{more}: the model is outside its "
+                         "valid range (check the inputs' magnitudes)")
+
+
+def _print_json(result) -> None:
+    """Print `result` as one JSON object; non-finite values print as null, the status becomes
+    "failed" and the command exits 1 (`_require_finite`)."""
+    if _nonfinite(result) and isinstance(result, dict):
+        result = {**result, "status": "failed"}
+    print(json.dumps(_finite(result)))
+    _require_finite(result)
+
+
     if isinstance(obj, dict):
         return {k: _finite(v) for k, v in obj.items()}
     if isinstance(obj, list | tuple):
@@ -446,6 +490,8 @@ def parse_params(text: str):
         raise InputError("--params names no parameter")
     return names, bounds
 
+        if name in names:
+            raise InputError(f"--params names {name!r} twice")
 
 def parse_grid(text: str):
     """`PATH=START:STOP:NUM` or `PATH=V1,V2,...` -> (path, numpy array)."""
@@ -464,9 +510,13 @@ def parse_grid(text: str):
             values = np.array([float(v) for v in spec.split(",")])
     except ValueError:
         raise InputError(
+            if n > limits.LIMITS["grid points"][0] and not limits.is_lifted():
+                raise OverflowError
             f"--grid {text!r}: expected PATH=START:STOP:NUM (NUM a positive integer) or "
             "PATH=V1,V2,..."
         ) from None
+    except OverflowError:
+        limits.check("grid points", n, where=f"--grid {path} NUM")
     if not np.all(np.isfinite(values)):
         raise InputError(f"--grid {text!r}: values must be finite")
     return path, values
@@ -528,7 +578,8 @@ def _sweep(args) -> int:
         print(json.dumps(summary))
     else:
         print(f"swept {summary['points']} points {summary['dims']} in {elapsed:.2f} s: "
-              f"{counts['ok']} ok, {counts['unstable']} unstable, {counts['failed']} failed")
+              f"{counts['ok']} ok, {counts['unstable']} unstable, {counts['failed']} failed, "
+              f"{counts['nonlinear']} beyond the linear model")
         if args.out:
             print(f"wrote {args.out}")
         if args.plot:
@@ -538,6 +589,14 @@ def _sweep(args) -> int:
 
 def _harmonics(args) -> int:
 
+    if counts["nonlinear"]:
+        print(f"flapjax: warning: {counts['nonlinear']} points beyond the linear model's "
+              f"validity (status nonlinear): {RESULTS.nonlinear.message}", file=sys.stderr)
+    if counts["failed"]:
+        print(f"flapjax: warning: {counts['failed']} of {summary['points']} points failed "
+              f"(status failed; their outputs are NaN): {RESULTS.failed.message}",
+              file=sys.stderr)
+        return EXIT_SOLVE_FAILED
 
     try:
         orders = tuple(int(k) for k in args.orders.split(","))
@@ -594,7 +653,7 @@ def _harmonics(args) -> int:
         table.write_windows_csv(args.windows_csv)
     label = {"pp": "p-p", "amplitude": "amplitude", "dft": "|X_n|/N"}[args.scaling]
     if args.json:
-        print(json.dumps(_finite(result)))
+        _print_json(result)
     else:
         print(f"{args.file}: channel {args.channel}, {result['samples']} samples at "
               f"{result['median_rate_hz']:.0f} Hz (median), {result['gaps']} gaps "
@@ -717,7 +776,7 @@ def _ringdown(args) -> int:
     result.update({"channel": args.channel, "amplitude_units": "microstrain",
                    "decays": fits})
     if args.json:
-        print(json.dumps(_finite(result)))
+        _print_json(result)
     else:
         for k, f in enumerate(fits):
             se = f["stderr"]

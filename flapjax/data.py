@@ -31,6 +31,7 @@ from pathlib import Path
 
 import numpy as np
 
+from ._io import excerpt, read_text
 from .errors import InputError
 
 TIME_UNITS = {"s": 1.0, "ms": 1e-3, "us": 1e-6, "ns": 1e-9}
@@ -92,6 +93,11 @@ class Bridge:
         return v_in * self.full_scale / self.vref
 
 
+#: largest strain magnitude a record may convert to [-]: 10 % is beyond any foil gauge
+#: (rated to 1-5 %); more means the bridge settings are wrong.
+MAX_STRAIN = 0.1
+
+
 @dataclass
 class Record:
     """A measured record: time [s] (increasing, possibly irregular) and named channels.
@@ -118,9 +124,18 @@ class Record:
     def strain(self, name: str, bridge: Bridge | None = None) -> np.ndarray:
         """Channel `name` as strain [-], through `bridge` if it holds ADC counts."""
         x = self.channel(name)
-        if self.units.get(name) == "microstrain":
-            return x * 1e-6
-        return (bridge or Bridge()).counts_to_strain(x)
+        with np.errstate(over="ignore", invalid="ignore", divide="ignore"):
+            if self.units.get(name) == "microstrain":
+                e = x * 1e-6
+            else:
+                e = (bridge or Bridge()).counts_to_strain(x)
+        big = np.max(np.abs(e)) if np.all(np.isfinite(e)) else math.inf
+        if big > MAX_STRAIN:
+            raise InputError(
+                f"channel {name!r} converts to a strain of {big:.3g} (more than "
+                f"{MAX_STRAIN:g}): check the bridge settings (gauge factor, gain, excitation, "
+                "vref, offset) or pass --units microstrain")
+        return e
 
     def gaps(self, threshold_s: float) -> list[tuple[float, float]]:
         """(start time [s], length [s]) of every sampling interval longer than `threshold_s`."""
@@ -150,35 +165,21 @@ def read_csv(path, *, time_column: str = "micros", time_unit: str = "us",
         raise InputError(f"time unit must be one of {', '.join(TIME_UNITS)}, got {time_unit!r}")
     if units not in ("counts", "microstrain"):
         raise InputError(f"units must be counts or microstrain, got {units!r}")
-    try:
-        fh = open(path, newline="")
-    except OSError as e:
-        raise InputError(f"{path}: cannot read: {e.strerror}") from None
-    with fh:
-        reader = csv.reader(fh)
-        header = next(reader, None)
-        if not header:
-            raise InputError(f"{path}: empty file")
-        header = [h.strip() for h in header]
-        if time_column not in header:
-            raise InputError(f"{path}: no time column {time_column!r} (columns: "
-                              f"{', '.join(header)})")
-        rows = []
-        for line, row in enumerate(reader, start=2):
-            if not row or all(not c.strip() for c in row):
-                continue
-            if len(row) != len(header):
-                raise InputError(f"{path}:{line}: {len(row)} fields, expected {len(header)}")
-            try:
-                rows.append([float(c) for c in row])
-            except ValueError:
-                raise InputError(f"{path}:{line}: non-numeric value in {row!r}") from None
-    if len(rows) < 2:
+    text = read_text(path, "record")
+    lines = text.splitlines()
+    first = next((i for i, ln in enumerate(lines) if ln.strip()), None)
+    if first is None:
+        raise InputError(f"{path}: empty file")
+    header = [h.strip() for h in next(csv.reader([lines[first]]))]
+    if time_column not in header:
+        raise InputError(f"{path}: no time column {excerpt(time_column)} (columns: "
+                          f"{excerpt(', '.join(header), 120)})")
+    data, line_of = _parse_rows(path, lines, first + 1, len(header))
+    if len(data) < 2:
         raise InputError(f"{path}: fewer than two data rows")
-    data = np.asarray(rows)
     if not np.all(np.isfinite(data)):
-        line = int(np.nonzero(~np.all(np.isfinite(data), axis=1))[0][0]) + 2
-        raise InputError(f"{path}:{line}: non-finite value")
+        row = int(np.nonzero(~np.all(np.isfinite(data), axis=1))[0][0])
+        raise InputError(f"{path}:{int(line_of[row])}: non-finite value")
     ti = header.index(time_column)
     raw = data[:, ti]
     notes = []
@@ -188,12 +189,13 @@ def read_csv(path, *, time_column: str = "micros", time_unit: str = "us",
         i = int(back[0])
         if wrap is not None and steps[i] < -0.5 * wrap:
             raw = raw + wrap * np.concatenate([[0], np.cumsum(steps < -0.5 * wrap)])
-            notes.append(f"time stamps wrapped around {wrap:g} at line {i + 3}; unwrapped")
+            notes.append(f"time stamps wrapped around {wrap:g} at line {int(line_of[i + 1])}; "
+                         "unwrapped")
             back = np.nonzero(np.diff(raw) <= 0)[0]
         if back.size:
             i = int(back[0])
             kind = "wraps around" if steps[i] < -0.5 * np.max(raw) else "goes backwards"
-            raise InputError(f"{path}:{i + 3}: time stamp {data[i + 1, ti]:g} {kind} "
+            raise InputError(f"{path}:{int(line_of[i + 1])}: time stamp {data[i + 1, ti]:g} {kind} "
                               f"(previous {data[i, ti]:g})")
     t = raw * TIME_UNITS[time_unit]
     channels = {h: data[:, k] for k, h in enumerate(header) if k != ti}
@@ -202,6 +204,33 @@ def read_csv(path, *, time_column: str = "micros", time_unit: str = "us",
             notes.append(f"channel {name} is constant ({x[0]:g}): not connected?")
     return Record(t=t - t[0], channels=channels, units={h: units for h in channels},
                   path=str(path), notes=notes)
+
+
+def _parse_rows(path, lines, start, width):
+    """(rows, line): the numeric rows of `lines[start:]` (blank lines skipped) as a float
+    array of `width` columns, and each row's 1-based line number in the file.
+
+    Vectorised: one `np.loadtxt` over the whole body (a 1.3 M-row record parses in about a
+    second); only when that fails is the body walked row by row, to name the bad line.
+    """
+    body = [(i + 1, ln) for i, ln in enumerate(lines[start:], start=start) if ln.strip()]
+    numbers = [ln for _, ln in body]
+    try:
+        data = np.loadtxt(numbers, delimiter=",", ndmin=2, dtype=float, comments=None)
+        if data.shape[1] != width and len(numbers):
+            raise ValueError
+    except ValueError:
+        for line, text in body:
+            row = next(csv.reader([text]))
+            if len(row) != width:
+                raise InputError(f"{path}:{line}: {len(row)} fields, expected {width}") from None
+            try:
+                [float(c) for c in row]
+            except ValueError:
+                raise InputError(f"{path}:{line}: non-numeric value in {excerpt(text)}") from None
+        raise InputError(f"{path}: cannot parse the rows as numbers") from None
+    line = np.fromiter((i for i, _ in body), dtype=np.int64, count=len(body))
+    return data.reshape(len(numbers), width), line
 
 
 def resample(t, x, rate_hz: float, *, max_gap_s: float | None = None):

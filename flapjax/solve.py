@@ -50,6 +50,7 @@ import jax.numpy as jnp
 import numpy as np
 from jaxtyping import Array, Bool, Complex, Float, Int
 
+from . import limits
 from ._checks import concrete
 from .errors import InputError
 from .model import FlappingWing
@@ -70,6 +71,9 @@ class RESULTS(enum.IntEnum):
                    "use throw=False to inspect it")
     failed = 2, ("solve failed (non-finite state or Newton did not converge); try more "
                  "steps_per_period")
+    nonlinear = 3, ("the periodic response is beyond the linear model's validity (tip "
+                    "deflection amplitude above `LINEAR_DEFLECTION_LIMIT` of the span); set by "
+                    "sweeps, reported as a warning by single solves")
 
     def __new__(cls, value: int, message: str):
         obj = int.__new__(cls, value)
@@ -82,6 +86,29 @@ class RESULTS(enum.IntEnum):
 STATUS = tuple(r.name for r in RESULTS)
 
 DEFAULT_STEPS = 128
+
+#: the modal model is linear (small deflection, small rotation): a tip deflection amplitude
+#: (half the peak-to-peak) above this fraction of the span is outside its validity. Source of
+#: the size: the elastica of a cantilever under an end load (Bisshopp & Drucker 1945,
+#: Q. Appl. Math. 3, 272): where linear theory gives delta/L = 1/3 (P L^2 / EI = 1), the exact
+#: deflection is 0.302 L, an error of 10 %; at 0.2 L the error is about 4 %.
+LINEAR_DEFLECTION_LIMIT = 0.3
+
+
+def deflection_ratio(model, tip_pp):
+    """Tip deflection amplitude over the span: `tip_pp` / 2 / span, the span taken as the
+    spread of the modes' quadrature points (jittable; batches)."""
+    return 0.5 * tip_pp / jnp.ptp(model.modes.y, axis=-1)
+
+
+def validity_warnings(model, tip_pp) -> list[str]:
+    """One-line warnings for a concrete solution outside the linear model's validity."""
+    ratio = float(np.max(np.asarray(deflection_ratio(model, tip_pp))))
+    if ratio > LINEAR_DEFLECTION_LIMIT:
+        return [f"tip deflection amplitude {100 * ratio:.0f} % of the span exceeds the linear "
+                f"model's validity ({100 * LINEAR_DEFLECTION_LIMIT:.0f} %): the response is "
+                "not physical"]
+    return []
 
 #: an orbit is unstable if a Floquet multiplier has modulus above 1 + STABILITY_TOL.
 STABILITY_TOL = 1e-6
@@ -115,8 +142,14 @@ def auto_steps(model, base: int = DEFAULT_STEPS, max_omega_step: float = MAX_OME
         return m * -(-base // m)
     if omega is None:  # the model's own: one row of frequencies per (batched) period
         w = np.max(w, axis=-1)
-    need = max(float(np.max(w * T)) / max_omega_step, float(base))
+    with np.errstate(over="ignore", invalid="ignore"):
+        wT = float(np.max(w * T))
+    need = max(wT / max_omega_step, float(base))
     m = _step_multiple(model)
+    # refused before the integer conversion: 1e300 Hz would otherwise overflow it
+    limits.check("solver.steps_per_period", need, detail=(
+        f"the automatic step count for a fastest natural frequency of {np.max(w):.3g} rad/s "
+        f"over a period of {np.max(T):.3g} s"))
     return m * int(np.ceil(need / m))
 
 
@@ -131,6 +164,7 @@ def _step_multiple(model) -> int:
 def _check_steps(model: FlappingWing, steps: int) -> int:
     if not isinstance(steps, (int, np.integer)) or isinstance(steps, bool) or steps < 4:
         raise InputError(f"steps_per_period must be an integer >= 4, got {steps!r}")
+    limits.check("solver.steps_per_period", steps)
     phases = model.kinematics.reversal_phases
     for p in phases:
         if abs(p * steps - round(p * steps)) > 1e-9:

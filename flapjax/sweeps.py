@@ -18,6 +18,7 @@ entry (e.g. the same damping ratio for all modes).
 from __future__ import annotations
 
 import json
+import math
 import os
 import sys
 import time
@@ -30,6 +31,7 @@ import jax.numpy as jnp
 import numpy as np
 import xarray as xr
 
+from . import limits
 from . import outputs as _outputs
 from ._io import atomic_write
 from ._version import __version__
@@ -46,7 +48,15 @@ from .params import (  # the path grammar; the other names stay importable from 
     set_value,
 )
 from .params import get as _get  # noqa: F401
-from .solve import RESULTS, STABILITY_TOL, STATUS, auto_steps, steady_state_batch
+from .solve import (
+    LINEAR_DEFLECTION_LIMIT,
+    RESULTS,
+    STABILITY_TOL,
+    STATUS,
+    auto_steps,
+    deflection_ratio,
+    steady_state_batch,
+)
 
 #: default fixed steps per period of a sweep: 64 Tsit5 steps give a largest relative deviation
 #: of 3.5e-6 from the converged 1w/3w strain over the paper-wing 5-15 Hz x 30-60 deg grid
@@ -99,6 +109,8 @@ def _solve_chunk(model, axes, columns, specs, steps, wing=None):
     out = {"status": sol.status.astype(jnp.int32)}
     out.update(_outputs.batch(specs, sol, wing))
     out["floquet_max_abs"] = sol.floquet_max_abs  # always: the margin check needs it
+    # always: the validity check (status "nonlinear") needs it
+    out["_deflection_ratio"] = deflection_ratio(batch, jnp.ptp(sol.output("tip"), axis=-1))
     return out
 
 
@@ -139,6 +151,7 @@ def _workers(workers) -> int:
             return max(1, os.cpu_count() or 1)
     if isinstance(workers, bool) or not isinstance(workers, (int, np.integer)) or workers < 1:
         raise InputError(f"workers must be a positive integer, got {workers!r}")
+    limits.check("--workers", workers, where="workers")
     return int(workers)
 
 
@@ -160,6 +173,19 @@ def _refine_marginal(merged, model, plan):
             merged[k][sel] = v
         merged["status"][sel] = np.where(fine["status"] == RESULTS.failed, RESULTS.failed,
                                         np.where(unstable, RESULTS.unstable, RESULTS.ok))
+
+
+def _mark_invalid(merged, plan):
+    """Status per point after the solve: a point whose outputs are not all finite is `failed`
+    (never a silent NaN); an ok point beyond the linear model's validity is `nonlinear`."""
+    status = merged["status"]
+    finite = np.ones(status.shape, bool)
+    for name, _ in plan.specs:
+        v = merged[_outputs.OUTPUTS[name].var]
+        finite &= np.all(np.isfinite(v.reshape(v.shape[0], -1)), axis=1)
+    status[~finite] = RESULTS.failed
+    beyond = (status == RESULTS.ok) & (merged.pop("_deflection_ratio") > LINEAR_DEFLECTION_LIMIT)
+    status[beyond] = RESULTS.nonlinear
 
 
 def _chunk_numpy(model, axes, columns, specs, steps, wing=None):
@@ -247,7 +273,9 @@ def sweep(
       depend on the chunking (every point is solved independently). Ignored with `executor`.
 
     **Returns:** `xarray.Dataset` with variables per output, a `status` variable (0 ok,
-    1 unstable, 2 solver failure; `flag_meanings` in its attributes), coordinates with `units`
+    1 unstable, 2 failed: the solver failed or an output is not finite, 3 nonlinear: tip
+    deflection amplitude beyond `solve.LINEAR_DEFLECTION_LIMIT` of the span; `flag_meanings`
+    in its attributes), coordinates with `units`
     attributes, and the flapjax version and base model in the attributes.
     """
     plan = _plan(model, grid, outputs=outputs, orders=orders, mode=mode, chunk_size=chunk_size,
@@ -256,6 +284,7 @@ def sweep(
     show = sys.stderr.isatty() if progress is None else bool(progress)
     merged = _execute(model, plan, executor, _Progress(plan.n_chunks, plan.total, show))
     _refine_marginal(merged, model, plan)
+    _mark_invalid(merged, plan)
     return _assemble(model, plan, merged, config)
 
 
@@ -297,6 +326,8 @@ def _plan(model, grid, *, outputs, orders, mode, chunk_size, executor, steps_per
     if chunk_size is not None and (isinstance(chunk_size, bool) or not isinstance(
             chunk_size, (int, np.integer)) or chunk_size < 1):
         raise InputError(f"chunk_size must be a positive integer, got {chunk_size!r}")
+    if chunk_size is not None:
+        limits.check("--chunk-size", chunk_size, where="chunk_size")
     axes = tuple(resolve(model, name) for name in grid)
     seen = {}
     for a in axes:
@@ -312,6 +343,9 @@ def _plan(model, grid, *, outputs, orders, mode, chunk_size, executor, steps_per
                 f"grid values for {axis.name!r} must be a non-empty finite 1-D array")
         axis.parameter.check(arr, "grid values", axis.name)
         values.append(arr)
+    sizes = [v.size for v in values]
+    limits.check("grid points", math.prod(sizes) if mode != "zip" else max(sizes),
+                 detail=" x ".join(map(str, sizes)))
     columns, shape = _grid_points(axes, values, mode)
     si = [c * a.factor for c, a in zip(columns, axes, strict=True)]
     if steps_per_period is None:

@@ -32,7 +32,12 @@ def test_product_two_params_uneven_chunks(air2):
                                     "gauge", "order")
     assert ds["kinematics.frequency_hz"].attrs["units"] == "Hz"
     assert ds["strain_pp"].attrs["units"] == "microstrain"
-    assert np.all(ds["status"].values == 0)
+    # ok, or ok but beyond the linear model (3): exactly where the tip deflection amplitude
+    # is above 30 % of the span (ptp of the quadrature points), from the swept output itself
+    span = float(np.ptp(np.asarray(air2.modes.y)))
+    beyond = 0.5 * ds["tip_deflection_pp"].values > 0.3 * span
+    np.testing.assert_array_equal(ds["status"].values, np.where(beyond, 3, 0))
+    assert 0 < beyond.sum() < beyond.size  # the grid's corner at 14 Hz, 60 deg is beyond
     for i, j in [(0, 0), (5, 1), (10, 2), (7, 0)]:
         f, a = float(ds["kinematics.frequency_hz"][i]), float(ds["kinematics.amplitude_deg"][j])
         h, mu = single(air2, **{"kinematics.frequency_hz": f, "kinematics.amplitude_deg": a})

@@ -48,6 +48,7 @@ from ..params import REGISTRY
 from ..wing import RESERVED_NAMES
 
 NUMBER = "number"
+from .. import limits
 INT = "integer"
 STR = "string"
 BOOL = "boolean"
@@ -166,6 +167,8 @@ def _check_keys(cfg: dict) -> None:
         if section not in SCHEMA:
             raise InputError(f"unknown config section {section!r} (known: {', '.join(SCHEMA)})")
         tables = body if section == "gauges" else [body]
+    if steps is not None:
+        limits.check("solver.steps_per_period", steps)
         if section == "gauges" and not isinstance(body, list):
             raise InputError("gauges must be an array of tables ([[gauges]])")
         for i, table in enumerate(tables):
@@ -255,6 +258,9 @@ def _check_modes(m: dict) -> None:
                 f"modes.natural_frequency_hz has {len(fn)} values for modes.count = {m['count']}"
             )
         REGISTRY["modes.natural_frequency_hz"].check(fn)
+    for key in ("count", "quadrature_points", "elements", "chord_points"):
+        if key in m:  # sizes that scale memory and time: flapjax.limits
+            limits.check(f"modes.{key}", m[key])
     qp = m.get("quadrature_points")
     if qp is not None and qp < 2:
         raise InputError(f"modes.quadrature_points must be at least 2, got {qp!r}")
@@ -282,6 +288,18 @@ def _check_gauges(gauges: list, w: dict) -> None:
         lo, hi = g["y"] - g["length"] / 2, g["y"] + g["length"] / 2
         if lo < -1e-12 or hi > w["span"] + 1e-12:
             raise InputError(
+    stall, width = aero.get("stall_angle_deg", 20.0), aero.get("stall_width_deg", 10.0)
+    if not (0.0 < width <= stall <= 90.0 - width):
+        raise InputError(f"aero.stall_angle_deg and aero.stall_width_deg must satisfy 0 < width "
+                         f"<= angle <= 90 - width, got {stall!r} and {width!r}")
+    eta = aero.get("suction_efficiency", 1.0)
+    if not 0.0 <= eta <= 1.0:
+        raise InputError(f"aero.suction_efficiency must be in [0, 1], got {eta!r}")
+
+
+#: largest gauge grid height above the plate surface [m]: a foil gauge's grid lies within a
+#: fraction of a millimetre of the surface; a centimetre is generous.
+MAX_GRID_HEIGHT = 0.01
                 f"gauges[{i}] ({g['name']!r}) y={g['y']!r} with length {g['length']!r} lies off "
                 f"the wing (grid [{lo:g}, {hi:g}] m, span {w['span']:g} m)"
             )
@@ -300,6 +318,13 @@ def _validate_layers(layers) -> None:
             _check_type(f"{where}.{key}", value, LAYER_SCHEMA[key])
         for key in ("name", "thickness", "youngs_modulus", "density"):
             if key not in la:
+        h = g.get("grid_height", 0.0)
+        if not 0.0 <= h <= MAX_GRID_HEIGHT:
+            raise InputError(f"gauges[{i}].grid_height must be in [0, {MAX_GRID_HEIGHT:g}] m "
+                              f"(the grid's height above the plate surface), got {h!r}")
+        x = g.get("x", 0.0)
+        if abs(x) > w["span"]:
+            raise InputError(f"gauges[{i}].x = {x!r} m lies off the wing (span {w['span']:g} m)")
                 raise InputError(f"missing config key {where}.{key}")
         for key in ("shape", "side"):
             choices = {"shape": ("rect", "round"), "side": ("top", "bottom", "mid")}[key]

@@ -7,6 +7,7 @@ import re
 import tomllib
 from pathlib import Path
 
+from .._io import read_text
 from ..errors import InputError
 from ..params import REGISTRY, lookup
 from .published import CONFIGS as PRESETS
@@ -23,19 +24,17 @@ def load_config(source: str | Path) -> dict:
         raise InputError(
             f"CONFIG {name!r} is neither a file nor a preset (presets: {', '.join(PRESETS)})"
         )
+    text = read_text(path, "config")
     try:
-        with open(path, "rb") as fh:
-            cfg = tomllib.load(fh)
+        cfg = tomllib.loads(text)
         table = cfg.get("modes", {}).get("table") if isinstance(cfg.get("modes"), dict) else None
         if isinstance(table, str) and not Path(table).is_absolute():
             cfg["modes"]["table"] = str(path.parent / table)
         return cfg
     except tomllib.TOMLDecodeError as e:
         raise InputError(f"{path}: invalid TOML: {e}") from None
-    except UnicodeDecodeError:
-        raise InputError(f"{path}: not a UTF-8 text file") from None
-    except OSError as e:
-        raise InputError(f"{path}: cannot read: {e.strerror}") from None
+    except RecursionError:
+        raise InputError(f"{path}: invalid TOML: arrays or tables nested too deeply") from None
 
 
 def _parse_value(text: str):
@@ -43,6 +42,8 @@ def _parse_value(text: str):
         return tomllib.loads(f"v = {text}")["v"]
     except tomllib.TOMLDecodeError:
         return text  # bare strings: aero.coupling=one-way
+    except RecursionError:
+        raise InputError(f"--set value nested too deeply: {text[:30]!r}...") from None
 
 
 def apply_set(cfg: dict, assignment: str) -> dict:

@@ -42,7 +42,7 @@ import numpy as np
 from scipy.interpolate import CloughTocher2DInterpolator, CubicSpline
 
 from .._checks import concrete
-from .._io import write_text
+from .._io import excerpt, read_text, write_text
 from ..errors import InputError
 from ..params import REGISTRY
 from ..wing import Wing
@@ -73,21 +73,16 @@ def _num(text, where):
     try:
         v = float(text)
     except ValueError:
-        raise InputError(f"{where}: not a number: {text!r}") from None
+        raise InputError(f"{where}: not a number: {excerpt(text, 12)}") from None
     if not math.isfinite(v):
-        raise InputError(f"{where}: value must be finite, got {text!r}")
+        raise InputError(f"{where}: value must be finite, got {excerpt(text, 12)}")
     return v
 
 
 def read_mode_table(path) -> ModeTable:
     """Read a mode table CSV (layout in the module docstring); errors name file and line."""
     path = Path(path)
-    try:
-        text = path.read_text()
-    except OSError as e:
-        raise InputError(f"{path}: cannot read: {e.strerror}") from None
-    except UnicodeDecodeError:
-        raise InputError(f"{path}: not a UTF-8 text file") from None
+    text = read_text(path, "mode table")  # regular UTF-8 files only: a FIFO never blocks
     rows = [(i + 1, r) for i, r in enumerate(csv.reader(io.StringIO(text)))
             if r and not r[0].lstrip().startswith("#")]
     if not rows:
@@ -95,8 +90,9 @@ def read_mode_table(path) -> ModeTable:
     line, header = rows[0]
     header = [h.strip() for h in header]
     if header[:4] != ["kind", "name", "x", "y"] or len(header) < 5:
-        raise InputError(f"{path}:{line}: header must be kind,name,x,y,mode_1,..., "
-                          f"got {','.join(header)}")
+        # the offending header is not echoed: the path may name any file
+        raise InputError(f"{path}:{line}: not a mode table: the header must be "
+                          f"kind,name,x,y,mode_1,... (found {len(header)} fields)")
     n = len(header) - 4
     freq = damping = None
     xs, ys, shapes, strain = [], [], [], {}
@@ -122,7 +118,7 @@ def read_mode_table(path) -> ModeTable:
                 raise InputError(f"{where}: a strain row needs the gauge name")
             strain[r[1]] = vals
         else:
-            raise InputError(f"{where}: unknown row kind {kind!r} "
+            raise InputError(f"{where}: unknown row kind in column 1 "
                               "(frequency_hz, damping_ratio, shape, strain)")
     if freq is None:
         raise InputError(f"{path}: no frequency_hz row")
