@@ -13,10 +13,11 @@ from __future__ import annotations
 
 import abc
 from collections.abc import Callable
-from typing import Literal
+from typing import ClassVar, Literal
 
 import equinox as eqx
 import jax.numpy as jnp
+import numpy as np
 from jaxtyping import Array, Float
 
 from .errors import InputError
@@ -51,6 +52,15 @@ class AbstractAero(eqx.Module):
         Called once per solve, outside the time loop. The default is the model itself.
         """
         return self
+
+    def state_count(self, modes: Modes) -> int:
+        r"""Number of augmented aerodynamic states (static; 0, the default, for memoryless
+        models). They follow $(q, \dot q)$ in the state vector."""
+        return 0
+
+    def state_rate(self, modes: Modes, motion: FrameMotion, q, qdot, xa) -> Array:
+        """Time derivative of the augmented aerodynamic states (models with states only)."""
+        raise NotImplementedError(f"{type(self).__name__} has no aerodynamic states")
 
 
 def rigid_normal_velocity(modes: Modes, motion: FrameMotion) -> Array:
@@ -230,6 +240,9 @@ def strip_state(modes: Modes, motion: FrameMotion, q, qdot, two_way: bool) -> St
 class AbstractStripTerm(eqx.Module):
     """One term of `QuasiSteady`: a normal force per unit span and its centre of pressure."""
 
+    #: the term is circulatory: with circulation lag it sees the effective (lagged) flow
+    circulatory: ClassVar[bool] = False
+
     @abc.abstractmethod
     def normal_force(self, s: StripState, density) -> tuple[Array, Array]:
         """(force per unit span along +z [N/m], x of its centre of pressure [m])."""
@@ -237,6 +250,27 @@ class AbstractStripTerm(eqx.Module):
     def added_mass_density(self, s_chord) -> Array | None:
         """Added mass per unit span at mid-chord [kg/m] (None if the term has none)."""
         return None
+
+    def chordwise_force(self, s: StripState, density) -> Array | None:
+        """Force per unit span along +x, in the wing plane [N/m] (None if the term has none)."""
+        return None
+
+
+def attached_fraction(alpha, stall_angle, stall_width):
+    r"""Weight $f(\alpha)$ of attached flow in the blend of `Translational` and
+    `LeadingEdgeSuction`: 1 below $\alpha_s - \Delta$, 0 above $\alpha_s + \Delta$, the C1
+    smoothstep $1 - (3x^2 - 2x^3)$, $x = (\alpha - \alpha_s + \Delta)/2\Delta$, between. It plays
+    the part of the Kirchhoff separation point of Leishman & Beddoes (1989, J. Am. Helicopter
+    Soc. 34(3)), where the suction is lost as the leading edge separates and the normal force
+    goes over to that of the separated (leading-edge-vortex) flow; the stall angle and width
+    are settings, not fitted here."""
+    x = jnp.clip((alpha - stall_angle + stall_width) / (2.0 * stall_width), 0.0, 1.0)
+    return 1.0 - x * x * (3.0 - 2.0 * x)
+
+
+#: default stall angle and half-width of the attached/separated blend [rad]: attached flow up
+#: to 10 deg, fully separated (eqs. 1.10-1.11, the leading-edge vortex) from 30 deg.
+STALL_ANGLE, STALL_WIDTH = float(np.deg2rad(20.0)), float(np.deg2rad(10.0))
 
 
 class Translational(AbstractStripTerm):
@@ -252,13 +286,30 @@ class Translational(AbstractStripTerm):
     above 6 rev/s). A width of a few cm/s, small against the section speeds, removes it.
     Static (a setting, not a fitted parameter)."""
 
+    circulatory: ClassVar[bool] = True
     lift: Callable = eqx.field(static=True, default=dickinson_lift)
     drag: Callable = eqx.field(static=True, default=dickinson_drag)
     center_of_pressure: Callable = eqx.field(static=True, default=dickinson_center_of_pressure)
     sign_width: float = eqx.field(static=True, default=0.0)
+    #: blend with attached flow (`attached=True`, config: the "suction" term):
+    #: $C_N = f C_{N,att} + (1 - f)\sqrt{C_L^2 + C_D^2}$ with the thin-airfoil (Polhamus 1966,
+    #: NASA TN D-3767, potential part) normal force $C_{N,att} = 2\pi\sin\alpha\cos\alpha$
+    #: acting at the quarter chord, and $f$ = `attached_fraction(alpha, stall_angle,
+    #: stall_width)`. The normal force then vanishes at zero angle (no jump at $v_z = 0$).
+    attached: bool = eqx.field(static=True, default=False)
+    stall_angle: float = eqx.field(static=True, default=STALL_ANGLE)
+    stall_width: float = eqx.field(static=True, default=STALL_WIDTH)
 
     def normal_force(self, s, density):
         cn = jnp.sqrt(self.lift(s.alpha) ** 2 + self.drag(s.alpha) ** 2)
+        xcp = s.x_le - self.center_of_pressure(s.alpha) * s.chord
+        if self.attached:
+            f = attached_fraction(s.alpha, self.stall_angle, self.stall_width)
+            cn_att = 2.0 * jnp.pi * jnp.sin(s.alpha) * jnp.cos(s.alpha)
+            # centre of pressure of the blend: moments of the two parts
+            xcp = (f * cn_att * (s.x_le - 0.25 * s.chord) + (1 - f) * cn * xcp) / (
+                f * cn_att + (1 - f) * cn + 1e-300)
+            cn = f * cn_att + (1 - f) * cn
         if self.sign_width > 0:
             # eq. 1.9 keeps |F| = 0.39 q c at alpha = 0 (C_D(0) of eq. 1.11), so the force
             # jumps when v_z changes sign; a two-way wing can then chatter about v_z = 0 and
@@ -267,7 +318,36 @@ class Translational(AbstractStripTerm):
         else:
             sgn = jnp.sign(s.vz)
         f = -sgn * 0.5 * density * s.chord * s.speed**2 * cn
-        return f, s.x_le - self.center_of_pressure(s.alpha) * s.chord
+        return f, xcp
+
+
+class LeadingEdgeSuction(AbstractStripTerm):
+    r"""Leading-edge suction of attached flow: a chordwise force per unit span towards the
+    edge that leads (the direction of the section's chordwise motion, $\mathrm{sgn}\,v_x$),
+    $F'_x = \mathrm{sgn}(v_x)\,\eta f(\alpha)\,\tfrac12\rho c U^2\,2\pi\sin^2\alpha$.
+
+    $2\pi\sin^2\alpha = C_{N,att}\tan\alpha$ is the suction that cancels the pressure drag of
+    the attached normal force in steady 2-D flow (Polhamus 1966, NASA TN D-3767: $K_p
+    \sin^2\alpha$ with $K_p = 2\pi$); with circulation lag, $\alpha$ is the effective angle
+    and this is the attached chord force $C_C = C_{N\alpha}\alpha_E^2$ of Leishman & Beddoes
+    (1989). $f(\alpha)$ = `attached_fraction`: the suction is lost as the leading edge
+    separates (its momentum then goes into the leading-edge vortex, which eqs. 1.10-1.11 of
+    `004_...txt` hold). `efficiency` $\eta$ is the recovery factor (1 for a thin plate in
+    potential flow; Leishman & Beddoes use 0.95 for airfoils). The force lies in the wing
+    plane: it does no work on transverse modes and enters the force outputs only."""
+
+    circulatory: ClassVar[bool] = True
+    stall_angle: float = eqx.field(static=True, default=STALL_ANGLE)
+    stall_width: float = eqx.field(static=True, default=STALL_WIDTH)
+    efficiency: float = eqx.field(static=True, default=1.0)
+
+    def normal_force(self, s, density):
+        return jnp.zeros_like(s.chord), s.x_mid
+
+    def chordwise_force(self, s, density):
+        f = attached_fraction(s.alpha, self.stall_angle, self.stall_width)
+        cs = self.efficiency * f * 2.0 * jnp.pi * jnp.sin(s.alpha) ** 2
+        return jnp.sign(s.vx) * 0.5 * density * s.chord * s.speed**2 * cs
 
 
 class Rotational(AbstractStripTerm):
@@ -295,6 +375,25 @@ class AddedMass(AbstractStripTerm):
         return jnp.pi / 4 * chord**2
 
 
+class PitchAddedMass(AbstractStripTerm):
+    r"""The non-circulatory force of a pitching plate in a chordwise stream, Theodorsen's
+    $\pi\rho b^2 U\dot\alpha$ (Theodorsen 1935, NACA Report 496, eq. for $L$; Bisplinghoff,
+    Ashley & Halfman 1955, ch. 5: it acts at the three-quarter chord). In wing axes the
+    pitch rate $\omega_y$ makes the normal velocity vary along the chord, $-\omega_y x$, and the
+    stream $-v_x$ over the plate turns this into the apparent normal acceleration
+    $v_x\omega_y$, so $F' = -\rho\tfrac{\pi}{4}c^2\,v_x\omega_y$ (eq. 1.8 of `004_...txt`
+    carries the rest of the added mass, $a_{mid}$). Not in the default terms."""
+
+    def normal_force(self, s, density):
+        return -density * jnp.pi / 4 * s.chord**2 * s.vx * s.pitch_rate, s.x_le - 0.75 * s.chord
+
+
+#: Jones' (1938, NACA Report 681) two-exponential fit of the Wagner function,
+#: $\phi(s) = 1 - A_1 e^{-b_1 s} - A_2 e^{-b_2 s}$, s = U t / b (semichords travelled).
+JONES_A = (0.165, 0.335)
+JONES_B = (0.0455, 0.3)
+
+
 class QuasiSteady(AbstractAero):
     r"""Quasi-steady strip-theory aerodynamics: a sum of `terms` (default: `Translational`,
     `Rotational`, `AddedMass`), `004_...txt` eqs. 1.6-1.14.
@@ -306,35 +405,116 @@ class QuasiSteady(AbstractAero):
     pressure as centroid, $p(x) = F'/c\,[1 + 12(x_{cp} - x_m)(x - x_m)/c^2]$, and projected on the
     modes ($Q_k = \int p W_k dA$, exact for shapes linear along the chord).
 
-    **Arguments:** `density` [kg/m^3]; `terms`; `coupling` `"two-way"` or `"one-way"`.
+    **Circulation lag** (`circulation_lag=True`): the circulatory terms (`Translational`,
+    `LeadingEdgeSuction`) see the effective normal velocity of Wagner's indicial response
+    instead of the quasi-steady one, through Jones' two-state approximation
+    $\phi(s) = 1 - A_1 e^{-b_1 s} - A_2 e^{-b_2 s}$ ($A = 0.165, 0.335$; $b = 0.0455, 0.3$; s
+    the semichords travelled; Jones 1938, NACA Report 681; Leishman, Principles of Helicopter
+    Aerodynamics, 2006, sect. 8.14) at every quadrature point:
+
+    $$\dot x_i = -b_i\frac{U}{b}x_i + w,\quad
+      w_e = (1 - A_1 - A_2)\,w + \frac{U}{b}(A_1 b_1 x_1 + A_2 b_2 x_2),$$
+
+    with $b = c/2$, U the section speed and $w = v_z + d\,\omega_y$ the quasi-steady normal
+    velocity at the three-quarter chord ($d = c(0.75 - \hat x_0)$, the pitch-rate part that
+    `Rotational` carries; $d = 0$ without that term). For harmonic motion of reduced frequency
+    $k = \omega b/U$ this gives $w_e/w = 1 - \sum_i A_i\,ik/(ik + b_i)$, Jones' approximation
+    of Theodorsen's $C(k)$, and $w_e \to w$ (quasi-steady) as $k \to 0$. The translational
+    force and the suction are evaluated at the effective normal velocity $v_{z,e} = w_e -
+    d\,\omega_y$ (its angle and speed); `Rotational` keeps the quasi-steady $d\,\omega_y$, so in
+    attached flow the circulatory normal force is $-\pi\rho U c\,w_e$, Theodorsen's
+    $2\pi\rho U b\,C(k)\,w_{3/4}$. The added-mass terms are non-circulatory and have no lag
+    (Theodorsen 1935). The $2m$ states (m quadrature points) follow $(q, \dot q)$ in the state
+    vector.
+
+    **Arguments:** `density` [kg/m^3]; `terms`; `coupling` `"two-way"` or `"one-way"`;
+    `circulation_lag` (static, default False).
     """
 
     density: Float[Array, ""] = eqx.field(converter=_f)
     terms: tuple = (Translational(), Rotational(), AddedMass())
     coupling: Literal["two-way", "one-way"] = eqx.field(static=True, default="two-way")
+    circulation_lag: bool = eqx.field(static=True, default=False)
 
     def __check_init__(self):
         check_leaf("aero.density", self.density)
         if self.coupling not in ("two-way", "one-way"):
             raise InputError(
                 f"aero.coupling must be 'two-way' or 'one-way', got {self.coupling!r}")
+        if not isinstance(self.circulation_lag, bool):
+            raise InputError(
+                f"aero.circulation_lag must be true or false, got {self.circulation_lag!r}")
 
     @property
     def linear_in_state(self):
         return False
 
-    def pressure(self, modes, motion, q, qdot):
-        """Pressure at the quadrature points [Pa] along +z."""
+    def state_count(self, modes):
+        return 2 * modes.y.shape[-1] if self.circulation_lag else 0
+
+    def _lag_arm(self, s):
+        if any(isinstance(t, Rotational) for t in self.terms):
+            return s.chord * (0.75 - s.axis_fraction)
+        return jnp.zeros_like(s.chord)
+
+    def _lag(self, s, xa):
+        """(quasi-steady 3/4-chord velocity w, U/b, effective strip state of the circulatory
+        terms) from the Jones states `xa` = (x_1, x_2)."""
+        if xa is None:
+            raise InputError("QuasiSteady with circulation_lag needs the aerodynamic states "
+                             "(the state vector beyond (q, qdot))")
+        m = s.chord.shape[-1]
+        x1, x2 = xa[..., :m], xa[..., m:]
+        (a1, a2), (b1, b2) = JONES_A, JONES_B
+        d = self._lag_arm(s)
+        w = s.vz + d * s.pitch_rate
+        rate = s.speed / (0.5 * s.chord)
+        we = (1.0 - a1 - a2) * w + rate * (a1 * b1 * x1 + a2 * b2 * x2)
+        vz = we - d * s.pitch_rate
+        eff = StripState(vx=s.vx, vz=vz, speed=jnp.sqrt(s.vx**2 + vz**2),
+                         alpha=jnp.arctan2(jnp.abs(vz), jnp.abs(s.vx)),
+                         pitch_rate=s.pitch_rate, accel_mid=s.accel_mid, chord=s.chord,
+                         x_le=s.x_le, x_mid=s.x_mid, axis_fraction=s.axis_fraction)
+        return w, rate, eff
+
+    def strip_states(self, modes, motion, q, qdot, xa=None):
+        """(quasi-steady strip state, the one the circulatory terms see)."""
         s = strip_state(modes, motion, q, qdot, self.coupling == "two-way")
+        if not self.circulation_lag:
+            return s, s
+        return s, self._lag(s, xa)[2]
+
+    def state_rate(self, modes, motion, q, qdot, xa):
+        s = strip_state(modes, motion, q, qdot, self.coupling == "two-way")
+        w, rate, _ = self._lag(s, xa)
+        m = s.chord.shape[-1]
+        x1, x2 = xa[..., :m], xa[..., m:]
+        b1, b2 = JONES_B
+        return jnp.concatenate([w - b1 * rate * x1, w - b2 * rate * x2], axis=-1)
+
+    def pressure(self, modes, motion, q, qdot, xa=None):
+        """Pressure at the quadrature points [Pa] along +z."""
+        s, sc = self.strip_states(modes, motion, q, qdot, xa)
         p = jnp.zeros_like(s.chord)
         for term in self.terms:
-            f, xcp = term.normal_force(s, self.density)
+            f, xcp = term.normal_force(sc if term.circulatory else s, self.density)
             p = p + f / s.chord * (1.0 + 12.0 * (xcp - s.x_mid) * (modes.x - s.x_mid)
                                    / s.chord**2)
         return p
 
-    def modal_force(self, modes, motion, q, qdot):
-        return modes.integral_dA(self.pressure(modes, motion, q, qdot))
+    def chordwise_traction(self, modes, motion, q, qdot, xa=None):
+        """Chordwise force per unit area along +x [Pa] (the suction spread over the chord), or
+        None when no term has one."""
+        s, sc = self.strip_states(modes, motion, q, qdot, xa)
+        out = None
+        for term in self.terms:
+            f = term.chordwise_force(sc if term.circulatory else s, self.density)
+            if f is not None:
+                out = f / s.chord if out is None else out + f / s.chord
+        return out
+
+    def modal_force(self, modes, motion, q, qdot, xa=None):
+        return modes.integral_dA(self.pressure(modes, motion, q, qdot, xa))
 
     def added_mass_matrix(self, modes):
         """$\\rho\\int m_a(y) W_j(x_m) W_k(x_m)\\,dy$ for the two-way model (None otherwise)."""

@@ -52,13 +52,14 @@ from .signal import harmonic_coefficients
 from .solve import steady_state
 
 
-def pressure(model, motion, q, qdot):
-    """Aerodynamic pressure at the quadrature points [Pa] for any aero model of flapjax."""
+def pressure(model, motion, q, qdot, xa=None):
+    """Aerodynamic pressure at the quadrature points [Pa] for any aero model of flapjax
+    (`xa`: the aerodynamic states of a model that has them)."""
     aero = model.aero
     if isinstance(aero, Vacuum):
         return jnp.zeros_like(model.modes.y)
     if isinstance(aero, QuasiSteady):
-        return aero.pressure(model.modes, motion, q, qdot)
+        return aero.pressure(model.modes, motion, q, qdot, xa)
     if isinstance(aero, NormalDrag):
         return aero.pressure(model.modes, motion, qdot)
     raise InputError(f"loads are not available for the aero model {type(aero).__name__}")
@@ -67,22 +68,32 @@ def pressure(model, motion, q, qdot):
 def _instant(model, t, z, zdot, rigid_inertia):
     md = model.modes
     n = md.count
-    q, qd, qdd = z[:n], z[n:], zdot[n:]
+    q, qd, qdd = z[:n], z[n:2 * n], zdot[n:2 * n]
+    xa = z[2 * n:] if z.shape[-1] > 2 * n else None  # aerodynamic states (circulation lag)
     mo = model.kinematics.motion(t)
-    p = pressure(model, mo, q, qd)
+    p = pressure(model, mo, q, qd, xa)
     dx = md.shape_dx if md.shape_dx is not None else jnp.zeros_like(md.shape)
     slope = q @ dx
-    fw = jnp.stack([-jnp.sum(md.area * p * slope), jnp.zeros(()), jnp.sum(md.area * p)])
+    # in-plane (chordwise) force of the leading-edge suction, if the aero model has one
+    tau = (model.aero.chordwise_traction(md, mo, q, qd, xa)
+           if isinstance(model.aero, QuasiSteady) else None)
+    suction = jnp.zeros(()) if tau is None else jnp.sum(md.area * tau)
+    fw = jnp.stack([suction - jnp.sum(md.area * p * slope), jnp.zeros(()),
+                    jnp.sum(md.area * p)])
     R = model.kinematics.rotation(t)
     un = rigid_normal_velocity(md, mo) + qd @ md.shape
     # moment about the wing-frame origin: r x n with r = (x, y, 0), n = (-W_x, 0, 1)
     mw = jnp.stack([jnp.sum(md.area * p * md.y), -jnp.sum(md.area * p * md.x),
-                    jnp.sum(md.area * p * md.y * slope)])
+                    jnp.sum(md.area * p * md.y * slope)
+                    - (0.0 if tau is None else jnp.sum(md.area * tau * md.y))])
     out = {
         "force_wing": fw,
         "force": R @ fw,
         "moment": R @ mw,
-        "aero_power": -jnp.sum(md.area * p * un),
+        "aero_power": -jnp.sum(md.area * p * un) - (
+            0.0 if tau is None else jnp.sum(md.area * tau * (mo.velocity[0]
+                                                             - mo.omega[2] * md.y))),
+        "suction_force_wing": jnp.stack([suction, jnp.zeros(()), jnp.zeros(())]),
         "damping_power": jnp.sum(2 * md.damping_ratio * md.natural_frequency * qd**2),
         "aero_moment_x": jnp.sum(md.area * p * md.y),
     }

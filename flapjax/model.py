@@ -48,7 +48,8 @@ class FlappingWing(eqx.Module):
       adds $\\int\\phi_k g_z\\,dm = g_z S^{(0)}_k$ with $g_z = -g R_{ZZ}(t)$ the wing-normal
       component ($R$ from the kinematics). None (default) leaves gravity out.
 
-    The state is $z = (q, \\dot q)$, shape (2n,).
+    The state is $z = (q, \\dot q)$, shape (2n,), followed by the aerodynamic model's
+    augmented states (`aero.state_count`, e.g. the circulation lag of `QuasiSteady`), if any.
     """
 
     modes: Modes
@@ -64,7 +65,7 @@ class FlappingWing(eqx.Module):
 
     @property
     def state_size(self) -> int:
-        return 2 * self.modes.count
+        return 2 * self.modes.count + self.aero.state_count(self.modes)
 
     def reduced(self) -> ReducedSystem:
         """The modal equations with every spanwise integral done once (see `ReducedSystem`)."""
@@ -84,9 +85,10 @@ class FlappingWing(eqx.Module):
             mass_inverse=mass_inverse,
         )
 
-    def acceleration(self, t, q, qdot) -> Float[Array, " n"]:
-        """Modal acceleration $\\ddot q$ [kg^{1/2} m/s^2] from the modal equations above."""
-        return self.reduced().acceleration(t, q, qdot)
+    def acceleration(self, t, q, qdot, xa=None) -> Float[Array, " n"]:
+        """Modal acceleration $\\ddot q$ [kg^{1/2} m/s^2] from the modal equations above
+        (`xa`: the aerodynamic states, for a model that has them)."""
+        return self.reduced().acceleration(t, q, qdot, xa)
 
     def vector_field(self, t, z, args=None):
         """dz/dt for diffrax: $z = (q, \\dot q)$."""
@@ -153,10 +155,10 @@ class ReducedSystem(eqx.Module):
             return None
         return -self.gravity * self.kinematics.rotation(t)[2, 2]
 
-    def acceleration(self, t, q, qdot):
-        return self._acceleration(self.kinematics.motion(t), q, qdot, self._gravity_z(t))
+    def acceleration(self, t, q, qdot, xa=None):
+        return self._acceleration(self.kinematics.motion(t), q, qdot, self._gravity_z(t), xa)
 
-    def _acceleration(self, mo, q, qdot, gz=None):
+    def _acceleration(self, mo, q, qdot, gz=None, xa=None):
         w, wd = mo.omega, mo.omega_dot
         inertial = -(
             mo.acceleration[2] * self.mass_moment_0
@@ -165,7 +167,10 @@ class ReducedSystem(eqx.Module):
         )
         stiffness = self.natural_frequency**2 - (w[0] ** 2 + w[1] ** 2)
         damping = 2.0 * self.damping_ratio * self.natural_frequency
-        aero = self.aero.modal_force(self.modes, mo, q, qdot)
+        if xa is None:
+            aero = self.aero.modal_force(self.modes, mo, q, qdot)
+        else:
+            aero = self.aero.modal_force(self.modes, mo, q, qdot, xa=xa)
         if gz is not None:
             inertial = inertial + gz * self.mass_moment_0
         acc = -damping * qdot - stiffness * q + inertial + aero
@@ -175,13 +180,26 @@ class ReducedSystem(eqx.Module):
 
     def vector_field(self, t, z, args=None):
         n = self.natural_frequency.shape[-1]
-        q, qdot = z[:n], z[n:]
-        return jnp.concatenate([qdot, self.acceleration(t, q, qdot)])
+        if self.aero.state_count(self.modes) == 0:
+            q, qdot = z[:n], z[n:]
+            return jnp.concatenate([qdot, self.acceleration(t, q, qdot)])
+        mo = self.kinematics.motion(t)
+        return self._augmented_rate(mo, z, self._gravity_z(t))
+
+    def _augmented_rate(self, mo, z, gz):
+        # z = (q, qdot, xa): the modal equations and the aerodynamic states' own equations
+        n = self.natural_frequency.shape[-1]
+        q, qdot, xa = z[:n], z[n:2 * n], z[2 * n:]
+        acc = self._acceleration(mo, q, qdot, gz, xa)
+        return jnp.concatenate([qdot, acc, self.aero.state_rate(self.modes, mo, q, qdot, xa)])
 
     def phase_vector_field(self, tau, z, args=None):
         """dz/dtau = T dz/dt at the phase tau = t/T."""
         n = self.natural_frequency.shape[-1]
-        q, qdot = z[:n], z[n:]
-        acc = self._acceleration(self.kinematics.phase_motion(tau), q, qdot,
-                                 self._gravity_z(self.period * tau))
-        return self.period * jnp.concatenate([qdot, acc])
+        if self.aero.state_count(self.modes) == 0:
+            q, qdot = z[:n], z[n:]
+            acc = self._acceleration(self.kinematics.phase_motion(tau), q, qdot,
+                                     self._gravity_z(self.period * tau))
+            return self.period * jnp.concatenate([qdot, acc])
+        mo = self.kinematics.phase_motion(tau)
+        return self.period * self._augmented_rate(mo, z, self._gravity_z(self.period * tau))

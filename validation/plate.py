@@ -5,9 +5,10 @@ $\\phi = 30^\\circ\\sin(2\\pi f t)$ about the root chord axis (`Sinusoidal`), in
 at U = 5 m/s with the body at the angle of attack alpha0: the flight velocity in body axes is
 $U(\\cos\\alpha_0, 0, -\\sin\\alpha_0)$ (the leading edge, +x, first; the air meets the plate from
 below for alpha0 > 0). f comes from the reduced frequency k = pi f c / U. The plate is made
-rigid by one cantilever mode whose natural frequency is 100 f (its elastic response is then
-below 1e-4 of the rigid motion). The leading edge is at x = +c/4 (the pitch axis, x = 0, at the
-quarter chord); for a rigid plate without pitch this only moves the centres of pressure.
+rigid by one cantilever mode whose natural frequency is 10 f and one-way coupling (the
+aerodynamic loads are those of the rigid plate). The leading edge is at x = +c/4 (the pitch
+axis, x = 0, at the quarter chord); for a rigid plate without pitch this only moves the
+centres of pressure.
 """
 
 from __future__ import annotations
@@ -36,7 +37,7 @@ def plate_config(k: float = 0.2, alpha_deg: float = 10.0, *,
     return copy.deepcopy({
         "wing": {"span": SPAN, "chord": CHORD, "thickness": 1e-3, "youngs_modulus": 5e9,
                  "density": 1000.0, "leading_edge": CHORD / 4},
-        "modes": {"source": "cantilever", "count": 1, "natural_frequency_hz": [100 * f],
+        "modes": {"source": "cantilever", "count": 1, "natural_frequency_hz": [10 * f],
                   "damping_ratio": 0.05},
         "kinematics": {"type": "sinusoidal", "frequency_hz": f, "amplitude_deg": AMPLITUDE_DEG,
                        "flight_velocity": [speed * math.cos(a), 0.0, -speed * math.sin(a)]},

@@ -9,7 +9,16 @@ from __future__ import annotations
 import numpy as np
 
 from .. import kinematics as K
-from ..aero import AddedMass, NormalDrag, QuasiSteady, Rotational, Translational, Vacuum
+from ..aero import (
+    AddedMass,
+    LeadingEdgeSuction,
+    NormalDrag,
+    PitchAddedMass,
+    QuasiSteady,
+    Rotational,
+    Translational,
+    Vacuum,
+)
 from ..errors import InputError
 from ..model import FlappingWing
 from ..modes import beam_modes, cantilever_modes, table_modes
@@ -145,11 +154,20 @@ def build_aero(cfg: dict):
     elif a["model"] == "quasi-steady":
         width = a.get("sign_width", 0.0)
         REGISTRY["aero.sign_width"].check(width)
-        make = {"translational": lambda: Translational(sign_width=float(width)),
-                "rotational": Rotational, "added-mass": AddedMass}
-        terms = tuple(make[t]() for t in a.get("terms", list(QS_TERMS)))
+        names = a.get("terms", list(QS_TERMS))
+        stall = dict(stall_angle=float(np.deg2rad(a.get("stall_angle_deg", 20.0))),
+                     stall_width=float(np.deg2rad(a.get("stall_width_deg", 10.0))))
+        attached = "suction" in names
+        make = {"translational": lambda: Translational(sign_width=float(width),
+                                                       attached=attached, **stall),
+                "rotational": Rotational, "added-mass": AddedMass,
+                "pitch-added-mass": PitchAddedMass,
+                "suction": lambda: LeadingEdgeSuction(
+                    efficiency=float(a.get("suction_efficiency", 1.0)), **stall)}
+        terms = tuple(make[t]() for t in names)
         aero = QuasiSteady(density=a["density"], terms=terms,
-                           coupling=a.get("coupling", "two-way"))
+                           coupling=a.get("coupling", "two-way"),
+                           circulation_lag=a.get("circulation_lag", False))
     else:
         aero = NormalDrag(
             C=a["C"], density=a["density"], coupling=a.get("coupling", "two-way"),

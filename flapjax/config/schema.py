@@ -30,8 +30,13 @@ Schema (SI units unless the key names another unit)::
                   default) | "wing" (body rate fixed in wing axes, 004_...txt eq. 3.20)
     [aero]        model = "vacuum" | "normal-drag" | "quasi-steady", C, density,
                   coupling = "two-way" | "one-way", linearised (normal-drag),
-                  terms = ["translational", "rotational", "added-mass"] (quasi-steady),
-                  sign_width [m/s] (quasi-steady: smooths sgn(v_z) of eq. 1.9 as tanh)
+                  terms = ["translational", "rotational", "added-mass"] (quasi-steady; add
+                  "suction" for attached flow: the blend of the translational force with the
+                  thin-airfoil normal force and the leading-edge suction, and
+                  "pitch-added-mass" for Theodorsen's non-circulatory pi rho b^2 U alpha'),
+                  sign_width [m/s] (quasi-steady: smooths sgn(v_z) of eq. 1.9 as tanh),
+                  stall_angle_deg (20), stall_width_deg (10) (the attached/separated blend),
+                  suction_efficiency (1), circulation_lag = true | false (Wagner/Jones states)
     [solver]      steps_per_period (optional, default 128)
 
 Every error is a `InputError` with a one-line message naming the key and the value. The
@@ -58,6 +63,8 @@ TABLES = "array of tables"
 TABLE = "table"
 STRS = "list of strings"
 QS_TERMS = ("translational", "rotational", "added-mass")
+#: optional quasi-steady terms (not in the default `terms`)
+QS_EXTRA_TERMS = ("suction", "pitch-added-mass")
 BODY_ROTATION_SCHEMA = {"axis": LIST, "rate_hz": NUMBER, "amplitude_deg": NUMBER,
                         "frequency_hz": NUMBER, "frame": STR}
 LAYER_SCHEMA = {
@@ -89,7 +96,9 @@ SCHEMA: dict[str, dict[str, str]] = {
         "pitch_duration": NUMBER, "body_rotation": TABLE, "flight_velocity": LIST,
     },
     "aero": {"model": STR, "C": NUMBER, "density": NUMBER, "coupling": STR, "linearised": BOOL,
-             "terms": STRS, "sign_width": NUMBER},
+             "terms": STRS, "sign_width": NUMBER, "circulation_lag": BOOL,
+             "stall_angle_deg": NUMBER, "stall_width_deg": NUMBER,
+             "suction_efficiency": NUMBER},
     "solver": {"steps_per_period": INT},
 }
 REQUIRED = {
@@ -211,9 +220,13 @@ def _check_required(cfg: dict) -> None:
     if aero["model"] == "quasi-steady":
         if "density" not in aero:
             raise InputError("missing config key aero.density (needed by quasi-steady)")
-        bad = [t for t in aero.get("terms", []) if t not in QS_TERMS]
+        known = QS_TERMS + QS_EXTRA_TERMS
+        bad = [t for t in aero.get("terms", []) if t not in known]
         if bad:
-            raise InputError(f"aero.terms: unknown term {bad[0]!r} (known: {', '.join(QS_TERMS)})")
+            raise InputError(f"aero.terms: unknown term {bad[0]!r} (known: {', '.join(known)})")
+        if "suction" in aero.get("terms", []) and "translational" not in aero["terms"]:
+            raise InputError("aero.terms: 'suction' blends the 'translational' force with "
+                             "attached flow; list both")
     if aero["model"] == "normal-drag":
         for key in ("C", "density"):
             if key not in aero:
@@ -275,6 +288,18 @@ def _check_kinematics_and_aero(k: dict, aero: dict) -> None:
 
 
 def _check_gauges(gauges: list, w: dict) -> None:
+    stall, width = aero.get("stall_angle_deg", 20.0), aero.get("stall_width_deg", 10.0)
+    if not (0.0 < width <= stall <= 90.0 - width):
+        raise InputError(f"aero.stall_angle_deg and aero.stall_width_deg must satisfy 0 < width "
+                         f"<= angle <= 90 - width, got {stall!r} and {width!r}")
+    eta = aero.get("suction_efficiency", 1.0)
+    if not 0.0 <= eta <= 1.0:
+        raise InputError(f"aero.suction_efficiency must be in [0, 1], got {eta!r}")
+
+
+#: largest gauge grid height above the plate surface [m]: a foil gauge's grid lies within a
+#: fraction of a millimetre of the surface; a centimetre is generous.
+MAX_GRID_HEIGHT = 0.01
     if "flight_velocity" in k and len(k["flight_velocity"]) != 3:
         raise InputError(f"kinematics.flight_velocity must have 3 values [U_x, U_y, U_z] (m/s), "
                          f"got {k['flight_velocity']!r}")
@@ -288,18 +313,6 @@ def _check_gauges(gauges: list, w: dict) -> None:
         lo, hi = g["y"] - g["length"] / 2, g["y"] + g["length"] / 2
         if lo < -1e-12 or hi > w["span"] + 1e-12:
             raise InputError(
-    stall, width = aero.get("stall_angle_deg", 20.0), aero.get("stall_width_deg", 10.0)
-    if not (0.0 < width <= stall <= 90.0 - width):
-        raise InputError(f"aero.stall_angle_deg and aero.stall_width_deg must satisfy 0 < width "
-                         f"<= angle <= 90 - width, got {stall!r} and {width!r}")
-    eta = aero.get("suction_efficiency", 1.0)
-    if not 0.0 <= eta <= 1.0:
-        raise InputError(f"aero.suction_efficiency must be in [0, 1], got {eta!r}")
-
-
-#: largest gauge grid height above the plate surface [m]: a foil gauge's grid lies within a
-#: fraction of a millimetre of the surface; a centimetre is generous.
-MAX_GRID_HEIGHT = 0.01
                 f"gauges[{i}] ({g['name']!r}) y={g['y']!r} with length {g['length']!r} lies off "
                 f"the wing (grid [{lo:g}, {hi:g}] m, span {w['span']:g} m)"
             )
