@@ -48,12 +48,12 @@ from __future__ import annotations
 
 import math
 
+from .. import limits
 from ..errors import InputError
 from ..params import REGISTRY
 from ..wing import RESERVED_NAMES
 
 NUMBER = "number"
-from .. import limits
 INT = "integer"
 STR = "string"
 BOOL = "boolean"
@@ -167,6 +167,8 @@ def validate(cfg: dict) -> dict:
         raise InputError(
             f"solver.steps_per_period must be a multiple of 4 and at least 16, got {steps!r}"
         )
+    if steps is not None:
+        limits.check("solver.steps_per_period", steps)
     return cfg
 
 
@@ -176,8 +178,6 @@ def _check_keys(cfg: dict) -> None:
         if section not in SCHEMA:
             raise InputError(f"unknown config section {section!r} (known: {', '.join(SCHEMA)})")
         tables = body if section == "gauges" else [body]
-    if steps is not None:
-        limits.check("solver.steps_per_period", steps)
         if section == "gauges" and not isinstance(body, list):
             raise InputError("gauges must be an array of tables ([[gauges]])")
         for i, table in enumerate(tables):
@@ -258,6 +258,9 @@ def _check_modes(m: dict) -> None:
             raise InputError(f"modes.{key} must be at least 1, got {m[key]!r}")
     if m["count"] < 1:
         raise InputError(f"modes.count must be at least 1, got {m['count']!r}")
+    for key in ("count", "quadrature_points", "elements", "chord_points"):
+        if key in m:  # sizes that scale memory and time: flapjax.limits
+            limits.check(f"modes.{key}", m[key])
     zeta = m.get("damping_ratio", 0.0)
     REGISTRY["modes.damping_ratio"].check(zeta)
     if isinstance(zeta, list) and len(zeta) != m["count"]:
@@ -271,9 +274,6 @@ def _check_modes(m: dict) -> None:
                 f"modes.natural_frequency_hz has {len(fn)} values for modes.count = {m['count']}"
             )
         REGISTRY["modes.natural_frequency_hz"].check(fn)
-    for key in ("count", "quadrature_points", "elements", "chord_points"):
-        if key in m:  # sizes that scale memory and time: flapjax.limits
-            limits.check(f"modes.{key}", m[key])
     qp = m.get("quadrature_points")
     if qp is not None and qp < 2:
         raise InputError(f"modes.quadrature_points must be at least 2, got {qp!r}")
@@ -282,12 +282,12 @@ def _check_modes(m: dict) -> None:
 def _check_kinematics_and_aero(k: dict, aero: dict) -> None:
     REGISTRY["kinematics.frequency_hz"].check(k["frequency_hz"])
     REGISTRY["kinematics.amplitude_deg"].check(k["amplitude_deg"])
+    if "flight_velocity" in k and len(k["flight_velocity"]) != 3:
+        raise InputError(f"kinematics.flight_velocity must have 3 values [U_x, U_y, U_z] (m/s), "
+                         f"got {k['flight_velocity']!r}")
     for key in ("C", "density"):
         if key in aero:
             REGISTRY[f"aero.{key}"].check(aero[key])
-
-
-def _check_gauges(gauges: list, w: dict) -> None:
     stall, width = aero.get("stall_angle_deg", 20.0), aero.get("stall_width_deg", 10.0)
     if not (0.0 < width <= stall <= 90.0 - width):
         raise InputError(f"aero.stall_angle_deg and aero.stall_width_deg must satisfy 0 < width "
@@ -300,9 +300,9 @@ def _check_gauges(gauges: list, w: dict) -> None:
 #: largest gauge grid height above the plate surface [m]: a foil gauge's grid lies within a
 #: fraction of a millimetre of the surface; a centimetre is generous.
 MAX_GRID_HEIGHT = 0.01
-    if "flight_velocity" in k and len(k["flight_velocity"]) != 3:
-        raise InputError(f"kinematics.flight_velocity must have 3 values [U_x, U_y, U_z] (m/s), "
-                         f"got {k['flight_velocity']!r}")
+
+
+def _check_gauges(gauges: list, w: dict) -> None:
     """Names unique and not reserved, lengths positive, every grid on the wing."""
     names = []
     for i, g in enumerate(gauges):
@@ -318,6 +318,13 @@ MAX_GRID_HEIGHT = 0.01
             )
         if g["name"] in names:
             raise InputError(f"gauges[{i}].name {g['name']!r} is used twice")
+        h = g.get("grid_height", 0.0)
+        if not 0.0 <= h <= MAX_GRID_HEIGHT:
+            raise InputError(f"gauges[{i}].grid_height must be in [0, {MAX_GRID_HEIGHT:g}] m "
+                              f"(the grid's height above the plate surface), got {h!r}")
+        x = g.get("x", 0.0)
+        if abs(x) > w["span"]:
+            raise InputError(f"gauges[{i}].x = {x!r} m lies off the wing (span {w['span']:g} m)")
         names.append(g["name"])
 
 
@@ -331,13 +338,6 @@ def _validate_layers(layers) -> None:
             _check_type(f"{where}.{key}", value, LAYER_SCHEMA[key])
         for key in ("name", "thickness", "youngs_modulus", "density"):
             if key not in la:
-        h = g.get("grid_height", 0.0)
-        if not 0.0 <= h <= MAX_GRID_HEIGHT:
-            raise InputError(f"gauges[{i}].grid_height must be in [0, {MAX_GRID_HEIGHT:g}] m "
-                              f"(the grid's height above the plate surface), got {h!r}")
-        x = g.get("x", 0.0)
-        if abs(x) > w["span"]:
-            raise InputError(f"gauges[{i}].x = {x!r} m lies off the wing (span {w['span']:g} m)")
                 raise InputError(f"missing config key {where}.{key}")
         for key in ("shape", "side"):
             choices = {"shape": ("rect", "round"), "side": ("top", "bottom", "mid")}[key]
