@@ -41,7 +41,7 @@ from .outputs import plan as plan_outputs
 from .posterior import posterior as sample_posterior
 from .posterior import require_blackjax
 from .presets import SCHWAB2019_PAPER
-from .ringdown import find_decays, fit_ringdown
+from .ringdown import fit_decays
 from .signal import SCALING_UNITS, check_scaling, scale, sidebands, windowed_harmonics
 from .solve import RESULTS, steady_state, validity_warnings
 from .study import paper_study
@@ -137,6 +137,11 @@ def _parser() -> argparse.ArgumentParser:
     r.add_argument("--stop", type=float, help="segment stop [s]")
     r.add_argument("--quadratic", action="store_true",
                    help="also fit an amplitude-dependent (quadratic) damping term")
+    r.add_argument("--nominal-hz", type=float,
+                   help="look for the ringing within 30 %% of this frequency [Hz]")
+    r.add_argument("--min-cycles", type=int, default=5,
+                   help="shortest decay fitted, in periods (default 5)")
+    r.add_argument("--plot", metavar="FILE.png", help="draw every decay with its fit")
     r.add_argument("--json", action="store_true")
     pr = sub.add_parser("presets", help="the preset wings: names and one-line descriptions")
     pr.add_argument("--json", action="store_true", help="print one JSON object name: description")
@@ -759,32 +764,69 @@ def _fit(args) -> int:
 
 def _ringdown(args) -> int:
 
+    if args.plot:
+        plot.check_writable(args.plot, image=True)
+    if args.min_cycles < 2:
+        raise InputError(f"--min-cycles must be an integer >= 2, got {args.min_cycles}")
+    if args.nominal_hz is not None and not args.nominal_hz > 0:
+        raise InputError(f"--nominal-hz must be positive, got {args.nominal_hz!r}")
     rec, micro = _read_microstrain(args)
-    if args.start is not None or args.stop is not None:
-        segments = [(args.start, args.stop)]
+    clipped = None
+    if rec.units.get(args.channel) == "counts":  # samples at the ADC limits
+        raw = rec.channel(args.channel)
+        clipped = (raw <= 0) | (raw >= 2**args.adc_bits - 1)
+    window = args.start is not None or args.stop is not None
+    an = fit_decays(rec.t, micro, start=args.start, stop=args.stop, quadratic=args.quadratic,
+                    nominal_hz=args.nominal_hz, clipped=clipped, min_cycles=args.min_cycles)
+    if window and not an.decays[0].accepted:
+        d = an.decays[0]
+        raise SolveError(f"the fit of [{d.start:.3f}, {d.stop:.3f}] s is not a result: "
+                         f"{d.reason}")
+    if not window and not an.decays:
+        why = "; ".join(sorted({s.reason for s in an.segments}))
+        raise InputError(f"no free decay found in channel {args.channel!r}"
+                         + (f" ({why})" if why else "") + "; give --start and --stop")
+    out = an.as_dict()
+    acc = an.accepted
+    if window:
+        result = dict(out["decays"][0])
+    elif acc:
+        result = {"natural_frequency_hz": out["summary"]["natural_frequency_hz"]["median"],
+                  "damping_ratio": out["summary"]["damping_ratio"]["median"]}
     else:
-        try:
-            segments = find_decays(rec.t, micro)
-        except ValueError as e:
-            raise InputError(str(e)) from None
-        if not segments:
-            raise InputError(f"no free decay found in channel {args.channel!r}; "
-                              "give --start and --stop")
-    fits = [fit_ringdown(rec.t, micro, start=a, stop=b, quadratic=args.quadratic).as_dict()
-            for a, b in segments]
-    result = dict(fits[0])
-    result.update({"channel": args.channel, "amplitude_units": "microstrain",
-                   "decays": fits})
+        result = {}
+    result.update(out)
+    result.update({"channel": args.channel, "amplitude_units": "microstrain"})
+    if args.plot:
+        plot.save(plot.ringdown_decays(rec.t, micro, an.decays,
+                                       title=f"{args.file}: channel {args.channel}"), args.plot)
     if args.json:
         _print_json(result)
     else:
-        for k, f in enumerate(fits):
-            se = f["stderr"]
-            print(f"decay {k + 1} [{f['start_s']:.3f}, {f['stop_s']:.3f}] s: "
-                  f"f_n = {f['natural_frequency_hz']:.4f} +- {se['natural_frequency_hz']:.4f} Hz, "
-                  f"zeta = {f['damping_ratio']:.5f} +- {se['damping_ratio']:.5f}, "
-                  f"amplitude {f['amplitude']:.2f} microstrain"
-                  + (f", beta = {f['beta']:.3g} +- {se['beta']:.2g}" if args.quadratic else ""))
+        for k, d in enumerate(an.decays):
+            se = d.stderr
+            verdict = "" if d.accepted else f"  REJECTED: {d.reason}"
+            print(f"decay {k + 1} [{d.start:.3f}, {d.stop:.3f}] s: "
+                  f"f_n = {d.natural_frequency_hz:.4f} +- {se['natural_frequency_hz']:.4f} Hz, "
+                  f"zeta = {d.damping_ratio:.5f} +- {se['damping_ratio']:.5f}, "
+                  f"amplitude {d.amplitude:.2f} microstrain"
+                  + (f", beta = {d.beta:.3g} +- {se['beta']:.2g}" if args.quadratic else "")
+                  + verdict)
+        sm = out["summary"]
+        if not window and acc:
+            fn, z = sm["natural_frequency_hz"], sm["damping_ratio"]
+            print(f"{sm['n']} decays accepted, {sm['rejected']} rejected: f_n median "
+                  f"{fn['median']:.4f} Hz (IQR {fn['iqr']:.4f}), zeta median {z['median']:.5f} "
+                  f"(IQR {z['iqr']:.5f})")
+        dfit = out["damping_vs_amplitude"]
+        if not window and dfit:
+            print(f"damping vs amplitude: zeta = {dfit['zeta0']:.5f} (+- "
+                  f"{dfit['zeta0_stderr']:.2g}) + {dfit['zeta1']:.4g} (+- "
+                  f"{dfit['zeta1_stderr']:.2g}) / microstrain x a, for a in "
+                  f"{dfit['amplitude_range'][0]:.0f}-{dfit['amplitude_range'][1]:.0f} microstrain")
+    if not window and not acc:
+        print("flapjax: error: no decay passed the quality gate (reasons above)", file=sys.stderr)
+        return EXIT_SOLVE_FAILED
     return 0
 
 

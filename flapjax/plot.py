@@ -269,3 +269,38 @@ def stability_map(ds, x: str, y: str, *, title: str | None = None):
     (inside it the periodic response is unstable)."""
     return sweep_map(ds, x, y, var="floquet_max_abs", title=title or
                      "max |Floquet multiplier| (hatched: unstable)")
+
+
+def ringdown_decays(t, x, decays, *, title: str | None = None):
+    """Every decay of a ring-down analysis (`flapjax.ringdown.fit_decays`): the record's
+    samples over each decay and the fitted model, one panel per decay, titled with f_n and
+    zeta, or with the reason a rejected decay is not a result."""
+    plt = _plt()
+    t = np.asarray(t, dtype=float)
+    x = np.asarray(x, dtype=float)
+    n = max(len(decays), 1)
+    cols = min(n, 4)
+    rows = -(-n // cols)
+    # a fixed layout: constrained layout takes seconds on a few dozen panels
+    fig, axes = plt.subplots(rows, cols, figsize=(3.2 * cols, 2.4 * rows + 0.4), squeeze=False)
+    fig.subplots_adjust(left=0.06, right=0.98, bottom=0.5 / (2.4 * rows + 0.4) + 0.02,
+                        top=1 - 0.5 / (2.4 * rows + 0.4) - 0.02, wspace=0.3, hspace=0.45)
+    for ax in axes.flat[len(decays):]:
+        ax.set_visible(False)
+    for k, (ax, d) in enumerate(zip(axes.flat, decays, strict=False)):
+        sel = (t >= d.start) & (t <= d.stop)
+        ax.plot(t[sel], x[sel], "-", lw=0.4, color="0.5", label="record")
+        if d.params:
+            ax.plot(t[sel], d.evaluate(t[sel]), "-", lw=0.8,
+                    color="C0" if d.accepted else "C3", label="fit")
+        head = (f"{k + 1}: f_n {d.natural_frequency_hz:.3f} Hz, zeta {d.damping_ratio:.4f}"
+                if d.accepted else f"{k + 1}: rejected: {d.reason}")
+        ax.set_title(head if len(head) < 60 else head[:57] + "...", fontsize=7)
+        ax.tick_params(labelsize=6)
+        ax.grid(alpha=0.3)
+    axes[0, 0].legend(fontsize=6)
+    fig.supxlabel("time [s]", fontsize=8)
+    fig.supylabel("signal", fontsize=8)
+    if title:
+        fig.suptitle(title, fontsize=9)
+    return fig
