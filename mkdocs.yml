@@ -123,6 +123,8 @@ nav:
       - flapjax.loads: api/loads.md
       - flapjax.sweeps: api/sweeps.md
       - flapjax.calibration: api/calibration.md
+      - flapjax.posterior: api/posterior.md
+      - flapjax.manifest: api/manifest.md
       - flapjax.design: api/design.md
       - flapjax.config: api/config.md
       - flapjax.presets: api/presets.md

@@ -32,7 +32,7 @@ import numpy as np
 import optax
 from scipy.stats import chi2 as chi2_dist
 
-from ._read import excerpt, read_text
+from ._io import excerpt, read_text
 from .errors import InputError
 from .outputs import OUTPUTS
 from .params import Axis, Transform, current_value, resolve, set_value
@@ -80,7 +80,7 @@ def read_table(path) -> HarmonicData:
     per-row conditions.
 
     A file that is not a regular file (folder, FIFO, device), binary or not UTF-8 is refused
-    before parsing (`flapjax._read.read_text`); an offending value is quoted in short."""
+    before parsing (`flapjax._io.read_text`); an offending value is quoted in short."""
     path = Path(path)
     text = read_text(path, "data table")
     reader = csv.reader(io.StringIO(text, newline=""))
@@ -272,12 +272,13 @@ class _Problem:
     measured: object = None
     sigma: object = None
     data: HarmonicData | None = None
+    observations: list = field(default_factory=list)
 
 
 def calibrate(model, data: HarmonicData, params=("aero.C", "modes.damping_ratio"), *,
               loss="squared", bounds: dict | None = None, starts=None, optimizer=None,
               steps: int = 100, gauss_newton: int = 20, tol: float = 1e-10,
-              steps_per_period: int = 128):
+              steps_per_period: int = 128, observations: dict | None = None):
     """Fit `params` (dotted paths of floating leaves) of `model` to `data` (see module doc).
 
     **Arguments:**
@@ -297,13 +298,17 @@ def calibrate(model, data: HarmonicData, params=("aero.C", "modes.damping_ratio"
     - `optimizer`: an `optax` optimizer in the unconstrained coordinates (default
       `optax.adam(0.05)`), run for `steps` iterations, then `gauss_newton` Levenberg-Marquardt
       iterations to the tolerance `tol` on the relative loss change.
+    - `observations`: optional name -> (value, std) in the units of a fitted name: a direct
+      measurement of that parameter (the damping ratio of a ring-down test, `flapjax.manifest`)
+      added to the residuals as the row (theta - value)/std, i.e. a Gaussian prior.
 
     **Returns:** `CalibrationResult`.
     """
     data, waveforms, spec = _plan(model, data, params, bounds)
     if callable(loss):
         gauss_newton = 0
-    problem = _build_problem(model, data, waveforms, spec, loss, steps_per_period)
+    problem = _build_problem(model, data, waveforms, spec, loss, steps_per_period,
+                             _observations(spec, observations))
     opt = optimizer if optimizer is not None else optax.adam(0.05)
     best = None
     for st in (starts or [None]):
@@ -312,6 +317,14 @@ def calibrate(model, data: HarmonicData, params=("aero.C", "modes.damping_ratio"
         if best is None or fit[1] < best[1]:
             best = (*fit, u0)
     return _assemble(problem, *best)
+
+
+def predict(model, data: HarmonicData, *, steps_per_period: int = 128) -> np.ndarray:
+    """The model's prediction of every row of `data` (the rows' conditions applied), in the
+    row's units: what `calibrate` compares with at the model's own parameter values."""
+    data, _, _ = _plan(model, data, (), None)
+    problem = _build_problem(model, data, None, (), "squared", steps_per_period)
+    return np.asarray(problem.predict(jnp.zeros(0)))
 
 
 def _plan(model, data, params, bounds):
@@ -333,7 +346,29 @@ def _plan(model, data, params, bounds):
     return (None if waveforms is not None else data), waveforms, spec
 
 
-def _build_problem(model, data, waveforms, spec, loss, steps_per_period) -> _Problem:
+def _observations(spec, observations) -> list:
+    """(index of the fitted leaf, value [SI], std [SI], name) of each observation."""
+    out = []
+    names = [p.name for p in spec]
+    for name, vs in (observations or {}).items():
+        if name not in names:
+            raise InputError(f"observation of {name!r}: not a fitted parameter ({names})")
+        try:
+            value, std = (float(x) for x in vs)
+        except (TypeError, ValueError):
+            raise InputError(f"observation of {name!r} must be (value, std), got "
+                             f"{excerpt(vs)}") from None
+        if not (math.isfinite(value) and math.isfinite(std) and std > 0):
+            raise InputError(f"observation of {name!r}: value finite and std positive, got "
+                             f"{value:g}, {std:g}")
+        k = names.index(name)
+        f = spec[k].axis.factor
+        out.append((k, value * f, std * f, name))
+    return out
+
+
+def _build_problem(model, data, waveforms, spec, loss, steps_per_period,
+                   observations=()) -> _Problem:
     """The residual, its Jacobian and the loss of the fit as compiled functions of `u`."""
     P = len(spec)
     gauges = model.modes.gauge_names
@@ -372,6 +407,15 @@ def _build_problem(model, data, waveforms, spec, loss, steps_per_period) -> _Pro
     else:
         predict, meas, sig, extra0 = _waveform_problem(model, waveforms, gauges, steps_per_period,
                                                        condition_axes, solve_cases)
+    if observations:
+        base_predict = predict
+
+        def predict(u):
+            theta = [jnp.ravel(spec[k].to_physical(u[k]))[0] for k, *_ in observations]
+            return jnp.concatenate([base_predict(u), jnp.stack(theta)])
+
+        meas = jnp.concatenate([meas, jnp.asarray([o[1] for o in observations])])
+        sig = jnp.concatenate([sig, jnp.asarray([o[2] for o in observations])])
     custom_loss = None
     if callable(loss):
         custom_loss = loss
@@ -395,7 +439,7 @@ def _build_problem(model, data, waveforms, spec, loss, steps_per_period) -> _Pro
                     loss_fn=loss_fn, loss_grad=jax.jit(jax.value_and_grad(loss_fn)),
                     build=build, extra0=list(extra0), n_rows=int(meas.shape[0]),
                     custom_loss=custom_loss, has_std=has_std, measured=meas, sigma=sig,
-                    data=data if waveforms is None else None)
+                    data=data if waveforms is None else None, observations=list(observations))
 
 
 def _start_vector(model, problem: _Problem, values):
@@ -588,6 +632,11 @@ def _rows(problem: _Problem, pred, r) -> list:
         for key, v in data.conditions.items():
             row[key] = float(np.asarray(v)[i])
         out.append(row)
+    for j, (k, value, std, name) in enumerate(problem.observations):
+        i = len(data) + j
+        f = problem.spec[k].axis.factor
+        out.append({"observation": name, "measured": value / f, "predicted": float(pred[i]) / f,
+                    "std": std / f, "residual": float(r[i])})
     return out
 
 
@@ -675,4 +724,4 @@ def _waveform_problem(model, waveforms, gauges, steps_per_period, condition_axes
 
 
 __all__ = ["DIAGNOSTICS", "CalibrationResult", "HarmonicData", "WaveformData", "calibrate",
-           "read_table"]
+           "predict", "read_table"]

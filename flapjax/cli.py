@@ -36,6 +36,9 @@ from .config import (
 from .data import Bridge, read_csv
 from .design import load_design, optimize
 from .errors import FlapjaxError, InputError, SolveError
+from .manifest import load_manifest
+from .manifest import run as run_calibration
+from .manifest import table_csv as calibration_table_csv
 from .outputs import OUTPUTS, evaluate, parse_list
 from .outputs import plan as plan_outputs
 from .posterior import posterior as sample_posterior
@@ -117,6 +120,16 @@ def _parser() -> argparse.ArgumentParser:
     fp.add_argument("--plot", help="write data against the fitted model (PNG)")
     _posterior_flags(fp)
     fp.add_argument("--json", action="store_true")
+    ca = sub.add_parser("calibrate", help="raw records -> harmonic table -> fitted C and zeta "
+                                          "(one manifest)")
+    ca.add_argument("manifest", metavar="MANIFEST.toml",
+                    help="model, fitted parameters and bounds, records with their conditions "
+                         "(docs/calibration.md, flapjax.manifest)")
+    ca.add_argument("--out", help="output folder (default: the manifest's `out`, else "
+                                  "MANIFEST-calibration beside it)")
+    _posterior_flags(ca)
+    ca.add_argument("--json", action="store_true", help="print the fit as one JSON object")
+    ca.add_argument("--quiet", action="store_true", help="no progress lines")
     mo = sub.add_parser("modes", help="natural frequencies, modal strain and shapes of a wing")
     mo.add_argument("config", help="TOML file or preset name")
     mo.add_argument("--set", action="append", default=[], metavar="PATH=VALUE",
@@ -184,6 +197,9 @@ EXAMPLES = {
     "fit": """example:
   flapjax fit schwab2019-air --data table.csv --params aero.C,modes.damping_ratio \\
       --plot fit.png""",
+    "calibrate": """example:
+  flapjax calibrate bench.toml --out bench-fit      # harmonics.csv, fit.json, figures/
+  flapjax calibrate bench.toml --posterior 500      # also NUTS intervals (pip: [posterior])""",
     "modes": """example:
   flapjax modes schwab2019-air-beam --set wing.thickness=0.2e-3 --plot modes.png""",
     "optimize": """example (the design file: docs/design.md, or flapjax.design.load_design):
@@ -239,7 +255,7 @@ def main(argv=None) -> int:
     args = _parser().parse_args(argv)
     commands = {"demo": _demo, "steady": _steady, "sweep": _sweep, "harmonics": _harmonics,
                 "ringdown": _ringdown, "fit": _fit, "modes": _modes, "optimize": _optimize,
-                "presets": _presets, "config": _config}
+                "presets": _presets, "config": _config, "calibrate": _calibrate}
     try:
         with limits.lifted(getattr(args, "allow_large", False)):
             return commands[args.command](args)
@@ -731,6 +747,59 @@ def _fit_report(res, args, out: dict, n_rows: int) -> int:
     return 0
 
 
+def _posterior_flags(p) -> None:
+    p.add_argument("--posterior", type=int, default=0, metavar="N",
+                   help="also sample the posterior by NUTS, N draws per chain (needs the "
+                        "'posterior' extra: blackjax)")
+    p.add_argument("--chains", type=int, default=4, help="NUTS chains (default 4)")
+    p.add_argument("--warmup", type=int, default=300, help="NUTS adaptation steps (default 300)")
+    p.add_argument("--seed", type=int, default=0, help="random seed of the NUTS chains")
+
+
+def _check_posterior_flags(args) -> None:
+    for flag, least in (("posterior", 0), ("chains", 1), ("warmup", 1), ("seed", 0)):
+        v = getattr(args, flag)
+        if v < least:
+            kind = "non-negative" if least == 0 else "positive"
+            raise InputError(f"--{flag} must be a {kind} integer, got {v}")
+    if args.posterior:
+        require_blackjax()  # refuse now, not after the fit, when blackjax is missing
+
+
+def _fit_report(res, args, out: dict, n_rows: int) -> int:
+    """The common end of `fit` and `calibrate`: posterior, warnings on stderr, the summary,
+    the exit status (1 if the fit did not converge)."""
+    post = None
+    if args.posterior and res.converged:
+        post = sample_posterior(res, args.posterior, warmup=args.warmup,
+                                chains=args.chains, seed=args.seed)
+        out["posterior"] = post.as_dict()
+    elif args.posterior:
+        res.warnings.append("no posterior: the fit did not converge")
+        out["warnings"] = list(res.warnings)
+    if args.json:
+        # null standard errors (no residual dof) are results, not a failure: plain _finite
+        print(json.dumps(_finite(out)))
+    else:
+        for k, v in res.params.items():
+            print(f"{k} = {v:.6g} +- {res.stderr[k]:.3g}")
+        print(f"loss {res.loss:.6g} ({n_rows} rows, {res.dof} dof); {res.message}")
+        if post is not None:
+            print(f"posterior (NUTS, {post.chains} chains x {post.draws} draws, "
+                  f"{post.divergences} divergences):")
+            for k, sm in post.summary.items():
+                gn = sm["gauss_newton"]
+                print(f"  {k}: mean {sm['mean']:.6g}, 90 % [{sm['q05']:.6g}, {sm['q95']:.6g}] "
+                      f"(Gauss-Newton [{gn['q05']:.6g}, {gn['q95']:.6g}]), "
+                      f"R-hat {sm['rhat']:.3f}, ESS {sm['ess']:.0f}")
+    for w in res.warnings:
+        print(f"flapjax: warning: {w}", file=sys.stderr)
+    if not res.converged:
+        print(f"flapjax: warning: the fit {res.message}", file=sys.stderr)
+        return EXIT_SOLVE_FAILED
+    return 0
+
+
 def _fit(args) -> int:
 
     if args.plot:
@@ -760,6 +829,122 @@ def _fit(args) -> int:
         plot._finish(ax, "flapping frequency [Hz]", "strain [microstrain p-p]", title)
         plot.save(fig, args.plot)
     return _fit_report(res, args, out, len(data))
+
+
+#: the files `flapjax calibrate` writes into its output folder (and figures/RECORD_Kw.png).
+CALIBRATE_FILES = ("harmonics.csv", "fit.json", "fit.png")
+
+
+def _calibrate(args) -> int:
+    _check_posterior_flags(args)
+    man = load_manifest(args.manifest)
+    out = Path(args.out) if args.out else (man.out or man.path.with_name(
+        man.path.stem + "-calibration"))
+    check_folder(out)
+    check_folder(out / "figures")
+    if out.is_dir():
+        for name in CALIBRATE_FILES:
+            check_destination(out / name)
+    t0 = time.perf_counter()
+
+    def say(line):
+        if not args.quiet:
+            print(f"flapjax calibrate: {line} ({time.perf_counter() - t0:.0f} s)",
+                  file=sys.stderr, flush=True)
+
+    cal = run_calibration(man, progress=say)
+    res = cal.fit
+    res.warnings[:0] = cal.warnings
+    out_d = res.as_dict()
+    out_d.update(_calibration_summary(cal))
+    try:
+        (out / "figures").mkdir(parents=True, exist_ok=True)
+    except OSError as e:
+        raise InputError(f"--out {str(out)!r}: cannot make the folder: {e.strerror}") from None
+    write_text(out / "harmonics.csv", calibration_table_csv(cal.rows))
+    say("figures")
+    figures = _calibration_figures(cal, out / "figures")
+    plot.save(_calibration_overview(cal), out / "fit.png")
+    out_d["files"] = [str(out / n) for n in CALIBRATE_FILES] + [str(f) for f in figures]
+    code = _fit_report(res, args, out_d, len(res.residuals))
+    write_text(out / "fit.json", json.dumps(_finite(out_d), indent=1) + "\n")
+    say(f"wrote {out}/: {', '.join(CALIBRATE_FILES)} and {len(figures)} figures")
+    return code
+
+
+def _calibration_summary(cal) -> dict:
+    fitted = [r for r in cal.rows if not r["holdout"]]
+    held = [r for r in cal.rows if r["holdout"]]
+    for r, p in zip(fitted, cal.fit.predicted, strict=False):
+        r["predicted_pp"] = float(p)
+    for r, p in zip(held, cal.holdout_predicted, strict=True):
+        r["predicted_pp"] = float(p)
+    return {"manifest": str(cal.manifest.path),
+            "records": [{"name": a.spec.name, "kind": a.spec.kind,
+                         "file": None if a.spec.file is None else str(a.spec.file),
+                         "holdout": a.spec.options["holdout"], **a.summary}
+                        for a in cal.analyses],
+            "holdout_rows": held}
+
+
+def _calibration_figures(cal, folder) -> list:
+    """Per flapping record and harmonic: the steady and rejected windows, their mean with its
+    standard error, and the fitted model; per ring-down record: its decays and fits."""
+    files = []
+    pred = {(r["record"], r["order"]): r.get("predicted_pp") for r in cal.rows}
+    for a in cal.analyses:
+        if a.ringdown is not None:
+            fig = plot.ringdown_decays(a.t, a.x, a.ringdown.decays,
+                                       title=f"{a.spec.name}: free decays")
+            files.append(folder / f"{a.spec.name}_ringdown.png")
+            plot.save(fig, files[-1])
+            continue
+        if a.table is None:
+            continue
+        rows = a.table.rows or []
+        for j, k in enumerate(a.table.orders):
+            fig, ax = plot._figure()
+            used = [r for r in rows if r["used"]]
+            rej = [r for r in rows if not r["used"]]
+            ax.plot([r["start_s"] for r in used], [r["values"][j] for r in used], "o",
+                    color="C0", label="steady windows")
+            if rej:
+                ax.plot([r["start_s"] for r in rej], [r["values"][j] for r in rej], "x",
+                        color="C3", label="rejected windows")
+            m = float(a.table.mean_pp[j])
+            se = float(a.table.std_pp[j]) / max(len(a.table.frequency), 1) ** 0.5
+            ax.axhspan(m - se, m + se, color="C0", alpha=0.2,
+                       label=f"measured {m:.4g} +- {se:.2g}")
+            p = pred.get((a.spec.name, k))
+            if p is not None:
+                ax.axhline(p, color="C1", label=f"model {p:.4g}"
+                           + (" (held out)" if a.spec.options["holdout"] else ""))
+            plot._finish(ax, "window start [s]", f"{k}w [microstrain p-p]",
+                         f"{a.spec.name}: {k}w at {a.table.mean_frequency:.3f} Hz")
+            files.append(folder / f"{a.spec.name}_{k}w.png")
+            plot.save(fig, files[-1])
+    return files
+
+
+def _calibration_overview(cal):
+    fig, ax = plot._figure()
+    rows = [r for r in cal.rows if r.get("predicted_pp") is not None]
+    for k in sorted({r["order"] for r in rows}):
+        for held in (False, True):
+            sel = [r for r in rows if r["order"] == k and r["holdout"] == held]
+            if sel:
+                ax.errorbar([r["predicted_pp"] for r in sel], [r["pp_microstrain"] for r in sel],
+                            yerr=[r["std_microstrain"] for r in sel], fmt="x" if held else "o",
+                            label=f"{k}w" + (" held out" if held else ""))
+    lim = [min(min(r["predicted_pp"], r["pp_microstrain"]) for r in rows),
+           max(max(r["predicted_pp"], r["pp_microstrain"]) for r in rows)]
+    ax.plot(lim, lim, "k-", lw=0.6, label="measured = model")
+    ax.set_xscale("log")
+    ax.set_yscale("log")
+    title = ", ".join(f"{k} = {v:.4g} +- {cal.fit.stderr[k]:.2g}"
+                      for k, v in cal.fit.params.items())
+    plot._finish(ax, "fitted model [microstrain p-p]", "measured [microstrain p-p]", title)
+    return fig
 
 
 def _ringdown(args) -> int:

@@ -131,7 +131,7 @@ def test_fit_table_errors_quote_a_short_excerpt(tmp_path, capsys):
     p.write_text("frequency_hz,order,pp_microstrain\n10,1,3," + "y" * 5000 + "\n")
     err = _one_line_error(capsys, ["fit", "schwab2019-air", "--data", str(p)])
     assert "4 fields, expected 3" in err and len(err) < 200
-    with pytest.raises(InputError, match="not found"):
+    with pytest.raises(InputError, match="No such file"):
         read_table(tmp_path / "missing.csv")
 
 

@@ -22,7 +22,8 @@ PUBLIC_MODULES = [
     "flapjax.model", "flapjax.wing", "flapjax.modes", "flapjax.kinematics", "flapjax.aero",
     "flapjax.solve", "flapjax.loads", "flapjax.sweeps", "flapjax.calibration", "flapjax.design",
     "flapjax.config", "flapjax.presets", "flapjax.signal", "flapjax.data", "flapjax.ringdown",
-    "flapjax.plot", "flapjax.errors", "flapjax.params", "flapjax.outputs",
+    "flapjax.plot", "flapjax.errors", "flapjax.params", "flapjax.outputs", "flapjax.posterior",
+    "flapjax.manifest",
 ]
 
 # `| [`name`][target] |` (an object, by its documented path) or `| [`name`](page.md) |` (a module)

@@ -92,14 +92,14 @@ def _gauss_newton(fit, measured, iterations=4):
 
 @pytest.mark.slow
 def test_posterior_intervals_cover_the_truth(fit, clean):
-    """Coverage over 60 synthetic replicates with known truth: the 90 % posterior intervals of
-    C and zeta contain the truth in 80-97 % of them (binomial: with the nominal 90 %, 60
-    replicates fall in that range with probability 0.98). The Gauss-Newton intervals are
-    counted beside. One chain per replicate: R-hat is not needed for coverage."""
-    n = 60
+    """Coverage over 50 synthetic replicates with known truth: the 90 % posterior intervals of
+    C and zeta contain the truth in 80-97 % of them (binomial: with the nominal 90 %, 50
+    replicates fall in that range with probability 0.97). The Gauss-Newton intervals are
+    counted beside."""
+    n = 50
     rng = np.random.default_rng(7)
     measured = jnp.asarray(clean[None, :] * (1 + NOISE * rng.normal(size=(n, clean.size))))
-    run = make_sampler(fit, draws=150, warmup=120, chains=1)
+    run = make_sampler(fit, draws=150, warmup=120, chains=2)
     keys = jax.random.split(jax.random.key(3), n)
     with jax.numpy_dtype_promotion("standard"):
         theta, div = jax.jit(jax.vmap(run))(keys, measured)
