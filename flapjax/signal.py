@@ -345,7 +345,7 @@ def windowed_harmonics(t, x, *, orders=(1, 2, 3), window_s=5.0, start_s=None, st
     if not used.any():
         raise InputError(f"no steady {window_s:g} s window between {lo:g} and {hi:g} s ("
                          f"{reasons[0]}); all_windows (--all-windows) keeps them")
-    first, last = np.flatnonzero(used)[[0, -1]]
+    first, last = np.flatnonzero(steady if steady.any() else used)[[0, -1]]
     rows, rejected = [], []
     for w in range(n_win):
         kind = "start-up" if w < first else "run-out" if w > last else "outlier"
@@ -356,8 +356,10 @@ def windowed_harmonics(t, x, *, orders=(1, 2, 3), window_s=5.0, start_s=None, st
                      "values": vals.tolist(), "phases": np.angle(coeffs[w]).tolist(),
                      "used": bool(used[w]), "reason": reason})
         if not used[w]:
+            known = bool(np.isfinite(freq[w]))  # not fitted (too few samples): None
             rejected.append({"start_s": float(starts[w]), "stop_s": float(starts[w] + window_s),
-                             "frequency_hz": float(freq[w]), "value_1w": float(vals[j1]),
+                             "frequency_hz": float(freq[w]) if known else None,
+                             "value_1w": float(vals[j1]) if known else None,
                              "reason": reason})
     return HarmonicTable(starts[used], freq[used], orders, coeffs[used], scaling=scaling,
                          rejected=rejected, rows=rows, window_s=window_s)

@@ -103,3 +103,17 @@ def test_cli_ringdown_finds_the_decays(tmp_path, capsys):
     for d in out["decays"]:
         assert abs(d["natural_frequency_hz"] / FN - 1) < 0.005
         assert abs(d["damping_ratio"] / ZETA - 1) < 0.05
+
+
+def test_jacobian_against_finite_differences():
+    from flapjax.ringdown import _jacobian, _model
+
+    t = np.linspace(0, 2, 400)
+    p = np.array([FN, ZETA, 300.0, 0.7, 5.0, 1.0])
+    J = _jacobian(p, t)
+    for i in range(6):
+        h = 1e-6 * max(abs(p[i]), 1.0)
+        e = np.zeros(6)
+        e[i] = h
+        fd = (_model(p + e, t, False) - _model(p - e, t, False)) / (2 * h)
+        np.testing.assert_allclose(J[:, i], fd, rtol=0, atol=1e-6 * np.max(np.abs(J[:, i])))

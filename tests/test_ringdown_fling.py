@@ -157,3 +157,19 @@ def test_cli_fling_test_json(tmp_path, capsys):
                      "--stop", f"{c + 0.05:.3f}", "--json"]) == 1
     cap = capsys.readouterr()
     assert cap.out == "" and "not a result" in cap.err and len(cap.err.splitlines()) == 1
+
+
+@pytest.mark.slow
+def test_long_fling_record_in_10_s():
+    import time
+
+    # 1.3 M rows: a 2500 s fling test with 700 decays
+    t, counts, truth = fling_record(11, duration=2500.0, n_flings=700)
+    assert t.size > 1.25e6
+    x = Bridge().counts_to_strain(counts) * 1e6
+    c0 = time.process_time()
+    an = fit_decays(t, x, clipped=(counts <= 0) | (counts >= 1023))
+    # CPU time (the machine may be shared): measured 3.7 s on one core
+    assert time.process_time() - c0 < 10.0
+    found, stray = match(an.decays, truth)
+    assert len(found) >= 0.9 * len(truth) and not stray
