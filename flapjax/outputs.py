@@ -64,6 +64,7 @@ from .loads import (
     section_fundamentals,
     station_shapes,
 )
+from .signal import SCALINGS
 from .wing import TIP_DEFLECTION_NAMES, TIP_TWIST_NAMES
 
 #: marks an option without a default (the user must give it).
@@ -218,10 +219,23 @@ def _check_sensor(model, opts):
     known = (*model.modes.gauge_names, *TIP_DEFLECTION_NAMES, *TIP_TWIST_NAMES)
     if s not in known:
         raise InputError(f"unknown sensor {s!r} (known: {', '.join(known)})")
+    _check_scaling(opts)
 
 
-def _harmonic(case, sensor, order):
-    return case.solution.harmonics(sensor, (order,))[0]
+def _check_scaling(opts):
+    s = opts.get("scaling", "pp")
+    if not isinstance(s, str) or s not in SCALINGS:
+        raise InputError(f"output option scaling must be pp, amplitude or dft, got {s!r}")
+
+
+def _scaled(pp, scaling):
+    """Peak-to-peak `pp` in the spectral scaling `scaling` (`flapjax.signal.SCALINGS`:
+    pp 2|c_n|, amplitude |c_n|, dft |X_n|/N = |c_n|/2)."""
+    return pp if scaling == "pp" else pp * (SCALINGS[scaling] / 2.0)
+
+
+def _harmonic(case, sensor, order, scaling="pp"):
+    return _scaled(case.solution.harmonics(sensor, (order,))[0], scaling)
 
 
 def _check_gauges(model, opts):
@@ -231,11 +245,13 @@ def _check_gauges(model, opts):
     if not orders or any(isinstance(k, bool) or not isinstance(k, numbers.Integral) or k < 1
                          for k in orders):
         raise InputError(f"output option orders must be positive integers, got {orders!r}")
+    _check_scaling(opts)
 
 
-def _harmonics(case, orders):
+def _harmonics(case, orders, scaling="pp"):
     sol = case.solution
-    return jnp.stack([sol.harmonics(g, tuple(orders)) for g in case.model.modes.gauge_names])
+    return _scaled(jnp.stack([sol.harmonics(g, tuple(orders))
+                              for g in case.model.modes.gauge_names]), scaling)
 
 
 def _harmonics_coords(model, opts):
@@ -333,11 +349,12 @@ def _floquet(case):
 
 OUTPUTS: dict[str, Output] = {o.name: o for o in (
     Output("harmonics", _harmonics, "microstrain",
-           "peak-to-peak strain of harmonic (2|c_n|)", {"orders": (1, 3)},
+           "strain of harmonic, peak-to-peak 2|c_n| (option scaling: pp, amplitude |c_n|, "
+           "dft |c_n|/2)", {"orders": (1, 3), "scaling": "pp"},
            variable="strain_pp", coords=_harmonics_coords, check=_check_gauges),
     Output("harmonic", _harmonic, "microstrain (m for tip)",
            "peak-to-peak harmonic `order` of `sensor` (2|c_n|)",
-           {"sensor": REQUIRED, "order": 1}, check=_check_sensor),
+           {"sensor": REQUIRED, "order": 1, "scaling": "pp"}, check=_check_sensor),
     Output("peak_strain", _peak_strain, "microstrain", "max |strain| at `sensor` over the period",
            {"sensor": REQUIRED}, check=_check_sensor),
     Output("tip_deflection", _tip_deflection, "m", "peak-to-peak tip deflection",

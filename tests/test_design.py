@@ -13,7 +13,15 @@ import pytest
 
 import flapjax as fj
 from flapjax.config import to_toml
-from flapjax.design import Constraint, DesignProblem, Objective, Spanwise, load_design, optimize
+from flapjax.design import (
+    Constraint,
+    DesignProblem,
+    ModelLeaf,
+    Objective,
+    Spanwise,
+    load_design,
+    optimize,
+)
 from flapjax.presets import PRESETS
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -118,7 +126,15 @@ def test_design_file_errors(tmp_path):
     good = {"design": {"variable": "thickness", "lower": 3e-5, "upper": 5e-4},
             "objective": {"output": "mass"}}
     problem, obj, cons, kw = load_design(good, cfg)
-    assert obj.name == "mass" and kw["steps"] == 100
+    assert obj.name == "mass" and kw == {"method": "auto"}  # the optimiser's defaults
+    three = {**good, "design": {**good["design"], "stations": [0, 0.5, 1],
+                                "start": [2e-4, 1e-4, 5e-5], "starts": 4, "seed": 3},
+             "optimizer": {"name": "lbfgsb", "tolerance": 1e-6, "steps": 50}}
+    _, _, _, kw = load_design(three, cfg)
+    np.testing.assert_array_equal(kw.pop("initial"), [2e-4, 1e-4, 5e-5])
+    assert kw == {"starts": 4, "seed": 3, "method": "lbfgsb", "tol": 1e-6, "steps": 50}
+    _, _, _, kw = load_design({**good, "optimizer": {"name": "adam"}}, cfg)
+    assert kw["method"] == "adam" and kw["steps"] == 100
     bad = [
         ({"design": {"variable": "stiffness", "lower": 1, "upper": 2}}, "stiffness"),
         ({"design": {"variable": "thickness", "lower": 5e-4, "upper": 3e-5}}, "reversed"),
@@ -134,6 +150,18 @@ def test_design_file_errors(tmp_path):
         ({"design": {"variable": "thickness", "stations": "abc", "lower": 3e-5,
                      "upper": 5e-4}}, "design.stations must be a list"),
         ({"design": {"variable": {"a": 1}, "lower": 1, "upper": 2}}, "design.variable"),
+        # issue 18: starts and the optimiser's tolerance
+        ({"design": {"variable": "thickness", "lower": 3e-5, "upper": 5e-4, "start": 1e-3}},
+         r"design.start: thickness = 0.001 is outside its bounds \[3e-05, 0.0005\]"),
+        ({"design": {"variable": "thickness", "lower": 3e-5, "upper": 5e-4,
+                     "start": [1e-4, 2e-4]}}, "design.start must have one value"),
+        ({"design": {"variable": "thickness", "lower": 3e-5, "upper": 5e-4, "start": "x"}},
+         "design.start must be a number"),
+        ({"design": {"variable": "thickness", "lower": 3e-5, "upper": 5e-4, "starts": 0}},
+         "design.starts must be a positive integer"),
+        ({"design": {"variable": "thickness", "lower": 3e-5, "upper": 5e-4, "seed": -1}},
+         "design.seed must be a non-negative integer"),
+        ({"optimizer": {"tolerance": 0}}, "optimizer.tolerance must be a positive"),
     ]
     for change, match in bad:
         d = {k: dict(v) for k, v in good.items()}
@@ -189,3 +217,64 @@ def test_feathering_outputs_match_section_motion():
     assert amp > 0.5  # degrees: a real twist, not round-off
     assert amp == pytest.approx(ref["feathering_amplitude_deg"], rel=1e-9)
     assert lead == pytest.approx(ref["feathering_lead_deg"], rel=1e-9)
+
+
+# -- issue 18: the KKT residual, active sets and several starts on problems solved by hand --
+
+def _leaf_problem():
+    """A design of aero.C in [0.5, 5] whose objective and constraint are functions of the
+    variable alone (no solve): the optimiser's logic against hand solutions, cheaply."""
+    cfg = {**plain_plate_config(), "aero": {"model": "normal-drag", "C": 2.5,
+                                                    "density": 1.2}}
+    cfg["modes"] = {"source": "cantilever", "count": 1, "damping_ratio": 0.02}
+    return DesignProblem(cfg, ModelLeaf("aero.C", 0.5, 5.0))
+
+
+def test_kkt_point_of_a_constrained_quadratic():
+    """min (C - 3)^2 subject to C <= 2 on [0.5, 5], from C = 2.5: the constraint is active at
+    C* = 2 with the multiplier of L = J/J_ref + lam (C - 2)/2, lam = 4 |C* - 3| / J_ref
+    (dL/dC = 0; J_ref = (2.5 - 3)^2); L-BFGS-B in the augmented Lagrangian reaches it with
+    the KKT residual under its tolerance."""
+    problem = _leaf_problem()
+    J = Objective(lambda ev: (ev.values[0] - 3.0) ** 2)
+    g = Constraint(lambda ev: jnp.atleast_1d(ev.values[0]), upper=2.0)
+    res = optimize(problem, J, [g], progress=False)
+    assert res.method == "lbfgsb" and res.converged and res.kkt["residual"] <= 1e-5
+    assert res.values[0] == pytest.approx(2.0, abs=1e-5)
+    assert res.objective == pytest.approx(1.0, abs=2e-5)
+    lam = res.constraints[g.label()]["multiplier"][0]
+    assert lam == pytest.approx(4.0 / 0.25, rel=1e-3)
+    assert res.active == [f"{g.label()} (upper bound)"]
+    # the same without the constraint, C* = 6 lies beyond the box: the bound is active,
+    # the projected gradient zero
+    far = optimize(problem, Objective(lambda ev: (ev.values[0] - 6.0) ** 2), progress=False)
+    assert far.values[0] == 5.0 and far.converged and far.active == ["aero.C at upper bound"]
+    assert far.kkt["projected_gradient"] == 0.0
+
+
+def test_several_starts_find_both_minima_of_a_double_well():
+    """J = (C - 1)^2 (C - 4)^2 + 0.1 C has two minima in [0.5, 5] (roots of dJ/dC, found here
+    by numpy): from C = 4.5 one start reaches the worse one; four starts (4.5 and three
+    Latin-hypercube draws) report both and return the better."""
+    problem = _leaf_problem()
+    J = Objective(lambda ev: (ev.values[0] - 1.0) ** 2 * (ev.values[0] - 4.0) ** 2
+                  + 0.1 * ev.values[0])
+    p = np.polynomial.Polynomial.fromroots([1, 1, 4, 4]) + np.polynomial.Polynomial([0, 0.1])
+    crit = np.sort(p.deriv().roots().real)
+    left, right = crit[0], crit[2]
+    assert p.deriv(2)(left) > 0 and p.deriv(2)(right) > 0
+    one = optimize(problem, J, initial=[4.5], progress=False)
+    assert one.values[0] == pytest.approx(right, abs=1e-5) and one.converged
+    many = optimize(problem, J, initial=[4.5], starts=4, seed=0, progress=False)
+    found = sorted(o["values"][0] for o in many.local_optima)
+    assert len(found) == 2
+    np.testing.assert_allclose(found, [left, right], atol=1e-5)
+    assert many.values[0] == pytest.approx(left, abs=1e-5) and many.converged
+    assert many.starts[0]["start"][0] == 4.5 and len(many.starts) == 4
+    # the draws: one in each quarter of the box
+    draws = (np.array([s["start"][0] for s in many.starts[1:]]) - 0.5) / 4.5
+    assert sorted(np.floor(draws * 3).astype(int)) == [0, 1, 2]
+    # Adam's result on the same problem says whether it met the tolerance (it cannot sit on
+    # a bound exactly, so it is judged by the same KKT residual)
+    adam = optimize(problem, J, method="adam", steps=20, initial=[4.5], progress=False)
+    assert adam.converged == (adam.kkt["residual"] <= adam.tolerance)

@@ -35,13 +35,14 @@ as a constrained optimisation over a few spanwise design variables and solved wi
 (outputs named `*_hz`, `*_deg`), strain in microstrain.
 """
 
-from .file import DESIGN_KEYS, load_design
+from .file import DESIGN_KEYS, design_config, load_design
 from .objectives import OUTPUTS, Constraint, Objective
-from .optimizer import DesignResult, optimize
+from .optimizer import AUTO_LBFGSB_MAX_SIZE, DesignResult, optimize
 from .parametrisation import ModelLeaf, Spanwise
 from .problem import DesignProblem, Evaluation
 
 __all__ = [
+    "AUTO_LBFGSB_MAX_SIZE",
     "DESIGN_KEYS",
     "OUTPUTS",
     "Constraint",
@@ -51,6 +52,7 @@ __all__ = [
     "ModelLeaf",
     "Objective",
     "Spanwise",
+    "design_config",
     "load_design",
     "optimize",
 ]

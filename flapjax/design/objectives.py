@@ -40,6 +40,15 @@ class Objective:
         self.fn = _output(output, options) if isinstance(output, str) else output
         self.sense = sense
         self.options = options
+        sensor = options.get("sensor")
+        #: a gauge strain is a local measurement: a design may lower it by thickening the
+        #: section under the gauge rather than the strain of the wing (issue 18)
+        self.note = (f"a local measurement: the strain at gauge {sensor!r} only; a design can "
+                     "lower it by stiffening the section under the gauge, so check the strain "
+                     "at other stations (another gauge, or the tip deflection)"
+                     if isinstance(sensor, str) and sensor not in ("tip", "tip_deflection",
+                                                                   "twist", "tip_twist")
+                     else "")
 
     def value(self, ev):
         """The objective in its own units (mean over the operating points)."""
