@@ -34,7 +34,7 @@ from .config import (
     validate,
 )
 from .data import Bridge, read_csv
-from .design import load_design, optimize
+from .design import design_config, load_design, optimize
 from .errors import FlapjaxError, InputError, SolveError
 from .manifest import load_manifest
 from .manifest import run as run_calibration
@@ -143,6 +143,9 @@ def _parser() -> argparse.ArgumentParser:
     op.add_argument("--set", action="append", default=[], metavar="PATH=VALUE")
     op.add_argument("--json", action="store_true", help="print one JSON summary object")
     op.add_argument("--plot", metavar="FILE.png", help="draw the design and its history")
+    op.add_argument("--write-config", metavar="OUT.toml",
+                    help="write the optimised wing as a plain config (flapjax steady OUT.toml "
+                         "reproduces the design's outputs)")
     op.add_argument("--quiet", action="store_true", help="no progress lines")
     r = sub.add_parser("ringdown", help="natural frequency and damping of free decays")
     _record_flags(r)
@@ -379,24 +382,44 @@ def _optimize(args) -> int:
 
     if args.plot:
         plot.check_writable(args.plot, image=True)
+    if args.write_config:
+        check_destination(args.write_config)
     cfg = _load_config(args)
     problem, objective, constraints, kwargs = load_design(args.design, cfg)
     res = optimize(problem, objective, constraints, progress=not args.quiet, **kwargs)
     if args.plot:
         plot.save(plot.design(res, title=f"{args.config}: {res.objective_label}"), args.plot)
+    if args.write_config:
+        write_text(args.write_config, to_toml(design_config(res)))
+        if len(problem.operating_points) > 1:
+            print(f"flapjax: note: {args.write_config} has the first of "
+                  f"{len(problem.operating_points)} operating points", file=sys.stderr)
     out = res.summary()
     if args.json:
         _print_json(out)
     else:
+        kkt = out["kkt"]
         print(f"{out['objective']}: {out['baseline']:.6g} -> {out['optimum']:.6g} "
-              f"({100 * out['improvement']:+.2f} %), {out['steps']} steps, "
-              f"{'converged' if out['converged'] else 'not converged'}")
+              f"({100 * out['improvement']:+.2f} %), {out['method']}, {out['evaluations']} "
+              f"evaluations, {'converged' if out['converged'] else 'NOT CONVERGED'} (KKT "
+              f"residual {kkt['residual']:.2e}, tolerance {kkt['tolerance']:g})")
+        if out.get("objective_note"):
+            print(f"  note: {out['objective_note']}")
         for name, v in out["variables"].items():
             print(f"  {name:28s} {v['initial']:.4g} -> {v['optimum']:.4g}  "
                   f"(d objective / d variable {v['sensitivity']:.3g})")
         for name, c in out["constraints"].items():
             vals = ", ".join(f"{x:.4g}" for x in c["value"])
-            print(f"  {name}: {vals} {'ok' if c['satisfied'] else 'VIOLATED'}")
+            lam = ", ".join(f"{x:.3g}" for x in c["multiplier"])
+            print(f"  {name}: {vals} {'ok' if c['satisfied'] else 'VIOLATED'} "
+                  f"(multiplier {lam})")
+        print(f"  active: {', '.join(out['active']) or 'none'}")
+        for i, o in enumerate(out.get("local_optima", [])):
+            vals = ", ".join(f"{x:.4g}" for x in o["values"])
+            print(f"  local optimum {i + 1}: {o['objective']:.6g} at [{vals}], KKT residual "
+                  f"{o['kkt_residual']:.1e}, {'feasible' if o['feasible'] else 'infeasible'}, "
+                  f"starts {[k + 1 for k in o['starts']]}, active: "
+                  f"{', '.join(o['active']) or 'none'}")
     return 0 if res.feasible else 1
 
 
