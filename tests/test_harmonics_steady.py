@@ -129,3 +129,14 @@ def test_long_record_in_10_s():
     # CPU time (the machine may be shared): measured 3.2 s on one core
     assert time.process_time() - c0 < 10.0
     np.testing.assert_allclose(h.mean_pp[0], 1000.0, rtol=2e-3)
+
+
+def test_output_scaling_option_checked_before_any_solve(air2):
+    from flapjax.errors import InputError
+    from flapjax.outputs import plan
+
+    ok = plan(["harmonics(scaling=dft)", "harmonic(sensor=gauge, scaling=amplitude)"], air2)
+    assert dict(ok[0][1])["scaling"] == "dft" and dict(ok[1][1])["scaling"] == "amplitude"
+    assert dict(plan(["harmonics"], air2)[0][1])["scaling"] == "pp"  # the default
+    with pytest.raises(InputError, match="scaling must be pp, amplitude or dft, got 'rms'"):
+        plan(["harmonics(scaling=rms)"], air2)
