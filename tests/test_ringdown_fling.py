@@ -5,6 +5,7 @@ import json
 import numpy as np
 import pytest
 from fling import FN, ZETA0, ZETA1, envelope, fling_record, write_csv
+from scipy.optimize import minimize_scalar
 
 from flapjax import cli
 from flapjax.data import Bridge
@@ -20,17 +21,20 @@ def record(seed):
 
 
 def true_zeta(t, d, tr):
-    """The damping ratio a linear fit of the segment [d.start, d.stop] should give, from the
-    generator's envelope alone: the a^2-weighted least-squares slope of ln a(t) over the
-    segment's samples, divided by omega_n (a linear fit of a decaying cosine weighs the log
-    envelope by a^2)."""
+    """The damping ratio a linear-envelope fit of the segment [d.start, d.stop] should give,
+    from the generator's envelope alone: the least-squares fit of A exp(-zeta omega_n t) to
+    the true envelope a(t) on the segment's samples (A solved linearly for each zeta; a 1-D
+    bounded search for zeta). With amplitude-dependent damping this is the segment's
+    effective zeta; zeta(a) itself is checked through the damping-vs-amplitude fit."""
     ts = t[(t >= d.start) & (t <= d.stop)] - tr["release_s"]
     a = envelope(ts, tr["amplitude"])
-    w = a**2
-    tm = np.sum(w * ts) / np.sum(w)
-    y = np.log(a)
-    slope = np.sum(w * (ts - tm) * y) / np.sum(w * (ts - tm) ** 2)
-    return -slope / WN
+
+    def cost(z):
+        e = np.exp(-z * WN * (ts - ts[0]))
+        return np.sum((a - (np.sum(a * e) / np.sum(e * e)) * e) ** 2)
+
+    return minimize_scalar(cost, bounds=(1e-4, 0.3), method="bounded",
+                           options={"xatol": 1e-8}).x
 
 
 def match(decays, truth):
@@ -56,11 +60,12 @@ def check_record(seed):
     found, stray = match(an.decays, truth)
     # no accepted decay spans two flings or lies in a contact: every one is inside a true decay
     assert not stray, [(d.start, d.stop) for d in stray]
-    # no failed fit is a result: every accepted decay is right to 1 % (f_n) and 25 % (zeta)
+    # no failed fit is a result: every accepted decay is right to 1 % (f_n) and 15 % (zeta;
+    # measured over seeds 0-8: at most 0.14 % and 4.3 %)
     zt = {i: true_zeta(t, d, truth[i]) for i, d in found.items()}
     for i, d in found.items():
         assert abs(d.natural_frequency_hz / FN - 1) < 0.01, (i, d)
-        assert abs(d.damping_ratio / zt[i] - 1) < 0.25, (i, d.damping_ratio, zt[i])
+        assert abs(d.damping_ratio / zt[i] - 1) < 0.15, (i, d.damping_ratio, zt[i])
     return an, found, zt, truth
 
 
@@ -87,7 +92,8 @@ def test_every_decay_of_a_fling_test():
     fn = np.median([d.natural_frequency_hz for d in found.values()])
     z = np.median([d.damping_ratio for d in found.values()])
     assert abs(fn / FN - 1) < 0.005
-    assert abs(z / np.median(list(zt.values())) - 1) < 0.10
+    # acceptance: 10 %; measured over seeds 0-8: at most 0.3 %
+    assert abs(z / np.median(list(zt.values())) - 1) < 0.03
     # the summary is over the accepted decays
     assert an.summary["n"] == len(an.accepted) >= len(found)
     assert an.summary["damping_ratio"]["median"] == pytest.approx(
@@ -105,7 +111,7 @@ def test_every_decay_more_records(seed):
     assert len(found) >= 0.9 * len(truth)
     assert abs(np.median([d.natural_frequency_hz for d in found.values()]) / FN - 1) < 0.005
     z = np.median([d.damping_ratio for d in found.values()])
-    assert abs(z / np.median(list(zt.values())) - 1) < 0.10
+    assert abs(z / np.median(list(zt.values())) - 1) < 0.03  # acceptance: 10 %
 
 
 def test_rejected_fits_carry_a_reason():
