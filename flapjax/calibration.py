@@ -35,7 +35,7 @@ from scipy.stats import chi2 as chi2_dist
 from ._io import excerpt, read_text
 from .errors import InputError
 from .outputs import OUTPUTS
-from .params import Axis, Transform, current_value, resolve, set_value
+from .params import REGISTRY, Axis, Transform, current_value, lookup, resolve, set_value
 from .signal import fit_sinusoids
 from .solve import steady_state_batch
 
@@ -119,11 +119,20 @@ def read_table(path) -> HarmonicData:
     order = np.asarray(data["order"])
     if np.any(order != np.round(order)) or np.any(order < 1):
         raise InputError(f"{path}: order must be positive integers")
+    # the ranges of every numeric column before any solve (under vmap they would pass unseen)
+    REGISTRY["kinematics.frequency_hz"].check(data["frequency_hz"], str(path), "frequency_hz")
+    if np.any(np.asarray(data["pp_microstrain"]) < 0):
+        raise InputError(f"{path}: pp_microstrain must be non-negative (a peak-to-peak value)")
+    if "std_microstrain" in cols and np.any(np.asarray(data["std_microstrain"]) <= 0):
+        raise InputError(f"{path}: std_microstrain must be positive")
     conditions = {}
     for c in cols:
         if c in REQUIRED_COLUMNS or c in ("std_microstrain", "gauge"):
             continue
         key = "kinematics.amplitude_deg" if c == "amplitude_deg" else c
+        known = lookup(key)
+        if known is not None:
+            known.check(data[c], str(path), c)
         conditions[key] = np.asarray(data[c])
     return HarmonicData(
         frequency_hz=np.asarray(data["frequency_hz"]), order=order.astype(int),

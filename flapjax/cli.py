@@ -54,13 +54,22 @@ EXIT_BAD_INPUT = 2
 EXIT_SOLVE_FAILED = 1
 
 
+class _Parser(argparse.ArgumentParser):
+    """argparse with the one-line errors of the rest of the command: `flapjax: error: ...`
+    (no usage block; `--help` shows it), exit status 2."""
+
+    def error(self, message):
+        message = " ".join(message.split())
+        self.exit(EXIT_BAD_INPUT, f"flapjax: error: {self.prog}: {message} (see --help)\n")
+
+
 def _parser() -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(
+    p = _Parser(
         prog="flapjax", description="Reduced-order flexible flapping-wing solver (JAX).",
         epilog=EXAMPLES["flapjax"], formatter_class=argparse.RawDescriptionHelpFormatter,
     )
     p.add_argument("--version", action="version", version=f"flapjax {__version__}")
-    sub = p.add_subparsers(dest="command", required=True)
+    sub = p.add_subparsers(dest="command", required=True, parser_class=_Parser)
     d = sub.add_parser("demo", help="paper-wing study of Schwab et al. 2019 (Figs. 7-9, Table 3)")
     d.add_argument("--out", default="flapjax-demo", help="output folder (default flapjax-demo)")
     s = sub.add_parser("steady", help="periodic steady state of one configuration")
@@ -601,6 +610,8 @@ def _sweep(args) -> int:
                progress=False if args.quiet else None,
                config=cfg, wing=wing, **solver_options(cfg))
     elapsed = time.perf_counter() - t0
+    if np.all(ds["status"].values == RESULTS.failed):  # nothing to keep: no file is written
+        raise SolveError(f"every point of the sweep failed: {RESULTS.failed.message}")
     fig = None
     if args.plot:
         dims = list(ds["status"].dims)
@@ -636,7 +647,7 @@ def _harmonics(args) -> int:
     if counts["nonlinear"]:
         print(f"flapjax: warning: {counts['nonlinear']} points beyond the linear model's "
               f"validity (status nonlinear): {RESULTS.nonlinear.message}", file=sys.stderr)
-    if counts["failed"]:
+    if counts["failed"]:  # some, not all (see above): kept, and marked by their status
         print(f"flapjax: warning: {counts['failed']} of {summary['points']} points failed "
               f"(status failed; their outputs are NaN): {RESULTS.failed.message}",
               file=sys.stderr)
