@@ -20,7 +20,7 @@ time_unit = "us"
 units = "counts"                   # or "microstrain"
 window_s = 5.0
 bridge = { bridge = "quarter", gauge_factor = 2.0, excitation = 5.0, adc_bits = 10,
-           vref = 5.0, gain = 1000.0, offset = 2.5 }
+           vref = 5.0, gain = 1000.0, offset = 2.5 }   # a record's bridge keys override these
 
 [[records]]
 file = "run_10hz.csv"              # relative to the manifest
@@ -128,6 +128,8 @@ class RecordAnalysis:
     warnings: list = field(default_factory=list)
     observation: dict | None = None
     summary: dict = field(default_factory=dict)
+    t: np.ndarray | None = None
+    x: np.ndarray | None = None
 
 
 def _err(path, key, msg):
@@ -244,6 +246,8 @@ def _record(path, i, r, defaults) -> RecordSpec:
          "frequency_hz": None, "amplitude_deg": None, "rotation_hz": 0.0}
     o.update(defaults)
     o.update(r)
+    if isinstance(defaults.get("bridge"), dict) and isinstance(r.get("bridge"), dict):
+        o["bridge"] = {**defaults["bridge"], **r["bridge"]}  # a record's keys override
     kind = _string(path, f"{where}.kind", o["kind"], ("flapping", "ringdown"))
     given = all(k in r for k in ("natural_frequency_hz", "damping_ratio"))
     file = None
