@@ -244,3 +244,19 @@ def test_manifest_model_checks(tmp_path, capsys):
     assert "params.aero.nope" in capsys.readouterr().err
     man = load_manifest(tmp_path / "m.toml")
     assert man.params == ["aero.nope"] and man.records[0].options["channel"] == "A0"
+
+
+def test_manifest_defaults_and_overrides(tmp_path):
+    (tmp_path / "r.csv").write_text("micros,A0\n0,1\n1,2\n")
+    m = tmp_path / "m.toml"
+    m.write_text('model = "schwab2019-air"\n[defaults]\nchannel = "A1"\nwindow_s = 2.5\n'
+                 'bridge = { bridge = "half", gain = 500.0 }\n' + GOOD_RECORD
+                 + 'bridge = { gain = 250.0 }\n[[records]]\nkind = "ringdown"\n'
+                 'natural_frequency_hz = 22.5\ndamping_ratio = 0.02\n')
+    man = load_manifest(m)
+    flap, ring = man.records
+    assert flap.options["channel"] == "A0" and flap.options["window_s"] == 2.5
+    assert flap.options["bridge"] == Bridge(bridge="half", gain=250.0)
+    assert flap.file == tmp_path / "r.csv" and flap.name == "r"
+    assert ring.kind == "ringdown" and ring.file is None and ring.name == "ringdown1"
+    assert man.params == ["aero.C", "modes.damping_ratio"] and man.orders == (1, 3)
