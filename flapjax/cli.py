@@ -781,59 +781,6 @@ def _fit_report(res, args, out: dict, n_rows: int) -> int:
     return 0
 
 
-def _posterior_flags(p) -> None:
-    p.add_argument("--posterior", type=int, default=0, metavar="N",
-                   help="also sample the posterior by NUTS, N draws per chain (needs the "
-                        "'posterior' extra: blackjax)")
-    p.add_argument("--chains", type=int, default=4, help="NUTS chains (default 4)")
-    p.add_argument("--warmup", type=int, default=300, help="NUTS adaptation steps (default 300)")
-    p.add_argument("--seed", type=int, default=0, help="random seed of the NUTS chains")
-
-
-def _check_posterior_flags(args) -> None:
-    for flag, least in (("posterior", 0), ("chains", 1), ("warmup", 1), ("seed", 0)):
-        v = getattr(args, flag)
-        if v < least:
-            kind = "non-negative" if least == 0 else "positive"
-            raise InputError(f"--{flag} must be a {kind} integer, got {v}")
-    if args.posterior:
-        require_blackjax()  # refuse now, not after the fit, when blackjax is missing
-
-
-def _fit_report(res, args, out: dict, n_rows: int) -> int:
-    """The common end of `fit` and `calibrate`: posterior, warnings on stderr, the summary,
-    the exit status (1 if the fit did not converge)."""
-    post = None
-    if args.posterior and res.converged:
-        post = sample_posterior(res, args.posterior, warmup=args.warmup,
-                                chains=args.chains, seed=args.seed)
-        out["posterior"] = post.as_dict()
-    elif args.posterior:
-        res.warnings.append("no posterior: the fit did not converge")
-        out["warnings"] = list(res.warnings)
-    if args.json:
-        # null standard errors (no residual dof) are results, not a failure: plain _finite
-        print(json.dumps(_finite(out)))
-    else:
-        for k, v in res.params.items():
-            print(f"{k} = {v:.6g} +- {res.stderr[k]:.3g}")
-        print(f"loss {res.loss:.6g} ({n_rows} rows, {res.dof} dof); {res.message}")
-        if post is not None:
-            print(f"posterior (NUTS, {post.chains} chains x {post.draws} draws, "
-                  f"{post.divergences} divergences):")
-            for k, sm in post.summary.items():
-                gn = sm["gauss_newton"]
-                print(f"  {k}: mean {sm['mean']:.6g}, 90 % [{sm['q05']:.6g}, {sm['q95']:.6g}] "
-                      f"(Gauss-Newton [{gn['q05']:.6g}, {gn['q95']:.6g}]), "
-                      f"R-hat {sm['rhat']:.3f}, ESS {sm['ess']:.0f}")
-    for w in res.warnings:
-        print(f"flapjax: warning: {w}", file=sys.stderr)
-    if not res.converged:
-        print(f"flapjax: warning: the fit {res.message}", file=sys.stderr)
-        return EXIT_SOLVE_FAILED
-    return 0
-
-
 def _fit(args) -> int:
 
     if args.plot:
