@@ -963,7 +963,7 @@ def _ringdown(args) -> int:
         result = {}
     result.update(out)
     result.update({"channel": args.channel, "amplitude_units": "microstrain"})
-    if args.plot:
+    if args.plot and acc:  # an exit 1 (no decay accepted) writes nothing
         plot.save(plot.ringdown_decays(rec.t, micro, an.decays,
                                        title=f"{args.file}: channel {args.channel}"), args.plot)
     if args.json:
@@ -991,7 +991,8 @@ def _ringdown(args) -> int:
                   f"{dfit['zeta1_stderr']:.2g}) / microstrain x a, for a in "
                   f"{dfit['amplitude_range'][0]:.0f}-{dfit['amplitude_range'][1]:.0f} microstrain")
     if not window and not acc:
-        print("flapjax: error: no decay passed the quality gate (reasons above)", file=sys.stderr)
+        print("flapjax: error: no decay passed the quality gate (reasons above); nothing "
+              "written", file=sys.stderr)
         return EXIT_SOLVE_FAILED
     return 0
 

@@ -117,13 +117,18 @@ class RingdownFit:
         return _model(np.asarray(self.params), t - self.start, self.quadratic)
 
 
+def _known(v) -> bool:
+    return not (isinstance(v, float | np.floating) and not np.isfinite(v))
+
+
 def _clean(obj):
-    """`obj` with every non-finite float replaced by None (a value that is not known, e.g. the
-    standard error of a singular fit): JSON-ready."""
+    """`obj` JSON-ready: a value that is not known (a non-finite float, e.g. the standard error
+    of a singular fit) is left out of its dict, and is None in a list; None values of a dict
+    are left out too."""
     if isinstance(obj, float | np.floating):
         return float(obj) if np.isfinite(obj) else None
     if isinstance(obj, dict):
-        return {k: _clean(v) for k, v in obj.items()}
+        return {k: _clean(v) for k, v in obj.items() if v is not None and _known(v)}
     if isinstance(obj, list | tuple):
         return [_clean(v) for v in obj]
     return obj
@@ -474,7 +479,8 @@ class RingdownAnalysis:
         return _clean({
             "frequency_hz": self.frequency_hz,
             "summary": self.summary,
-            "damping_vs_amplitude": self.damping_fit,
+            "damping_vs_amplitude": self.damping_fit or {
+                "reason": "needs at least 3 accepted decays of different amplitudes"},
             "decays": [d.as_dict() for d in self.decays],
             "skipped": [{"start_s": s.start, "stop_s": s.stop, "onset": s.onset,
                          "reason": s.reason} for s in self.segments],

@@ -172,7 +172,8 @@ class HarmonicTable:
     `mean_frequency`, `std_frequency`; `relative_phase` (W, K) $= \\varphi_k - k\\varphi_1$
     (needs order 1), with its circular mean and standard deviation `mean_relative_phase`,
     `std_relative_phase` [rad]. `rejected` lists the windows left out (dicts with `start_s`,
-    `stop_s`, `frequency_hz`, `value_1w`, `reason`); `rows` every window (`windows_csv`).
+    `stop_s`, `reason`, and `frequency_hz`, `value_1w` where it was fitted); `rows` every
+    window (`windows_csv`).
     """
 
     def __init__(self, window_start, frequency, orders, coeffs, *, scaling="pp", rejected=(),
@@ -356,11 +357,11 @@ def windowed_harmonics(t, x, *, orders=(1, 2, 3), window_s=5.0, start_s=None, st
                      "values": vals.tolist(), "phases": np.angle(coeffs[w]).tolist(),
                      "used": bool(used[w]), "reason": reason})
         if not used[w]:
-            known = bool(np.isfinite(freq[w]))  # not fitted (too few samples): None
-            rejected.append({"start_s": float(starts[w]), "stop_s": float(starts[w] + window_s),
-                             "frequency_hz": float(freq[w]) if known else None,
-                             "value_1w": float(vals[j1]) if known else None,
-                             "reason": reason})
+            r = {"start_s": float(starts[w]), "stop_s": float(starts[w] + window_s),
+                 "reason": reason}
+            if np.isfinite(freq[w]):  # fitted (not a window left with too few samples)
+                r.update(frequency_hz=float(freq[w]), value_1w=float(vals[j1]))
+            rejected.append(r)
     return HarmonicTable(starts[used], freq[used], orders, coeffs[used], scaling=scaling,
                          rejected=rejected, rows=rows, window_s=window_s)
 
