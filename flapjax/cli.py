@@ -984,7 +984,7 @@ def _ringdown(args) -> int:
             print(f"{sm['n']} decays accepted, {sm['rejected']} rejected: f_n median "
                   f"{fn['median']:.4f} Hz (IQR {fn['iqr']:.4f}), zeta median {z['median']:.5f} "
                   f"(IQR {z['iqr']:.5f})")
-        dfit = out["damping_vs_amplitude"]
+        dfit = an.damping_fit
         if not window and dfit:
             print(f"damping vs amplitude: zeta = {dfit['zeta0']:.5f} (+- "
                   f"{dfit['zeta0_stderr']:.2g}) + {dfit['zeta1']:.4g} (+- "
