@@ -548,6 +548,16 @@ REGRESSIONS = [
       "modes.table='{d}/fifo'"], 2),
     (["harmonics", "{d}/fifo", "--channel", "A0"], 2),
     (["ringdown", "{d}/rec.csv", "--channel", "A0", "--gauge-factor", "1e-300"], 2),
+    # a valid value whose modes are not finite: "failed", exit 1, not null strains with exit 0
+    (["modes", "schwab2019-air-beam", "--set", "wing.youngs_modulus=1e-300", "--json"], 1),
+    (["steady", "schwab2019-air", "--set", "gauges[0].grid_height=1e300", "--json"], 2),
+    (["fit", "schwab2019-air", "--data", "{d}/zero_hz.csv", "--params", "aero.C"], 2),
+    (["fit", "schwab2019-air", "--data", "{d}/negative.csv", "--params", "aero.C"], 2),
+    (["modes", "schwab2019-air", "--set", "modes.source=table", "--set",
+      "modes.table='{d}/account'"], 2),
+    (["harmonics", "{d}/latin1.csv", "--channel", "A0"], 2),
+    (["fit", "schwab2019-air", "--data", "{d}/utf16.csv"], 2),
+    (["sweep", "schwab2019-air", "--grid", "aero.C=1:2:2", "--out", "{d}/fifo"], 2),
 ]
 
 
@@ -556,6 +566,11 @@ REGRESSIONS = [
 def test_reproductions_of_the_issue(argv, code, tmp_path):
     os.mkfifo(tmp_path / "fifo")
     (tmp_path / "t.csv").write_text(TABLE_TEXT)
+    (tmp_path / "zero_hz.csv").write_text(TABLE_TEXT.replace("\n10,1,", "\n0,1,", 1))
+    (tmp_path / "negative.csv").write_text(TABLE_TEXT.replace(",1395,", ",-1395,"))
+    (tmp_path / "account").write_text("root:x:0:0:secret-first-line:/root:/bin/bash\n")
+    (tmp_path / "latin1.csv").write_bytes("micros,A0\n1,caf\xe9\n".encode("latin-1"))
+    (tmp_path / "utf16.csv").write_bytes(TABLE_TEXT.encode("utf-16"))
     (tmp_path / "rec.csv").write_text(_record_text("decay"))
     argv = [a.replace("{d}", str(tmp_path)) for a in argv]
     before = _snapshot(tmp_path)
@@ -563,6 +578,22 @@ def test_reproductions_of_the_issue(argv, code, tmp_path):
     assert tb is None, tb
     assert rc == code, err
     assert judge(argv, rc, out, err, seconds, tb, before, _snapshot(tmp_path)) is None
+    assert "secret" not in err  # a file that is not a mode table is not echoed
+
+
+def test_beyond_the_linear_model_is_a_warning():
+    """The undamped vacuum wing at resonance: a tip deflection of 26 spans peak-to-peak is
+    reported ("ok" only with a warning), not silently; the warning's ratio is checked against
+    the reported deflection and the span (50 mm)."""
+    argv = ["steady", "schwab2019-vacuum", "--set", "modes.damping_ratio=0", "--set",
+            "kinematics.frequency_hz=29.06", "--json"]
+    rc, out, err, _, tb = run_case(argv)
+    assert tb is None and rc == 0, err
+    res = json.loads(out.strip().splitlines()[-1])
+    ratio = 0.5 * res["tip_deflection_pp_m"] / 0.05
+    assert ratio > 10 and len(res["warnings"]) == 1 and "linear" in res["warnings"][0]
+    assert f"{100 * ratio:.0f} %"[:2] in res["warnings"][0]  # the ratio is the one reported
+    assert "flapjax: warning: tip deflection" in err
 
 
 def test_the_judge_catches_defects(tmp_path):
