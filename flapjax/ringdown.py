@@ -24,8 +24,10 @@ are fitted by linear least squares (robust to logger gaps). A block is an *event
 the free plate) when it holds a sample at the ADC limits (clipping), when its amplitude jumps
 above the previous block's by `JUMP` (a free decay only falls, by $e^{-2\pi\zeta}$ per period),
 or when its residual is large against its amplitude (contact: the hand's motion is not a
-sinusoid). A decay runs from the first block after an event to the last block before the next
-event, cut where the amplitude reaches the noise floor. Each decay is fitted with starting
+sinusoid). A decay runs from the first block after an event to `END_MARGIN` blocks before the
+next event (a hand closing in slowly is seen a block or two late), cut where the amplitude
+reaches the noise floor; after a tap (a jump without clipping or contact) it starts at the
+largest swing of the jump block. Each decay is fitted with starting
 values from its spectral peak and the log decrement of its block amplitudes, then judged by a
 quality gate (`gate`): $\zeta > 0$ and determined, $f_n$ near the spectral peak, a residual
 small against the decay. A rejected decay keeps its reason and is never a result.
