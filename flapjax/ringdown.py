@@ -257,7 +257,7 @@ def _auto_clipped(x):
 
 @dataclass
 class Segment:
-    """A candidate decay of `find_decays`: [start, stop] [s], the event that starts it and the
+    """A candidate decay of `find_decays`: `start` and `stop` (s), the event that starts it and the
     reason it is not fitted ("" if it is)."""
 
     start: float
