@@ -177,15 +177,15 @@ def _parser() -> argparse.ArgumentParser:
     c.add_argument("--set", action="append", default=[], metavar="PATH=VALUE",
                    help="override a config key before printing (repeatable)")
     for name, command in sub.choices.items():  # every --help ends with an example
+        if name not in ("presets", "config"):
+            command.add_argument("--allow-large", action="store_true",
+                                 help="lift the size limits of flapjax.limits (steps, modes, "
+                                      "elements, grid points, ...)")
         command.epilog = EXAMPLES[name]
         command.formatter_class = argparse.RawDescriptionHelpFormatter
     return p
 
 
-        if name not in ("presets", "config"):
-            command.add_argument("--allow-large", action="store_true",
-                                 help="lift the size limits of flapjax.limits (steps, modes, "
-                                      "elements, grid points, ...)")
 #: the example that ends each command's --help (every command has one; tests check it).
 EXAMPLES = {
     "flapjax": """examples:
@@ -339,24 +339,24 @@ def _steady(args) -> int:
                               for j, v in enumerate(lines, start=1) if v > 1e-6 * lines.max()}
     outcome = RESULTS(int(sol.status))
     status = outcome.name
+    tip_pp = np.ptp(np.asarray(sol.output("tip")))
+    warnings = validity_warnings(model, tip_pp) if status == "ok" else []
     result = {
         "frequency_hz": f_flap,
         "amplitude_deg": float(k["amplitude_deg"]),
         "period_s": float(model.period),
         "harmonics": harmonics,
-    tip_pp = np.ptp(np.asarray(sol.output("tip")))
-    warnings = validity_warnings(model, tip_pp) if status == "ok" else []
         "units": "microstrain peak-to-peak (2|c_n|)",
         "tip_deflection_pp_m": float(tip_pp),
         "floquet_max_abs": float(sol.floquet_max_abs),
         "stable": bool(sol.stable),
         "status": status,
+        "warnings": warnings,
     }
     if spectrum:
         result["spectrum_hz"] = spectrum
     values = evaluate(specs, sol, wing)
     if specs:
-        "warnings": warnings,
         result["outputs"] = {
             name: {"value": np.asarray(values[OUTPUTS[name].var]).tolist(),
                    "units": OUTPUTS[name].units, "options": dict(opts)}
@@ -364,12 +364,12 @@ def _steady(args) -> int:
     if args.json:
         _print_json(result)
     else:
+        _require_finite(result)
         print(f"flapping {result['frequency_hz']:g} Hz, {result['amplitude_deg']:g} deg; "
               f"max |Floquet multiplier| {result['floquet_max_abs']:.4f} ({status})")
         for name, h in harmonics.items():
             row = "  ".join(f"{o}w {v:9.3f}" for o, v in h.items())
             print(f"{name}: {row}  [microstrain p-p]")
-        _require_finite(result)
         for name, lines in spectrum.items():
             row = "  ".join(f"{hz} Hz {v:.4g}" for hz, v in lines.items())
             print(f"{name} spectrum (period {result['period_s']:g} s): {row}")
@@ -379,13 +379,13 @@ def _steady(args) -> int:
             text = f"{float(value):.6g}" if value.ndim == 0 else np.array2string(
                 value, precision=6)
             print(f"{name}{f' ({opts})' if opts else ''}: {text} [{out['units']}]")
+    for text in warnings:
+        print(f"flapjax: warning: {text}", file=sys.stderr)
     if status != "ok":
         print(f"flapjax: warning: steady state is {status}: {outcome.message}", file=sys.stderr)
         return EXIT_SOLVE_FAILED
     return 0
 
-    for text in warnings:
-        print(f"flapjax: warning: {text}", file=sys.stderr)
 
 def _optimize(args) -> int:
 
@@ -463,12 +463,12 @@ def _modes(args) -> int:
     if args.json:
         _print_json(result)
         return 0
+    _require_finite(result)
     print(f"modes of {args.config} ({result['source']}):")
     names = list(strain)
     print("  mode  frequency [Hz]  character  " + "  ".join(f"{n:>12}" for n in names))
     for k, fk in enumerate(f):
         row = "  ".join(f"{strain[n][k]:12.4g}" for n in names)
-    _require_finite(result)
         ch = modes.character[k] if modes.character else "-"
         print(f"  {k + 1:4d}  {fk:14.3f}  {ch:9s}  {row}")
     if names:
@@ -480,11 +480,6 @@ def _modes(args) -> int:
     return 0
 
 
-def _finite(obj):
-    """Replace non-finite floats by None, so that --json output is valid JSON."""
-
-    if isinstance(obj, float):
-        return obj if math.isfinite(obj) else None
 def _nonfinite(obj, path="") -> list[str]:
     """The key paths of every non-finite float in a result (nested dicts and lists)."""
     if isinstance(obj, float | np.floating):
@@ -517,6 +512,11 @@ def _print_json(result) -> None:
     _require_finite(result)
 
 
+def _finite(obj):
+    """Replace non-finite floats by None, so that --json output is valid JSON."""
+
+    if isinstance(obj, float):
+        return obj if math.isfinite(obj) else None
     if isinstance(obj, dict):
         return {k: _finite(v) for k, v in obj.items()}
     if isinstance(obj, list | tuple):
@@ -538,13 +538,13 @@ def parse_params(text: str):
             except ValueError:
                 raise InputError(f"--params {item!r}: expected NAME or NAME=LO:HI") from None
             bounds[name] = (lo, hi)
+        if name in names:
+            raise InputError(f"--params names {name!r} twice")
         names.append(name)
     if not names:
         raise InputError("--params names no parameter")
     return names, bounds
 
-        if name in names:
-            raise InputError(f"--params names {name!r} twice")
 
 def parse_grid(text: str):
     """`PATH=START:STOP:NUM` or `PATH=V1,V2,...` -> (path, numpy array)."""
@@ -558,18 +558,18 @@ def parse_grid(text: str):
             n = int(num)
             if n < 1:
                 raise ValueError
+            if n > limits.LIMITS["grid points"][0] and not limits.is_lifted():
+                raise OverflowError
             values = np.linspace(float(start), float(stop), n)
         else:
             values = np.array([float(v) for v in spec.split(",")])
+    except OverflowError:
+        limits.check("grid points", n, where=f"--grid {path} NUM")
     except ValueError:
         raise InputError(
-            if n > limits.LIMITS["grid points"][0] and not limits.is_lifted():
-                raise OverflowError
             f"--grid {text!r}: expected PATH=START:STOP:NUM (NUM a positive integer) or "
             "PATH=V1,V2,..."
         ) from None
-    except OverflowError:
-        limits.check("grid points", n, where=f"--grid {path} NUM")
     if not np.all(np.isfinite(values)):
         raise InputError(f"--grid {text!r}: values must be finite")
     return path, values
@@ -639,11 +639,6 @@ def _sweep(args) -> int:
             print(f"wrote {args.out}")
         if args.plot:
             print(f"wrote {args.plot}")
-    return 0
-
-
-def _harmonics(args) -> int:
-
     if counts["nonlinear"]:
         print(f"flapjax: warning: {counts['nonlinear']} points beyond the linear model's "
               f"validity (status nonlinear): {RESULTS.nonlinear.message}", file=sys.stderr)
@@ -651,7 +646,11 @@ def _harmonics(args) -> int:
         print(f"flapjax: warning: {counts['failed']} of {summary['points']} points failed "
               f"(status failed; their outputs are NaN): {RESULTS.failed.message}",
               file=sys.stderr)
-        return EXIT_SOLVE_FAILED
+    return 0
+
+
+def _harmonics(args) -> int:
+
 
     try:
         orders = tuple(int(k) for k in args.orders.split(","))
