@@ -465,6 +465,11 @@ def run(manifest: Manifest, progress=None) -> CalibrationRun:
         if a.table is not None:
             say(f"[{i}/{n}]   {len(a.table.frequency)} steady windows at "
                 f"{a.table.mean_frequency:.4f} Hz, {len(a.table.rejected)} rejected")
+        if a.observation is not None:
+            ob = a.observation
+            say(f"[{i}/{n}]   f_n {ob['natural_frequency_hz']:.4f} Hz, zeta "
+                f"{ob['damping_ratio']:.5f} +- {ob['damping_ratio_std']:.2g}"
+                + (f" over {ob['decays']} decays" if ob.get("decays") else " (given)"))
         if spec.options["rotation_hz"] and spec.kind == "flapping":
             warnings.append(f"{spec.name}: rig rotation {spec.options['rotation_hz']:g} Hz is "
                             "not in the model; its harmonics are compared as without rotation")
