@@ -4,6 +4,7 @@ destinations are checked before the work, and a failed write leaves nothing behi
 
 from __future__ import annotations
 
+import json
 import os
 import stat
 import tempfile
@@ -230,3 +231,32 @@ def test_cli_demo_out_checked_before_the_study(tmp_path, capsys):
     assert f.read_text() == "keep" and _listing(out) == ["results.csv"]
     assert cli.DEMO_FILES == ("results.csv", "fig7_vacuum.png", "fig8_air.png",
                               "fig9_wingbeat.png")
+
+
+@pytest.mark.slow
+def test_a_20_mb_record_is_read_and_analysed_in_10_s(tmp_path, capsys):
+    """Issue 15 item 9: `flapjax harmonics` on a valid 1.3 M-row record (about 19 MB) ends in
+    <= 10 s. CPU time of the whole command (read, conversion, windows), since the machine may
+    be shared; the mean 1w is checked against the signal written (500 counts amplitude)."""
+    import time
+
+    from flapjax.data import Bridge
+
+    n = 1_300_000
+    t = np.arange(n) * 1587  # microseconds: 630 Hz
+    x = np.round(512 + 300 * np.sin(2 * np.pi * 25 * t * 1e-6)).astype(int)
+    path = tmp_path / "big.csv"
+    with open(path, "w") as fh:
+        fh.write("micros,A0\n")
+        np.savetxt(fh, np.c_[t, x], fmt="%d", delimiter=",")
+    assert path.stat().st_size > 18e6
+    c0 = time.process_time()
+    rc = cli.main(["harmonics", str(path), "--channel", "A0", "--json"])
+    cpu = time.process_time() - c0
+    assert rc == 0
+    out = json.loads(capsys.readouterr().out.strip().splitlines()[-1])
+    assert cpu < 10.0, cpu
+    # 300 counts amplitude through the default bridge, peak-to-peak in microstrain
+    b = Bridge()
+    expected = 1e6 * (b.counts_to_strain(812) - b.counts_to_strain(212))
+    np.testing.assert_allclose(out["harmonics"]["1"]["pp"], expected, rtol=5e-3)
