@@ -12,6 +12,8 @@ assumed uniform along the chord, as in the paper).
 from __future__ import annotations
 
 import abc
+import dataclasses
+import math
 from collections.abc import Callable
 from typing import ClassVar, Literal
 
@@ -268,6 +270,17 @@ def attached_fraction(alpha, stall_angle, stall_width):
     return 1.0 - x * x * (3.0 - 2.0 * x)
 
 
+def finite_span_factor(aspect_ratio):
+    r"""Ratio of a finite wing's lift slope to $2\pi$, Helmbold's (1942) lifting-line formula
+    $a/2\pi = A/(2 + \sqrt{A^2 + 4})$ (Anderson, Fundamentals of Aerodynamics, eq. 5.81
+    for low aspect ratio; $A \to \infty$ gives 1, large A $A/(A + 2)$ of Prandtl's lifting
+    line). For a flapping pair A is that of the pair, $(2R)^2/2S$. None: 1 (strip theory)."""
+    if aspect_ratio is None:
+        return 1.0
+    a = float(aspect_ratio)
+    return a / (2.0 + math.sqrt(a * a + 4.0))
+
+
 #: default stall angle and half-width of the attached/separated blend [rad]: attached flow up
 #: to 10 deg, fully separated (eqs. 1.10-1.11, the leading-edge vortex) from 30 deg.
 STALL_ANGLE, STALL_WIDTH = float(np.deg2rad(20.0)), float(np.deg2rad(10.0))
@@ -299,13 +312,16 @@ class Translational(AbstractStripTerm):
     attached: bool = eqx.field(static=True, default=False)
     stall_angle: float = eqx.field(static=True, default=STALL_ANGLE)
     stall_width: float = eqx.field(static=True, default=STALL_WIDTH)
+    #: $\kappa$ = `finite_span_factor(A)`: the attached normal force $\kappa 2\pi\sin\alpha
+    #: \cos\alpha$ of a wing of aspect ratio A (1: strip theory, no tip loss)
+    span_factor: float = eqx.field(static=True, default=1.0)
 
     def normal_force(self, s, density):
         cn = jnp.sqrt(self.lift(s.alpha) ** 2 + self.drag(s.alpha) ** 2)
         xcp = s.x_le - self.center_of_pressure(s.alpha) * s.chord
         if self.attached:
             f = attached_fraction(s.alpha, self.stall_angle, self.stall_width)
-            cn_att = 2.0 * jnp.pi * jnp.sin(s.alpha) * jnp.cos(s.alpha)
+            cn_att = self.span_factor * 2.0 * jnp.pi * jnp.sin(s.alpha) * jnp.cos(s.alpha)
             # centre of pressure of the blend: moments of the two parts
             xcp = (f * cn_att * (s.x_le - 0.25 * s.chord) + (1 - f) * cn * xcp) / (
                 f * cn_att + (1 - f) * cn + 1e-300)
@@ -340,13 +356,20 @@ class LeadingEdgeSuction(AbstractStripTerm):
     stall_angle: float = eqx.field(static=True, default=STALL_ANGLE)
     stall_width: float = eqx.field(static=True, default=STALL_WIDTH)
     efficiency: float = eqx.field(static=True, default=1.0)
+    #: $\kappa$ of a finite wing (`finite_span_factor`): the suction is then the attached
+    #: normal force times $\tan(\kappa\alpha)$, the angle the lifting line leaves after the
+    #: induced downwash, $2\pi\kappa\sin\alpha\cos\alpha\tan\kappa\alpha$; the difference from
+    #: $\kappa 2\pi\sin^2\alpha$ is the induced drag $C_L\alpha_i$ (1: 2-D)
+    span_factor: float = eqx.field(static=True, default=1.0)
 
     def normal_force(self, s, density):
         return jnp.zeros_like(s.chord), s.x_mid
 
     def chordwise_force(self, s, density):
         f = attached_fraction(s.alpha, self.stall_angle, self.stall_width)
-        cs = self.efficiency * f * 2.0 * jnp.pi * jnp.sin(s.alpha) ** 2
+        k = self.span_factor
+        cs = (self.efficiency * f * k * 2.0 * jnp.pi * jnp.sin(s.alpha) * jnp.cos(s.alpha)
+              * jnp.tan(k * s.alpha))
         return jnp.sign(s.vx) * 0.5 * density * s.chord * s.speed**2 * cs
 
 
@@ -424,17 +447,25 @@ class QuasiSteady(AbstractAero):
     d\,\omega_y$ (its angle and speed); `Rotational` keeps the quasi-steady $d\,\omega_y$, so in
     attached flow the circulatory normal force is $-\pi\rho U c\,w_e$, Theodorsen's
     $2\pi\rho U b\,C(k)\,w_{3/4}$. The added-mass terms are non-circulatory and have no lag
-    (Theodorsen 1935). The $2m$ states (m quadrature points) follow $(q, \dot q)$ in the state
-    vector.
+    (Theodorsen 1935). The states follow $(q, \dot q)$ in the state vector: a pair per
+    quadrature point ($2m$; `lag_functions=None`), or, with `lag_functions` = K, a Galerkin
+    projection of the state fields $x_i(y)$ on the Legendre polynomials $P_0..P_{K-1}$ of the
+    span coordinate, $x_i = \sum_j a_{ij}P_j(y)$, $M\dot a_i = \int P (w - b_i\tfrac{U}{b}x_i)
+    \,dy$ with $M = \int P P^T dy$ on the quadrature (2K states; exact for a uniform span, and
+    the cost of the periodic solve grows with the state count).
 
     **Arguments:** `density` [kg/m^3]; `terms`; `coupling` `"two-way"` or `"one-way"`;
-    `circulation_lag` (static, default False).
+    `circulation_lag` (static, default False); `lag_functions` (static, default 3).
     """
 
     density: Float[Array, ""] = eqx.field(converter=_f)
     terms: tuple = (Translational(), Rotational(), AddedMass())
     coupling: Literal["two-way", "one-way"] = eqx.field(static=True, default="two-way")
     circulation_lag: bool = eqx.field(static=True, default=False)
+    lag_functions: int | None = eqx.field(static=True, default=3)
+    # (P, G): Legendre basis at the points (K, m) and the Galerkin projector M^-1 P W (K, m),
+    # set by `prepare` (computed on the fly otherwise)
+    lag_projection: tuple | None = None
 
     def __check_init__(self):
         check_leaf("aero.density", self.density)
@@ -444,27 +475,63 @@ class QuasiSteady(AbstractAero):
         if not isinstance(self.circulation_lag, bool):
             raise InputError(
                 f"aero.circulation_lag must be true or false, got {self.circulation_lag!r}")
+        k = self.lag_functions
+        if k is not None and (not isinstance(k, int) or isinstance(k, bool) or k < 1):
+            raise InputError(f"aero.lag_functions must be a positive integer, got {k!r}")
 
     @property
     def linear_in_state(self):
         return False
 
+    def _galerkin(self, modes):
+        return (self.circulation_lag and self.lag_functions is not None
+                and self.lag_functions < modes.y.shape[-1])
+
     def state_count(self, modes):
-        return 2 * modes.y.shape[-1] if self.circulation_lag else 0
+        if not self.circulation_lag:
+            return 0
+        return 2 * (self.lag_functions if self._galerkin(modes) else modes.y.shape[-1])
+
+    def _projection(self, modes):
+        if self.lag_projection is not None:
+            return self.lag_projection
+        y = modes.y
+        lo, hi = jnp.min(y), jnp.max(y)
+        eta = 2.0 * (y - lo) / jnp.where(hi > lo, hi - lo, 1.0) - 1.0
+        P = [jnp.ones_like(eta), eta]
+        for j in range(1, self.lag_functions - 1):  # Bonnet's recursion
+            P.append(((2 * j + 1) * eta * P[j] - j * P[j - 1]) / (j + 1))
+        P = jnp.stack(P[: self.lag_functions])
+        W = modes.area / modes.chord
+        G = jnp.linalg.solve((P * W) @ P.T, P * W)
+        return P, G
+
+    def prepare(self, modes, kinematics):
+        if not self._galerkin(modes):
+            return self
+        return dataclasses.replace(self, lag_projection=self._projection(modes))
+
+    def _point_states(self, modes, xa):
+        """(x_1, x_2) at the quadrature points from the state vector."""
+        h = xa.shape[-1] // 2
+        x1, x2 = xa[..., :h], xa[..., h:]
+        if self._galerkin(modes):
+            P, _ = self._projection(modes)
+            return x1 @ P, x2 @ P
+        return x1, x2
 
     def _lag_arm(self, s):
         if any(isinstance(t, Rotational) for t in self.terms):
             return s.chord * (0.75 - s.axis_fraction)
         return jnp.zeros_like(s.chord)
 
-    def _lag(self, s, xa):
+    def _lag(self, modes, s, xa):
         """(quasi-steady 3/4-chord velocity w, U/b, effective strip state of the circulatory
-        terms) from the Jones states `xa` = (x_1, x_2)."""
+        terms, the states at the points) from the Jones states `xa`."""
         if xa is None:
             raise InputError("QuasiSteady with circulation_lag needs the aerodynamic states "
                              "(the state vector beyond (q, qdot))")
-        m = s.chord.shape[-1]
-        x1, x2 = xa[..., :m], xa[..., m:]
+        x1, x2 = self._point_states(modes, xa)
         (a1, a2), (b1, b2) = JONES_A, JONES_B
         d = self._lag_arm(s)
         w = s.vz + d * s.pitch_rate
@@ -475,22 +542,24 @@ class QuasiSteady(AbstractAero):
                          alpha=jnp.arctan2(jnp.abs(vz), jnp.abs(s.vx)),
                          pitch_rate=s.pitch_rate, accel_mid=s.accel_mid, chord=s.chord,
                          x_le=s.x_le, x_mid=s.x_mid, axis_fraction=s.axis_fraction)
-        return w, rate, eff
+        return w, rate, eff, (x1, x2)
 
     def strip_states(self, modes, motion, q, qdot, xa=None):
         """(quasi-steady strip state, the one the circulatory terms see)."""
         s = strip_state(modes, motion, q, qdot, self.coupling == "two-way")
         if not self.circulation_lag:
             return s, s
-        return s, self._lag(s, xa)[2]
+        return s, self._lag(modes, s, xa)[2]
 
     def state_rate(self, modes, motion, q, qdot, xa):
         s = strip_state(modes, motion, q, qdot, self.coupling == "two-way")
-        w, rate, _ = self._lag(s, xa)
-        m = s.chord.shape[-1]
-        x1, x2 = xa[..., :m], xa[..., m:]
+        w, rate, _, (x1, x2) = self._lag(modes, s, xa)
         b1, b2 = JONES_B
-        return jnp.concatenate([w - b1 * rate * x1, w - b2 * rate * x2], axis=-1)
+        r1, r2 = w - b1 * rate * x1, w - b2 * rate * x2
+        if self._galerkin(modes):
+            _, G = self._projection(modes)
+            r1, r2 = G @ r1, G @ r2
+        return jnp.concatenate([r1, r2], axis=-1)
 
     def pressure(self, modes, motion, q, qdot, xa=None):
         """Pressure at the quadrature points [Pa] along +z."""

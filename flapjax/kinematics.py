@@ -43,6 +43,10 @@ class _Flight(eqx.Module):
             return None
         return self.flight_speed * jnp.asarray(self.flight_direction, dtype=jnp.float64)
 
+    @property
+    def flight_axis(self):
+        return self.flight_direction
+
     def _check_flight(self):
         _flight_fields(self.flight_speed, self.flight_direction)
 
@@ -99,6 +103,11 @@ class AbstractKinematics(eqx.Module):
         The free stream seen by the wing is its opposite. It enters every aerodynamic velocity
         (as part of `FrameMotion.velocity`, read in wing axes through `body_rotation`) and no
         inertial load: the flight is steady (constant velocity in body axes)."""
+        return None
+
+    @property
+    def flight_axis(self) -> tuple[float, float, float] | None:
+        """Unit flight direction in body axes (static), or None in hover."""
         return None
 
     def body_rotation(self, t) -> Float[Array, "3 3"]:
@@ -628,6 +637,10 @@ class BodyRotation(AbstractKinematics):
         """The flapping's `flight_speed` (so that `kinematics.flight_speed` addresses it)."""
         return self.flapping.flight_speed
 
+    @property
+    def flight_axis(self):
+        return self.flapping.flight_axis
+
     def body_rotation(self, t):
         return self.flapping.rotation(t)
 
@@ -679,6 +692,10 @@ class BaseExcitation(AbstractKinematics):
     def flight_speed(self):
         """The flapping's `flight_speed` (so that `kinematics.flight_speed` addresses it)."""
         return self.flapping.flight_speed
+
+    @property
+    def flight_axis(self):
+        return self.flapping.flight_axis
 
     @property
     def period(self):

@@ -347,6 +347,71 @@ def _floquet(case):
     return case.solution.floquet_max_abs
 
 
+# -- forward flight (issue 17) ------------------------------------------------------------------
+_FLIGHT_COMPONENTS = ("lift", "thrust", "side")
+_FLIGHT_FRAMES = ("body", "inertial")
+
+
+def _check_flight_frame(model, opts):
+    if opts.get("frame", "body") not in _FLIGHT_FRAMES:
+        raise InputError(f"output option frame must be body or inertial, got {opts['frame']!r}")
+
+
+def _flight_axes(direction, up):
+    """(thrust, lift, side) unit vectors: thrust along the flight direction, lift along the
+    part of `up` normal to it, side = lift x thrust."""
+    e_t = direction / jnp.linalg.norm(direction, axis=-1, keepdims=True)
+    e_l = up - jnp.sum(up * e_t, axis=-1, keepdims=True) * e_t
+    e_l = e_l / jnp.linalg.norm(e_l, axis=-1, keepdims=True)
+    return e_t, e_l, jnp.cross(e_l, e_t)
+
+
+def flight_force_components(case, frame="body"):
+    r"""Time series (N, 3) of the aerodynamic force's (thrust, lift, side) components [N] in
+    flight axes: thrust along the flight direction $\hat d$ (body axes; +x, the leading edge,
+    in hover), lift along the part of the vertical normal to it, side force along lift x
+    thrust. `frame="body"`: the vertical is the body's z axis; `"inertial"`: the inertial Z
+    (the flight direction turned by a body rotation, $R_{body}(t)\hat d$). Without a body
+    rotation the two frames coincide."""
+    kin = case.model.kinematics
+    d = kin.flight_axis
+    d = jnp.asarray((1.0, 0.0, 0.0) if d is None else d, dtype=jnp.float64)
+    s = case.series
+    z = jnp.asarray((0.0, 0.0, 1.0))
+    if isinstance(kin, BodyRotation):
+        if frame == "body":
+            F, direction = s["force_body"], jnp.broadcast_to(d, s["force_body"].shape)
+        else:
+            t = case.solution.t
+            R_body = eqx.filter_vmap(
+                lambda tt: kin.rotation(tt) @ kin.flapping.rotation(tt).T)(t)
+            F, direction = s["force"], R_body @ d
+    else:
+        F, direction = s["force"], jnp.broadcast_to(d, s["force"].shape)
+    e_t, e_l, e_s = _flight_axes(direction, jnp.broadcast_to(z, direction.shape))
+    return jnp.stack([jnp.sum(F * e_t, -1), jnp.sum(F * e_l, -1), jnp.sum(F * e_s, -1)], -1)
+
+
+def _flight_lift(case, frame="body"):
+    return jnp.mean(flight_force_components(case, frame)[:, 1])
+
+
+def _flight_thrust(case, frame="body"):
+    return jnp.mean(flight_force_components(case, frame)[:, 0])
+
+
+def _side_force(case, frame="body"):
+    return jnp.mean(flight_force_components(case, frame)[:, 2])
+
+
+def _suction_force(case):
+    return jnp.mean(case.series["suction_force_wing"][:, 0])
+
+
+def _aero_power(case):
+    return jnp.mean(case.series["aero_power"])
+
+
 OUTPUTS: dict[str, Output] = {o.name: o for o in (
     Output("harmonics", _harmonics, "microstrain",
            "strain of harmonic, peak-to-peak 2|c_n| (option scaling: pp, amplitude |c_n|, "
@@ -367,6 +432,22 @@ OUTPUTS: dict[str, Output] = {o.name: o for o in (
            "mean thrust: -rotor drag d on a rotor (002 eq. 3), else mean F_X (003 sect. 2.2)",
            loads=True),
     Output("lift", _lift, "N", "mean vertical aerodynamic force F_Z (002 eq. 3)", loads=True),
+    Output("flight_lift", _flight_lift, "N",
+           "mean aerodynamic force normal to the flight velocity, towards the vertical of "
+           "`frame` (body, inertial)", {"frame": "body"}, loads=True,
+           check=_check_flight_frame),
+    Output("flight_thrust", _flight_thrust, "N",
+           "mean aerodynamic force along the flight velocity (hover: +x) in `frame`",
+           {"frame": "body"}, loads=True, check=_check_flight_frame),
+    Output("side_force", _side_force, "N",
+           "mean aerodynamic force along flight lift x thrust in `frame`", {"frame": "body"},
+           loads=True, check=_check_flight_frame),
+    Output("suction_force", _suction_force, "N",
+           "mean leading-edge suction force along the chord (wing x; 0 without the term)",
+           loads=True),
+    Output("aero_power", _aero_power, "W",
+           "mean aerodynamic power, the rate of work of the wing on the air (incl. suction)",
+           loads=True),
     Output("power", _power, "W", "cycle-averaged drive power (aerodynamic + damping)",
            loads=True),
     Output("lift_per_power", _lift_per_power, "N/W",

@@ -17,6 +17,8 @@ import copy
 import math
 
 SPAN, CHORD, SPEED, AMPLITUDE_DEG, RHO = 0.05, 0.02, 5.0, 30.0, 1.225
+#: aspect ratio of the mirrored pair, (2 span)^2 / (2 span chord)
+PAIR_ASPECT_RATIO = 2 * SPAN / CHORD
 
 
 def frequency(k: float) -> float:
@@ -26,14 +28,19 @@ def frequency(k: float) -> float:
 
 def plate_config(k: float = 0.2, alpha_deg: float = 10.0, *,
                  terms=("translational", "rotational", "added-mass"),
-                 circulation_lag: bool = False, speed: float = SPEED) -> dict:
-    """Config dict of the plate case at reduced frequency `k` and body angle `alpha_deg`."""
+                 circulation_lag: bool = False, speed: float = SPEED,
+                 aspect_ratio: float | None = None) -> dict:
+    """Config dict of the plate case at reduced frequency `k` and body angle `alpha_deg`
+    (`aspect_ratio`: that of the mirrored pair, 2 span / chord = 5, for the finite-span lift
+    slope of the attached flow; None: strip theory)."""
     f = frequency(k)
     a = math.radians(alpha_deg)
     aero = {"model": "quasi-steady", "density": RHO, "terms": list(terms),
             "coupling": "one-way"}
     if circulation_lag:
         aero["circulation_lag"] = True
+    if aspect_ratio is not None:
+        aero["aspect_ratio"] = aspect_ratio
     return copy.deepcopy({
         "wing": {"span": SPAN, "chord": CHORD, "thickness": 1e-3, "youngs_modulus": 5e9,
                  "density": 1000.0, "leading_edge": CHORD / 4},

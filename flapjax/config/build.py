@@ -18,6 +18,7 @@ from ..aero import (
     Rotational,
     Translational,
     Vacuum,
+    finite_span_factor,
 )
 from ..errors import InputError
 from ..model import FlappingWing
@@ -156,7 +157,8 @@ def build_aero(cfg: dict):
         REGISTRY["aero.sign_width"].check(width)
         names = a.get("terms", list(QS_TERMS))
         stall = dict(stall_angle=float(np.deg2rad(a.get("stall_angle_deg", 20.0))),
-                     stall_width=float(np.deg2rad(a.get("stall_width_deg", 10.0))))
+                     stall_width=float(np.deg2rad(a.get("stall_width_deg", 10.0))),
+                     span_factor=finite_span_factor(a.get("aspect_ratio")))
         attached = "suction" in names
         make = {"translational": lambda: Translational(sign_width=float(width),
                                                        attached=attached, **stall),

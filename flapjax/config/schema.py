@@ -36,7 +36,9 @@ Schema (SI units unless the key names another unit)::
                   "pitch-added-mass" for Theodorsen's non-circulatory pi rho b^2 U alpha'),
                   sign_width [m/s] (quasi-steady: smooths sgn(v_z) of eq. 1.9 as tanh),
                   stall_angle_deg (20), stall_width_deg (10) (the attached/separated blend),
-                  suction_efficiency (1), circulation_lag = true | false (Wagner/Jones states)
+                  suction_efficiency (1), aspect_ratio (of the wing pair; the finite-span
+                  lift slope of the attached flow, Helmbold; absent: strip theory),
+                  circulation_lag = true | false (Wagner/Jones states)
     [solver]      steps_per_period (optional, default 128)
 
 Every error is a `InputError` with a one-line message naming the key and the value. The
@@ -98,7 +100,7 @@ SCHEMA: dict[str, dict[str, str]] = {
     "aero": {"model": STR, "C": NUMBER, "density": NUMBER, "coupling": STR, "linearised": BOOL,
              "terms": STRS, "sign_width": NUMBER, "circulation_lag": BOOL,
              "stall_angle_deg": NUMBER, "stall_width_deg": NUMBER,
-             "suction_efficiency": NUMBER},
+             "suction_efficiency": NUMBER, "aspect_ratio": NUMBER},
     "solver": {"steps_per_period": INT},
 }
 REQUIRED = {
@@ -295,6 +297,8 @@ def _check_kinematics_and_aero(k: dict, aero: dict) -> None:
     eta = aero.get("suction_efficiency", 1.0)
     if not 0.0 <= eta <= 1.0:
         raise InputError(f"aero.suction_efficiency must be in [0, 1], got {eta!r}")
+    if "aspect_ratio" in aero and not aero["aspect_ratio"] > 0:
+        raise InputError(f"aero.aspect_ratio must be positive, got {aero['aspect_ratio']!r}")
 
 
 #: largest gauge grid height above the plate surface [m]: a foil gauge's grid lies within a

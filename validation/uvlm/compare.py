@@ -1,0 +1,170 @@
+"""flapjax against the committed PteraSoftware results (`cases/*.json`): writes the table of
+`validation/uvlm/README.md` and `flapjax_results.json` (issue 17).
+
+For every UVLM case, the same plate (`validation/plate.py`) is solved with flapjax's
+quasi-steady strip model in the `SETTINGS`: all terms (suction, circulation lag and the
+finite-span lift slope of the attached flow for the pair's aspect ratio 5), the same as plain
+strip theory, then suction off, lag off, and both off (the quasi-steady model of
+`004_...txt`). Lift and thrust are per wing,
+in wind axes (lift normal to the flight velocity, thrust along it); the lift peak's phase
+(t/T) is found on a Fourier interpolation (20 harmonics) of each periodic series. Times: the
+UVLM's solve as run by `run_uvlm.py`; flapjax's repeated (compiled) `steady_state` on this
+machine in the same session.
+
+    python validation/uvlm/compare.py
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+HERE = Path(__file__).resolve().parent
+sys.path.insert(0, str(HERE.parent))
+
+from plate import PAIR_ASPECT_RATIO, plate_config  # noqa: E402
+
+import flapjax as fj  # noqa: E402
+from flapjax._io import atomic_write  # noqa: E402
+from flapjax.config.build import build_model  # noqa: E402
+from flapjax.loads import loads  # noqa: E402
+
+BASE = ("translational", "rotational", "added-mass")
+FULL = BASE + ("suction", "pitch-added-mass")
+A = PAIR_ASPECT_RATIO
+#: name -> (terms, circulation lag, aspect ratio of the finite-span correction)
+SETTINGS = {
+    "all (suction + lag + finite span)": (FULL, True, A),
+    "all, strip theory (no finite span)": (FULL, True, None),
+    "suction off": (BASE + ("pitch-added-mass",), True, A),
+    "lag off": (FULL, False, A),
+    "suction and lag off (QS)": (BASE, False, None),
+}
+
+
+def peak_phase(phase, values, harmonics=20, points=4000):
+    """Phase (t/T in [0, 1)) of the maximum of a periodic series sampled at `phase`."""
+    phase, values = np.asarray(phase), np.asarray(values)
+    order = np.argsort(phase)
+    phase, values = phase[order], values[order]
+    n = np.arange(1, harmonics + 1)
+    E = np.exp(-2j * np.pi * np.outer(n, phase))
+    c = E @ values / len(values)
+    fine = np.linspace(0, 1, points, endpoint=False)
+    series = 2 * np.real(np.exp(2j * np.pi * np.outer(fine, n)) @ c)
+    return float(fine[np.argmax(series)])
+
+
+def wind_axes(force, alpha_deg):
+    """(lift, thrust) of inertial (= body) forces for the flight velocity U(cos a, 0, -sin a)."""
+    a = math.radians(alpha_deg)
+    lift = force[:, 0] * math.sin(a) + force[:, 2] * math.cos(a)
+    thrust = force[:, 0] * math.cos(a) - force[:, 2] * math.sin(a)
+    return lift, thrust
+
+
+def flapjax_case(k, alpha_deg, terms, lag, aspect_ratio, repeats=3):
+    model = build_model(plate_config(k, alpha_deg, terms=terms, circulation_lag=lag,
+                                     aspect_ratio=aspect_ratio))
+    sol = fj.steady_state(model)
+    sol.z.block_until_ready()
+    times = []
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        sol = fj.steady_state(model)
+        sol.z.block_until_ready()
+        times.append(time.perf_counter() - t0)
+    series = loads(sol)
+    lift, thrust = wind_axes(series["force"], alpha_deg)
+    suction = series["suction_force_wing"][:, 0]
+    phase = np.asarray(sol.t) / float(model.period)
+    return {"status": int(sol.status), "mean_lift": float(lift.mean()),
+            "mean_thrust": float(thrust.mean()), "mean_suction": float(suction.mean()),
+            "peak_phase": peak_phase(phase, lift), "wall_s": min(times),
+            "phase": phase.tolist(), "lift": lift.tolist(), "thrust": thrust.tolist()}
+
+
+def main():
+    if "--table" in sys.argv:  # the table again from the saved results
+        write_results(json.loads((HERE / "flapjax_results.json").read_text()))
+        return
+    cases = sorted(HERE.glob("cases/k*_a*.json"))
+    results = []
+    for path in cases:
+        u = json.loads(path.read_text())
+        row = {"k": u["k"], "alpha_deg": u["alpha_deg"], "uvlm": {
+            "mean_lift": u["mean_lift"], "mean_thrust": u["mean_thrust"],
+            "peak_phase": peak_phase(u["phase"], u["lift"]), "wall_s": u["wall_s"],
+            "phase": u["phase"], "lift": u["lift"], "thrust": u["thrust"]}, "flapjax": {}}
+        for name, (terms, lag, ar) in SETTINGS.items():
+            row["flapjax"][name] = flapjax_case(u["k"], u["alpha_deg"], terms, lag, ar)
+            print(path.stem, name, {k: v for k, v in row["flapjax"][name].items()
+                                    if not isinstance(v, list)}, flush=True)
+        results.append(row)
+    write_results(results)
+
+
+def write_results(results):
+    text = json.dumps(results, indent=1)
+    atomic_write(HERE / "flapjax_results.json", lambda fh: fh.write(text), binary=False)
+    readme = table(results)
+    atomic_write(HERE / "README.md", lambda fh: fh.write(readme), binary=False)
+
+
+def _dphase(a, b):
+    return (a - b + 0.5) % 1.0 - 0.5
+
+
+def table(results):
+    lines = [HEADER, "| k | alpha0 | setting | lift [mN] | UVLM | ratio | thrust [mN] | UVLM | "
+             "ratio | peak phase - UVLM | suction [mN] | flapjax [s] | UVLM [s] | speed-up |",
+             "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
+    for r in sorted(results, key=lambda r: (r["alpha_deg"], r["k"])):
+        u = r["uvlm"]
+        for name, f in r["flapjax"].items():
+            lines.append(
+                f"| {r['k']:g} | {r['alpha_deg']:g} | {name} | {1e3 * f['mean_lift']:.2f} | "
+                f"{1e3 * u['mean_lift']:.2f} | {f['mean_lift'] / u['mean_lift']:.3f} | "
+                f"{1e3 * f['mean_thrust']:.2f} | {1e3 * u['mean_thrust']:.2f} | "
+                f"{f['mean_thrust'] / u['mean_thrust']:.2f} | "
+                f"{_dphase(f['peak_phase'], u['peak_phase']):+.3f} | "
+                f"{1e3 * f['mean_suction']:.2f} | {f['wall_s']:.2f} | {u['wall_s']:.0f} | "
+                f"{u['wall_s'] / f['wall_s']:.0f}x |")
+    return "\n".join(lines) + "\n" + FOOTER
+
+
+HEADER = """# flapjax against the unsteady vortex-lattice method (PteraSoftware 5.1.0)
+
+Generated by `python validation/uvlm/compare.py` from the UVLM runs in `cases/`
+(`python validation/uvlm/run_uvlm.py --k K --alpha A`, minutes each; `pip install -e
+.[validation]`). Not part of the test suite.
+
+**Case.** A rigid flat plate, span 50 mm, chord 20 mm, root on the flapping axis, flapping
+30 deg sin(2 pi f t) about the root chord, in forward flight at U = 5 m/s, the body at the angle
+of attack alpha0; k = pi f c / U. UVLM: a mirrored pair, 8 x 20 panels per wing (320 in all),
+prescribed wake, 40 steps per cycle, 3 cycles (the last reported), forces halved (one wing).
+flapjax: `validation/plate.py` (one rigid cantilever mode, one-way coupling, 24 strips),
+`steady_state` (periodic orbit). Lift and thrust per wing in wind axes; "peak phase" is the
+lift peak's phase (fraction of the cycle) minus the UVLM's; "suction" the mean chordwise
+suction force (wing axes). Times on this machine (2 shared CPU cores), the same session.
+"""
+
+FOOTER = """
+**Where strip theory is expected to differ.** The strips have no tip loss: a vortex-lattice
+wing of aspect ratio 5 (the mirrored pair) has a lift slope near 2 pi AR / (AR + 2) ~ 0.7 x
+2 pi, and the strip model carries 2 pi on every strip, so its lift is high where the flow is
+attached. Nor do strips feel each other's downwash or the spanwise flow of flapping (the
+flapping velocity grows along the span, so the wake sheds spanwise vorticity the strips do not
+see). The UVLM in turn has no separation (its leading edge never stalls, its suction is never
+lost), so the blend to the separated-flow normal force (stall angle 20 deg, width 10 deg) is a
+difference in the model, not an error of either.
+"""
+
+
+if __name__ == "__main__":
+    main()
