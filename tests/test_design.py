@@ -19,6 +19,7 @@ from flapjax.design import (
     ModelLeaf,
     Objective,
     Spanwise,
+    design_config,
     load_design,
     optimize,
 )
@@ -245,6 +246,11 @@ def test_kkt_point_of_a_constrained_quadratic():
     lam = res.constraints[g.label()]["multiplier"][0]
     assert lam == pytest.approx(4.0 / 0.25, rel=1e-3)
     assert res.active == [f"{g.label()} (upper bound)"]
+    # the design as a config: the model parameter set, exactly (steady round trip of a wing
+    # design: tests/test_design_studies.py)
+    written = design_config(res)
+    assert written["aero"]["C"] == float(res.values[0])
+    assert written["kinematics"] == {**problem.cfg["kinematics"]}
     # the same without the constraint, C* = 6 lies beyond the box: the bound is active,
     # the projected gradient zero
     far = optimize(problem, Objective(lambda ev: (ev.values[0] - 6.0) ** 2), progress=False)

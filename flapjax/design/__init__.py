@@ -26,10 +26,14 @@ as a constrained optimisation over a few spanwise design variables and solved wi
   robust objective) and `Constraint`s (an output between bounds at every operating point).
 - `optimize` minimises the augmented Lagrangian (Powell-Hestenes-Rockafellar)
   $L = J/|J_0| + \sum_i [\max(0, \lambda_i + \mu g_i)^2 - \lambda_i^2]/(2\mu)$ with
-  normalised constraint violations $g_i$ (e.g. $(f_{min} - f)/f_{min}$), updating the
-  multipliers $\lambda_i \leftarrow \max(0, \lambda_i + \mu g_i)$ every `inner` steps and
-  doubling $\mu$ when the worst violation has not fallen to a quarter since the last update.
-  With `multiplier_updates=False` it is a plain quadratic penalty.
+  normalised constraint violations $g_i$ (e.g. $(f_{min} - f)/f_{min}$) over the variables
+  scaled to their box: by L-BFGS-B (default up to 20 variables) or Adam (above, or on
+  request), updating the multipliers $\lambda_i \leftarrow \max(0, \lambda_i + \mu g_i)$
+  between inner solves. It stops when the KKT residual (projected gradient of the
+  Lagrangian, complementarity, feasibility, multiplier signs) is under `tol`; only then is the
+  result `converged`. `starts = N` adds Latin-hypercube starts and reports every local
+  optimum (`flapjax.design.optimizer`).
+- `design_config` writes the optimised design back as a plain config.
 
 **Units.** SI inside (m, kg, N, W); natural frequencies in Hz and angles in degrees at the edges
 (outputs named `*_hz`, `*_deg`), strain in microstrain.
