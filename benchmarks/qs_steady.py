@@ -2,7 +2,7 @@
 (issue 17).
 
 1. Quasi-steady `steady_state` with and without `circulation_lag` (Jones' two states per
-   Legendre function of the span, `lag_functions` K = 3 by default, and one pair per point),
+   Legendre function of the span, `lag_functions` K = 2 by default, and one pair per point),
    on the resonant wing (`resonant_wing_model2`, 2 beam modes, quasi-steady, two-way) and on
    the rigid forward-flight plate of `validation/plate.py` (k = 0.2, alpha0 = 10 deg, suction
    on). Seconds per compiled solve (best of `--repeats`); the ratio lag / quasi-steady.
@@ -67,7 +67,7 @@ def main():
     for name, model in models.items():
         qs, st, n = best(model, a.repeats)
         row = {"quasi_steady_s": qs, "states": n, "status": st}
-        for K in (1, 3, None):
+        for K in (1, 2, 3, None):
             lag, st_l, n_l = best(with_lag(model, K), a.repeats)
             key = f"lag_K{K}" if K else "lag_per_point"
             row[key] = {"s": lag, "ratio": lag / qs, "states": n_l, "status": st_l}

@@ -455,14 +455,16 @@ class QuasiSteady(AbstractAero):
     the cost of the periodic solve grows with the state count).
 
     **Arguments:** `density` [kg/m^3]; `terms`; `coupling` `"two-way"` or `"one-way"`;
-    `circulation_lag` (static, default False); `lag_functions` (static, default 3).
+    `circulation_lag` (static, default False); `lag_functions` (static, default 2: a linear
+    spanwise variation of the lag, within 0.05 % of one pair per point on the forward-flight
+    plate of `validation/plate.py`).
     """
 
     density: Float[Array, ""] = eqx.field(converter=_f)
     terms: tuple = (Translational(), Rotational(), AddedMass())
     coupling: Literal["two-way", "one-way"] = eqx.field(static=True, default="two-way")
     circulation_lag: bool = eqx.field(static=True, default=False)
-    lag_functions: int | None = eqx.field(static=True, default=3)
+    lag_functions: int | None = eqx.field(static=True, default=2)
     # (P, G): Legendre basis at the points (K, m) and the Galerkin projector M^-1 P W (K, m),
     # set by `prepare` (computed on the fly otherwise)
     lag_projection: tuple | None = None

@@ -19,7 +19,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "validation"))
 from theodorsen import plate_model  # noqa: E402
 
 
-def flexible(k=0.4, lag=True, coupling="two-way", lag_functions=3):
+def flexible(k=0.4, lag=True, coupling="two-way", lag_functions=2):
     """The 2-D plunging plate of the Theodorsen case, made flexible (one mode at 3 f) and
     two-way coupled, so that the modal response depends on the lag states."""
     m = plate_model(k, "plunge", 2e-3, lag=lag)

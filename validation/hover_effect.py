@@ -1,0 +1,55 @@
+"""The new aerodynamic terms on the published hover cases (issue 17): how much they change.
+
+- Resonant wing model 2 (`003_...txt`, quasi-steady): mean thrust at `--frequency` Hz.
+- Flapping rotor DW-A (`002_...txt`, quasi-steady, at the preset's rotation rate): mean lift,
+  hence C_l (the normalisation is the same).
+- The paper wing (`000_...txt` Table 3) uses normal drag, which has none of the new terms: its
+  Table 3 values do not change.
+
+Each with: the published model; + "suction" (attached-flow blend and suction); + circulation
+lag; + both. Prints one JSON object.
+
+    python validation/hover_effect.py [--frequency 60]
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+
+import flapjax as fj
+from flapjax.config import build_model
+from flapjax.config.published import pan2024_config, resonant_wing_config
+from flapjax.loads import loads
+
+BASE = ["translational", "rotational", "added-mass"]
+VARIANTS = {"published": {}, "suction": {"terms": BASE + ["suction"]},
+            "lag": {"circulation_lag": True},
+            "suction + lag": {"terms": BASE + ["suction"], "circulation_lag": True}}
+
+
+def main():
+    p = argparse.ArgumentParser()
+    p.add_argument("--frequency", type=float, default=60.0)
+    a = p.parse_args()
+    out = {}
+    for case, cfg0 in (("resonant wing model 2: mean thrust F_X [N]", resonant_wing_config(2)),
+                       ("flapping rotor DW-A: mean lift F_Z [N]", pan2024_config())):
+        row = {}
+        for name, extra in VARIANTS.items():
+            cfg = {**cfg0, "aero": {**cfg0["aero"], **extra}}
+            if case.startswith("resonant"):
+                cfg["kinematics"] = {**cfg["kinematics"], "frequency_hz": a.frequency}
+            sol = fj.steady_state(build_model(cfg))
+            m = loads(sol)["mean"]["force"]
+            row[name] = {"value": float(m[0] if case.startswith("resonant") else m[2]),
+                         "status": int(sol.status)}
+        ref = row["published"]["value"]
+        for v in row.values():
+            v["ratio"] = v["value"] / ref
+        out[case] = row
+    print(json.dumps(out, indent=1))
+
+
+if __name__ == "__main__":
+    main()
