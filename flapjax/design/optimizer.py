@@ -74,8 +74,6 @@ AUTO_LBFGSB_MAX_SIZE = 20
 _AT_BOUND = 1e-9
 _MU_MAX = 1e8
 _STEER = 0.05  # an inner solve ending more infeasible than this (and than it began) is undone
-#: evaluations per inner solve: inexact inner solves let the multipliers move sooner
-_INNER_MAX = 25
 _TRUST0 = 0.25  # initial half-width of the inner solves' trust box (fraction of the box)
 _SAME_OPTIMUM = 1e-3  # box fraction: two starts ending closer than this found one optimum
 
@@ -386,8 +384,7 @@ def _lbfgsb(run: _Run, x, penalty, budget, multiplier_updates):
         x_prev = x
         res = scipy.optimize.minimize(
             fun, x, jac=True, method="L-BFGS-B", bounds=trust,
-            options={"maxfun": min(left, _INNER_MAX), "maxiter": left, "gtol": gtol,
-                     "ftol": 1e-15,
+            options={"maxfun": left, "maxiter": left, "gtol": gtol, "ftol": 1e-15,
                      "maxcor": 20})
         x = np.clip(res.x, 0.0, 1.0)
         p = cache.get(x.tobytes()) or run.at(x, lam, mu)
