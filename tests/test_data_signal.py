@@ -130,6 +130,22 @@ def test_estimate_fundamental_with_gaps_and_noise():
     assert abs(estimate_fundamental(t, x, nominal_hz=10.0) - 11.0) < 1.1e-3
 
 
+@pytest.mark.parametrize("jitter", [0.0, 2e-4])
+def test_fundamental_of_an_exactly_periodic_signal_is_unbiased(jitter):
+    """An 8 Hz signal with a strong 3w, 5 s windows, on uniform and on jittered logger times:
+    the least-squares fundamental is 8 Hz to 1e-6 relative (the sum of squared coefficients,
+    maximised before, was 5e-5 off and smeared the 3w of each window by several %), and the
+    windowed 3w is the 300 written, to 0.1 %."""
+    rng = np.random.default_rng(3)
+    t = np.arange(0.0, 20.0, 1 / 630.0)
+    t = np.sort(t + rng.normal(0.0, jitter, t.size)) if jitter else t
+    x = 1000 * np.sin(2 * np.pi * 8 * t) + 300 * np.sin(2 * np.pi * 24 * t + 1.0)
+    f = estimate_fundamental(t[t < 5.0], x[t < 5.0], nominal_hz=8.0)
+    assert abs(f / 8.0 - 1) < 1e-6, f
+    h = windowed_harmonics(t, x, nominal_hz=8.0, window_s=5.0, all_windows=True)
+    np.testing.assert_allclose(h.pp[:, 2], 600.0, rtol=1e-3)  # 2 x 300: peak-to-peak
+
+
 def test_windowed_harmonics_recover_amplitudes():
     t, x, amps, _ = synthetic()
     h = windowed_harmonics(t, x, orders=(1, 2, 3), window_s=5.0, nominal_hz=10.0)
