@@ -533,9 +533,12 @@ def _assemble(problem: _Problem, u, val, lm_converged, history, u0) -> Calibrati
     diag = _diagnose(problem, u, u0, r, J, cov, val, dof)
     converged = (lm_converged if problem.custom_loss is not None
                  else diag["optimality"] <= DIAGNOSTICS["optimality"] * max(1.0, val))
-    converged = bool(converged) and not diag["at_bound"]
+    converged = bool(converged) and not diag["at_bound"] and not diag["insensitive"]
     if converged:
         message = "converged"
+    elif diag["insensitive"]:
+        message = ("did not converge: " + ", ".join(diag["insensitive"])
+                   + " does not change the predictions")
     elif diag["at_bound"]:
         message = ("did not converge: " + ", ".join(diag["at_bound"]) + " at a bound")
     else:
@@ -588,6 +591,14 @@ def _diagnose(problem: _Problem, u, u0, r, J, cov, val, dof) -> dict:
             warnings.append(f"{p.name} = {value:.3g} sits at its {at_bound[p.name]}: the data "
                             "do not determine it there (converged is false; give bounds, a "
                             "start or more rows)")
+    # a parameter the predictions do not depend on (aero.C of a wing in vacuum) is not fitted,
+    # whatever the optimality says
+    norms = np.linalg.norm(J, axis=0) if J.size else np.zeros(0)
+    scale = max(1.0, float(np.max(norms))) if norms.size else 1.0
+    insensitive = [p.name for k, p in enumerate(spec) if not norms[k] > 1e-12 * scale]
+    for name in insensitive:
+        warnings.append(f"{name} does not change the predictions (zero sensitivity): the data "
+                        "cannot determine it (converged is false)")
     if dof <= 0:
         extra = len(u) - P
         what = f"{len(u)} fitted parameters" + (f" ({extra} of them alignment)" if extra else "")
@@ -623,7 +634,7 @@ def _diagnose(problem: _Problem, u, u0, r, J, cov, val, dof) -> dict:
                             f"(99 % for {dof} dof): {why}; the standard errors are not "
                             "rescaled")
     return {"optimality": optimality, "at_bound": at_bound, "warnings": warnings,
-            "correlation": corr, "condition": cond, "chi2": chi2}
+            "correlation": corr, "condition": cond, "chi2": chi2, "insensitive": insensitive}
 
 
 def _rows(problem: _Problem, pred, r) -> list:

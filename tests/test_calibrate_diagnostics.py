@@ -66,6 +66,19 @@ def test_zero_degrees_of_freedom_warning(air2):
     assert "standard errors are null" in w
 
 
+def test_a_parameter_without_effect_is_not_fitted(air2):
+    """A zero Jacobian column (aero.C of a wing in vacuum) is named, whatever the optimality;
+    a small but nonzero column is not."""
+    prob = _problem(air2, ["aero.C", "modes.damping_ratio"])
+    J = np.array([[0.0, 1.0], [0.0, 2.0], [0.0, -1.0], [0.0, 0.5]])
+    d = _diagnose(prob, np.zeros(2), np.zeros(2), np.zeros(4), J, None, 0.0, 2)
+    assert d["insensitive"] == ["aero.C"]
+    assert any("aero.C does not change the predictions" in w for w in d["warnings"])
+    J[:, 0] = 1e-6
+    d = _diagnose(prob, np.zeros(2), np.zeros(2), np.zeros(4), J, None, 0.0, 2)
+    assert d["insensitive"] == []
+
+
 def test_correlation_condition_and_chi2(air2):
     prob = _problem(air2, ["aero.C", "modes.damping_ratio"], rows=40)
     rng = np.random.default_rng(1)
