@@ -44,9 +44,12 @@ from flapjax.presets import PRESETS
 
 CASE_TIMEOUT_S = 60
 MAX_ERROR_CHARS = 400
-#: keys whose value is null by design (no --out given, no plot, ...).
+#: keys whose value is null by design: no --out given, no plot, and the fit's quantities that
+#: are not defined (standard errors with no residual dof, the condition number and correlation
+#: of a singular Jacobian), each explained in the result's `warnings`.
 NULL_OK = {"out", "plot", "windows_csv", "append", "stderr", "std", "reason", "correlation",
-           "standard_errors", "posterior", "start_s", "stop_s", "lower", "upper"}
+           "standard_errors", "posterior", "start_s", "stop_s", "lower", "upper",
+           "condition_number", "matrix"}
 
 REPORT: Counter = Counter()
 FAILURES: list = []
@@ -238,12 +241,12 @@ def _destination(kind: str, folder: Path, name: str) -> str:
 # one strategy per command: (argv builder, the files it needs)
 
 
-def _sets():
+def _sets(min_size=0):
     value = st.one_of(st.sampled_from(BAD_TOKENS), st.floats(allow_nan=True).map(repr),
                       st.integers(-10**12, 10**12).map(str))
     one = st.one_of(st.tuples(st.sampled_from(SET_PATHS), value).map(lambda pv: "=".join(pv)),
                     st.sampled_from(["noequals", "=3", "aero.C=", "aero.C==1"]))
-    return st.lists(one, min_size=0, max_size=2)
+    return st.lists(one, min_size=min_size, max_size=2)
 
 
 #: every command in the deep profile; the default profile (a quick pass in the default suite)
@@ -324,7 +327,7 @@ def case(draw):
             base = _config_text(draw(st.sampled_from(PRESET_NAMES)))
             spec["src"] = ("file", draw(input_file(base)))
         elif fault == "set":
-            spec["sets"] += draw(_sets().filter(bool))
+            spec["sets"] += draw(_sets(1))
         elif fault == "dest":
             spec["dest"] = draw(st.sampled_from(DESTINATIONS[1:]))
         elif fault == "flag" and cmd in FLAGS:
