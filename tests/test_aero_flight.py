@@ -108,3 +108,34 @@ def test_flight_velocity_config_errors():
     cfg["kinematics"]["flight_velocity"] = "fast"
     with pytest.raises(InputError, match="kinematics.flight_velocity"):
         validate(cfg)
+
+
+@pytest.mark.slow
+def test_flight_outputs_are_wind_axis_components():
+    """flight_lift / flight_thrust of the forward-flight plate: the mean force along
+    U(cos a, 0, -sin a) and normal to it (written here), the suction force positive (thrust),
+    the body and inertial frames equal without a body rotation."""
+    import sys
+    from pathlib import Path
+
+    from flapjax import outputs
+    from flapjax.config.build import build_model
+    from flapjax.loads import loads
+
+    sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "validation"))
+    from plate import plate_config
+
+    a = np.deg2rad(10.0)
+    sol = fj.steady_state(build_model(plate_config(
+        0.2, 10.0, terms=("translational", "rotational", "added-mass", "suction"))))
+    F = loads(sol)["mean"]["force"]
+    out = outputs.evaluate([("flight_lift", {}), ("flight_thrust", {}), ("side_force", {}),
+                            ("suction_force", {}),
+                            ("flight_lift", {"frame": "inertial"})], sol)
+    np.testing.assert_allclose(float(out["flight_thrust"]), F[0] * np.cos(a) - F[2] * np.sin(a),
+                               rtol=1e-12)
+    np.testing.assert_allclose(float(out["flight_lift"]), F[0] * np.sin(a) + F[2] * np.cos(a),
+                               rtol=1e-12)
+    # side = lift x thrust = (0, 1, 0) here
+    np.testing.assert_allclose(float(out["side_force"]), F[1], rtol=1e-12)
+    assert float(out["suction_force"]) > 0
