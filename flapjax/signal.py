@@ -144,7 +144,11 @@ def estimate_fundamental(t, x, *, nominal_hz=None, band=0.3, harmonics=3, tol=1e
     else:
         sel = f > 2.0 / (t[-1] - t[0])
     if not sel.any():
-        raise InputError("no frequency in the search band")
+        band_text = (f"{nominal_hz * (1 - band):.4g}-{nominal_hz * (1 + band):.4g} Hz around "
+                     f"the nominal {nominal_hz:.4g} Hz" if nominal_hz is not None
+                     else f"above {2.0 / (t[-1] - t[0]):.4g} Hz")
+        raise InputError(f"no frequency of the record in the search band {band_text} (the "
+                         f"record resolves {f[1]:.3g}-{f[-1]:.4g} Hz)")
     f0 = f[sel][np.argmax(X[sel])]
     tc = t - 0.5 * (t[0] + t[-1])
 
