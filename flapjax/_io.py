@@ -26,6 +26,8 @@ so that an error never echoes a whole line of a file it was pointed at.
 
 from __future__ import annotations
 
+import csv
+import io
 import os
 import stat
 import tempfile
@@ -90,6 +92,21 @@ def read_text(path, what: str = "file") -> str:
         line = data[:e.start].count(b"\n") + 1
         raise InputError(f"{path}:{line}: the {what} is not UTF-8 text "
                          f"(byte 0x{data[e.start]:02x}); save it as UTF-8") from None
+
+
+def csv_rows(text: str, path, what: str = "file", first_line: int = 1):
+    """An iterator over the CSV rows of `text` (parsed at once); a malformed row (a field over
+    the csv module's limit, a bad quote) is a one-line `InputError` naming `path` and line
+    (`first_line`: the file's line number of the first line of `text`)."""
+    reader = csv.reader(io.StringIO(text, newline=""))
+    rows = []
+    try:
+        for row in reader:
+            rows.append(row)
+    except csv.Error as e:
+        raise InputError(f"{path}:{first_line + reader.line_num - 1}: the {what} is not valid CSV "
+                         f"({str(e).split('(')[0].strip()})") from None
+    return iter(rows)
 
 
 def excerpt(text, limit: int = 40) -> str:

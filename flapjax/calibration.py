@@ -19,8 +19,6 @@ chi-square $s^2 = 2L/(R - P)$ when the table has no standard deviations.
 
 from __future__ import annotations
 
-import csv
-import io
 import math
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -32,7 +30,7 @@ import numpy as np
 import optax
 from scipy.stats import chi2 as chi2_dist
 
-from ._io import excerpt, read_text
+from ._io import csv_rows, excerpt, read_text
 from .errors import InputError
 from .outputs import OUTPUTS
 from .params import REGISTRY, Axis, Transform, current_value, lookup, resolve, set_value
@@ -83,7 +81,7 @@ def read_table(path) -> HarmonicData:
     before parsing (`flapjax._io.read_text`); an offending value is quoted in short."""
     path = Path(path)
     text = read_text(path, "data table")
-    reader = csv.reader(io.StringIO(text, newline=""))
+    reader = csv_rows(text, path, "data table")
     header = [h.strip() for h in next(reader, [])]
     if not header:
         raise InputError(f"{path}: no header line")

@@ -54,6 +54,17 @@ EXIT_BAD_INPUT = 2
 EXIT_SOLVE_FAILED = 1
 
 
+def _number(text: str) -> float:
+    """argparse type of every number flag: a finite float (inf and nan are refused)."""
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"not a number: {text[:30]!r}") from None
+    if not math.isfinite(value):
+        raise argparse.ArgumentTypeError(f"must be finite, got {text[:30]!r}")
+    return value
+
+
 class _Parser(argparse.ArgumentParser):
     """argparse with the one-line errors of the rest of the command: `flapjax: error: ...`
     (no usage block; `--help` shows it), exit status 2."""
@@ -102,12 +113,12 @@ def _parser() -> argparse.ArgumentParser:
     w.add_argument("--quiet", action="store_true", help="no progress bar")
     h = sub.add_parser("harmonics", help="fundamental and harmonic strain of a measured record")
     _record_flags(h)
-    h.add_argument("--window", type=float, default=5.0, help="window length [s]")
-    h.add_argument("--start", type=float, help="analysis start [s from the first sample]")
-    h.add_argument("--stop", type=float, help="analysis stop [s]")
-    h.add_argument("--nominal-hz", type=float, help="nominal flapping frequency [Hz]")
+    h.add_argument("--window", type=_number, default=5.0, help="window length [s]")
+    h.add_argument("--start", type=_number, help="analysis start [s from the first sample]")
+    h.add_argument("--stop", type=_number, help="analysis stop [s]")
+    h.add_argument("--nominal-hz", type=_number, help="nominal flapping frequency [Hz]")
     h.add_argument("--orders", default="1,2,3")
-    h.add_argument("--sidebands", type=float, metavar="F_R",
+    h.add_argument("--sidebands", type=_number, metavar="F_R",
                    help="also fit f_f - F_R and f_f + F_R (rig rotation frequency [Hz])")
     h.add_argument("--append", metavar="TABLE.csv",
                    help="append rows frequency_hz,order,pp_microstrain,std_microstrain,gauge "
@@ -158,11 +169,11 @@ def _parser() -> argparse.ArgumentParser:
     op.add_argument("--quiet", action="store_true", help="no progress lines")
     r = sub.add_parser("ringdown", help="natural frequency and damping of free decays")
     _record_flags(r)
-    r.add_argument("--start", type=float, help="segment start [s]; default: find the decays")
-    r.add_argument("--stop", type=float, help="segment stop [s]")
+    r.add_argument("--start", type=_number, help="segment start [s]; default: find the decays")
+    r.add_argument("--stop", type=_number, help="segment stop [s]")
     r.add_argument("--quadratic", action="store_true",
                    help="also fit an amplitude-dependent (quadratic) damping term")
-    r.add_argument("--nominal-hz", type=float,
+    r.add_argument("--nominal-hz", type=_number,
                    help="look for the ringing within 30 %% of this frequency [Hz]")
     r.add_argument("--min-cycles", type=int, default=5,
                    help="shortest decay fitted, in periods (default 5)")
@@ -233,12 +244,12 @@ def _record_flags(p) -> None:
     p.add_argument("--time-unit", default="us", help="s, ms, us or ns (default us)")
     p.add_argument("--units", default="counts", help="counts (ADC, default) or microstrain")
     p.add_argument("--adc-bits", type=int, default=10)
-    p.add_argument("--vref", type=float, default=5.0, help="ADC reference voltage [V]")
-    p.add_argument("--gain", type=float, default=1000.0, help="bridge amplifier gain")
-    p.add_argument("--offset", type=float, default=2.5, help="ADC voltage at zero strain [V]")
-    p.add_argument("--excitation", type=float, default=5.0, help="bridge excitation [V]")
+    p.add_argument("--vref", type=_number, default=5.0, help="ADC reference voltage [V]")
+    p.add_argument("--gain", type=_number, default=1000.0, help="bridge amplifier gain")
+    p.add_argument("--offset", type=_number, default=2.5, help="ADC voltage at zero strain [V]")
+    p.add_argument("--excitation", type=_number, default=5.0, help="bridge excitation [V]")
     p.add_argument("--bridge", default="quarter", help="quarter, half or full")
-    p.add_argument("--gauge-factor", type=float, default=2.0)
+    p.add_argument("--gauge-factor", type=_number, default=2.0)
 
 
 def _scaling_flag(p) -> None:
@@ -742,6 +753,8 @@ def _check_posterior_flags(args) -> None:
         if v < least:
             kind = "non-negative" if least == 0 else "positive"
             raise InputError(f"--{flag} must be a {kind} integer, got {v}")
+    limits.check("posterior draws", args.posterior * args.chains, where="--posterior x --chains")
+    limits.check("posterior draws", args.warmup * args.chains, where="--warmup x --chains")
     if args.posterior:
         require_blackjax()  # refuse now, not after the fit, when blackjax is missing
 
@@ -786,6 +799,7 @@ def _fit(args) -> int:
         plot.check_writable(args.plot, image=True)
     if args.steps < 0:
         raise InputError(f"--steps must be non-negative, got {args.steps}")
+    limits.check("optimizer steps", args.steps, where="--steps")
     _check_posterior_flags(args)
     cfg, model = _load_model(args)
     names, bounds = parse_params(args.params)

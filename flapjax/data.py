@@ -24,14 +24,13 @@ Records whose channel is already strain in microstrain skip the chain (`units="m
 
 from __future__ import annotations
 
-import csv
 import math
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 
-from ._io import excerpt, read_text
+from ._io import csv_rows, excerpt, read_text
 from .errors import InputError
 
 TIME_UNITS = {"s": 1.0, "ms": 1e-3, "us": 1e-6, "ns": 1e-9}
@@ -170,7 +169,7 @@ def read_csv(path, *, time_column: str = "micros", time_unit: str = "us",
     first = next((i for i, ln in enumerate(lines) if ln.strip()), None)
     if first is None:
         raise InputError(f"{path}: empty file")
-    header = [h.strip() for h in next(csv.reader([lines[first]]))]
+    header = [h.strip() for h in next(csv_rows(lines[first], path, "record", first + 1))]
     if time_column not in header:
         raise InputError(f"{path}: no time column {excerpt(time_column)} (columns: "
                           f"{excerpt(', '.join(header), 120)})")
@@ -221,7 +220,7 @@ def _parse_rows(path, lines, start, width):
             raise ValueError
     except ValueError:
         for line, text in body:
-            row = next(csv.reader([text]))
+            row = next(csv_rows(text, path, "record", line), [])
             if len(row) != width:
                 raise InputError(f"{path}:{line}: {len(row)} fields, expected {width}") from None
             try:

@@ -34,7 +34,8 @@ LIMITS: dict[str, tuple[int, str]] = {
     "grid points": (50_000_000, "sweep grid points"),
     "--chunk-size": (1_000_000, "points per compiled batch"),
     "--workers": (1024, "worker threads"),
-    "optimizer steps": (1_000_000, "optimiser iterations"),
+    "optimizer steps": (100_000, "optimiser iterations"),
+    "posterior draws": (1_000_000, "NUTS draws (all chains)"),
 }
 
 _LIFTED: contextvars.ContextVar[bool] = contextvars.ContextVar("flapjax_limits_lifted",

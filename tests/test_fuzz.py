@@ -561,6 +561,11 @@ REGRESSIONS = [
     (["harmonics", "{d}/latin1.csv", "--channel", "A0"], 2),
     (["fit", "schwab2019-air", "--data", "{d}/utf16.csv"], 2),
     (["sweep", "schwab2019-air", "--grid", "aero.C=1:2:2", "--out", "{d}/fifo"], 2),
+    # found by the deep fuzz
+    (["harmonics", "{d}/rec.csv", "--channel", "A0", "--stop=inf"], 2),
+    (["fit", "schwab2019-air", "--data", "{d}/t.csv", "--steps=100000000"], 2),
+    (["modes", "schwab2019-air", "--set", "modes.source=table", "--set",
+      "modes.table='{d}/long_field.csv'"], 2),
 ]
 
 
@@ -574,6 +579,7 @@ def test_reproductions_of_the_issue(argv, code, tmp_path):
     (tmp_path / "account").write_text("root:x:0:0:secret-first-line:/root:/bin/bash\n")
     (tmp_path / "latin1.csv").write_bytes("micros,A0\n1,caf\xe9\n".encode("latin-1"))
     (tmp_path / "utf16.csv").write_bytes(TABLE_TEXT.encode("utf-16"))
+    (tmp_path / "long_field.csv").write_text('kind,name,x,y,mode_1\n"' + "a" * 200_000 + "\n")
     (tmp_path / "rec.csv").write_text(_record_text("decay"))
     argv = [a.replace("{d}", str(tmp_path)) for a in argv]
     before = _snapshot(tmp_path)

@@ -42,7 +42,7 @@ import numpy as np
 from scipy.interpolate import CloughTocher2DInterpolator, CubicSpline
 
 from .._checks import concrete
-from .._io import excerpt, read_text, write_text
+from .._io import csv_rows, excerpt, read_text, write_text
 from ..errors import InputError
 from ..params import REGISTRY
 from ..wing import Wing
@@ -83,7 +83,7 @@ def read_mode_table(path) -> ModeTable:
     """Read a mode table CSV (layout in the module docstring); errors name file and line."""
     path = Path(path)
     text = read_text(path, "mode table")  # regular UTF-8 files only: a FIFO never blocks
-    rows = [(i + 1, r) for i, r in enumerate(csv.reader(io.StringIO(text)))
+    rows = [(i + 1, r) for i, r in enumerate(csv_rows(text, path, "mode table"))
             if r and not r[0].lstrip().startswith("#")]
     if not rows:
         raise InputError(f"{path}: empty mode table")
