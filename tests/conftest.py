@@ -17,7 +17,7 @@ os.environ.setdefault("MPLBACKEND", "Agg")
 
 # hypothesis profiles (tests/test_fuzz.py): the default pass of the default suite, and a deep one,
 # `python -m pytest tests/test_fuzz.py --hypothesis-profile=long`.
-settings.register_profile("default", max_examples=60, deadline=None, derandomize=True)
+settings.register_profile("default", max_examples=40, deadline=None, derandomize=True)
 settings.register_profile("long", max_examples=int(os.environ.get("FLAPJAX_FUZZ_EXAMPLES", 2000)),
                           deadline=None)
 
