@@ -65,9 +65,11 @@ def main():
     }
     out = {"device": str(jax.devices()[0]), "repeats": a.repeats, "cases": {}}
     for name, model in models.items():
+        print(name, flush=True, file=sys.stderr)
         qs, st, n = best(model, a.repeats)
         row = {"quasi_steady_s": qs, "states": n, "status": st}
-        for K in (1, 2, 3, None):
+        # one pair per point only on the plate (24 points); the beam wing has hundreds
+        for K in (1, 2, 3) + ((None,) if name.startswith("forward") else ()):
             lag, st_l, n_l = best(with_lag(model, K), a.repeats)
             key = f"lag_K{K}" if K else "lag_per_point"
             row[key] = {"s": lag, "ratio": lag / qs, "states": n_l, "status": st_l}

@@ -40,7 +40,7 @@ def main():
             cfg = {**cfg0, "aero": {**cfg0["aero"], **extra}}
             if case.startswith("resonant"):
                 cfg["kinematics"] = {**cfg["kinematics"], "frequency_hz": a.frequency}
-            sol = fj.steady_state(build_model(cfg))
+            sol = fj.steady_state(build_model(cfg), throw=False)
             m = loads(sol)["mean"]["force"]
             row[name] = {"value": float(m[0] if case.startswith("resonant") else m[2]),
                          "status": int(sol.status)}
