@@ -593,7 +593,9 @@ def _diagnose(problem: _Problem, u, u0, r, J, cov, val, dof) -> dict:
     # whatever the optimality says
     norms = np.linalg.norm(J, axis=0) if J.size else np.zeros(0)
     scale = max(1.0, float(np.max(norms))) if norms.size else 1.0
-    insensitive = [p.name for k, p in enumerate(spec) if not norms[k] > 1e-12 * scale]
+    # (at a bound the logistic map's own slope vanishes: that is a bound hit, named above)
+    insensitive = [p.name for k, p in enumerate(spec)
+                   if p.name not in at_bound and not norms[k] > 1e-12 * scale]
     for name in insensitive:
         warnings.append(f"{name} does not change the predictions (zero sensitivity): the data "
                         "cannot determine it (converged is false)")
