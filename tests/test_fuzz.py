@@ -119,12 +119,17 @@ lower = 20.0
 steps = 2
 steps_per_period = 32
 """
-MANIFEST_TEXT = """config = "schwab2019-air"
-params = ["aero.C"]
+MANIFEST_TEXT = """model = "schwab2019-air"
+
+[params]
+"aero.C" = [0.5, 10.0]
+
+[defaults]
+channel = "A0"
+window_s = 2.0
 
 [[records]]
 file = "rec.csv"
-channel = "A0"
 frequency_hz = 12.0
 amplitude_deg = 45.0
 """
