@@ -182,7 +182,12 @@ attached. Nor do strips feel each other's downwash or the spanwise flow of flapp
 flapping velocity grows along the span, so the wake sheds spanwise vorticity the strips do not
 see). The UVLM in turn has no separation (its leading edge never stalls, its suction is never
 lost), so the blend to the separated-flow normal force (stall angle 20 deg, width 10 deg) is a
-difference in the model, not an error of either.
+difference in the model, not an error of either; the "attached flow" rows move the stall to
+80 deg to compare like with like. There the acceptance of issue 17 (mean lift within 10 %,
+thrust of the same sign within 30 %, lift peak within 0.01 of a cycle, at k = 0.1, 0.2, 0.4
+and alpha0 = 5, 10 deg) holds except the thrust at k = 0.1, alpha0 = 10 deg (both drag, 1.9x);
+with the default stall the lift at k = 0.4 is 12-13 % low and the thrust misses in 5 of 6.
+The lag is what brings the lift peak within 0.01 of a cycle (without it 0.016-0.026 early).
 """
 
 
