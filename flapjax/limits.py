@@ -36,6 +36,7 @@ LIMITS: dict[str, tuple[int, str]] = {
     "--workers": (1024, "worker threads"),
     "optimizer steps": (100_000, "optimiser iterations"),
     "posterior draws": (1_000_000, "NUTS draws (all chains)"),
+    "design starts": (1000, "optimiser starts"),
 }
 
 _LIFTED: contextvars.ContextVar[bool] = contextvars.ContextVar("flapjax_limits_lifted",

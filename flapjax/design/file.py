@@ -11,6 +11,7 @@ from pathlib import Path
 import numpy as np
 import optax
 
+from .. import limits
 from ..config import apply_set, validate
 from ..errors import InputError
 from ..params import lookup
@@ -134,6 +135,8 @@ def _starts(des, param) -> dict:
             if isinstance(v, bool) or not isinstance(v, int) or v < low:
                 kind = "a positive" if key == "starts" else "a non-negative"
                 raise InputError(f"design.{key} must be {kind} integer, got {v!r}")
+            if key == "starts":
+                limits.check("design starts", v, where="design.starts")
             out[key] = v
     start = des.get("start")
     if start is not None:
@@ -166,6 +169,12 @@ def _check_optimizer(opt: dict) -> None:
         v = opt.get(key)
         if v is not None and (isinstance(v, bool) or not isinstance(v, int) or v < 1):
             raise InputError(f"optimizer.{key} must be a positive integer, got {v!r}")
+    for key in ("steps", "inner"):
+        if opt.get(key) is not None:
+            limits.check("optimizer steps", opt[key], where=f"optimizer.{key}")
+    if opt.get("steps_per_period") is not None:
+        limits.check("solver.steps_per_period", opt["steps_per_period"],
+                     where="optimizer.steps_per_period")
     for key in ("learning_rate", "penalty", "tolerance"):
         v = opt.get(key)
         if v is not None and (isinstance(v, bool) or not isinstance(v, (int, float))
