@@ -18,10 +18,12 @@ from collections.abc import Callable
 from typing import ClassVar, Literal
 
 import equinox as eqx
+import jax
 import jax.numpy as jnp
 import numpy as np
 from jaxtyping import Array, Float
 
+from ._checks import concrete
 from .errors import InputError
 from .kinematics import FrameMotion
 from .modes import Modes
@@ -63,6 +65,11 @@ class AbstractAero(eqx.Module):
     def state_rate(self, modes: Modes, motion: FrameMotion, q, qdot, xa) -> Array:
         """Time derivative of the augmented aerodynamic states (models with states only)."""
         raise NotImplementedError(f"{type(self).__name__} has no aerodynamic states")
+
+    def state_rate_bound(self, modes: Modes, kinematics) -> float | None:
+        """Largest decay rate of the aerodynamic states [1/s] for the automatic step count of
+        the solvers (concrete models only), or None (no states, the default)."""
+        return None
 
 
 def rigid_normal_velocity(modes: Modes, motion: FrameMotion) -> Array:
@@ -507,6 +514,20 @@ class QuasiSteady(AbstractAero):
         W = modes.area / modes.chord
         G = jnp.linalg.solve((P * W) @ P.T, P * W)
         return P, G
+
+    def state_rate_bound(self, modes, kinematics):
+        """$b_2 \\max U/b$ of the rigid motion over 64 phases of the period (None without the
+        lag or when the model is traced or batched)."""
+        if not self.circulation_lag or modes.y.ndim != 1:
+            return None
+        zeros = jnp.zeros(modes.count)
+
+        def rate(tau):
+            s = strip_state(modes, kinematics.phase_motion(tau), zeros, zeros, False)
+            return jnp.max(s.speed / (0.5 * s.chord))
+
+        r = concrete(jax.vmap(rate)(jnp.linspace(0.0, 1.0, 65)[:-1]))
+        return None if r is None else JONES_B[1] * float(np.max(r))
 
     def prepare(self, modes, kinematics):
         if not self._galerkin(modes):

@@ -144,6 +144,11 @@ def auto_steps(model, base: int = DEFAULT_STEPS, max_omega_step: float = MAX_OME
         w = np.max(w, axis=-1)
     with np.errstate(over="ignore", invalid="ignore"):
         wT = float(np.max(w * T))
+    if omega is None and period is None:
+        # the decay rate of aerodynamic states (circulation lag), if any, is resolved alike
+        lam = model.aero.state_rate_bound(model.modes, model.kinematics)
+        if lam is not None:
+            wT = max(wT, lam * float(np.max(T)))
     need = max(wT / max_omega_step, float(base))
     m = _step_multiple(model)
     # refused before the integer conversion: 1e300 Hz would otherwise overflow it

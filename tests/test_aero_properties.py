@@ -83,10 +83,13 @@ def test_augmented_state_floquet_and_galerkin():
 @pytest.mark.slow
 def test_lag_reduces_to_quasi_steady_as_k_goes_to_zero():
     """At k = 0.005 the lagged and quasi-steady lift differ by < 1 %; at k = 0.4 by > 10 %.
-    The Jones states decay at 0.3 U/b, i.e. 1.9/k per period: at small k the steps must
-    resolve it (512 steps; 64 would be unstable at k = 0.005)."""
+    The Jones states decay at 0.3 U/b, i.e. 1.9/k per period: the automatic step count
+    resolves it (1260 steps at k = 0.005, where 64 would be unstable)."""
+    model = plate_model(0.005, "plunge", 2e-3, lag=True)
+    assert fj.solve.auto_steps(model) >= 0.3 * 2 * np.pi / 0.005 / fj.solve.MAX_OMEGA_STEP
+
     def lift(k, lag):
-        sol = fj.steady_state(plate_model(k, "plunge", 2e-3, lag=lag), steps_per_period=512)
+        sol = fj.steady_state(plate_model(k, "plunge", 2e-3, lag=lag))
         fz = fj.loads.loads(sol)["force"][:, 2]
         return np.max(fz) - np.min(fz)
 
