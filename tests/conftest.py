@@ -22,6 +22,66 @@ settings.register_profile("long", max_examples=int(os.environ.get("FLAPJAX_FUZZ_
                           deadline=None)
 
 
+#: default-suite tests moved to the slow set to keep `python -m pytest` under 5 minutes on 2
+#: cores (each 4-11 s, mostly compilation). Every property they check keeps a cheaper test in
+#: the default set, or is a second instance of one (another kinematics, another layer); CI
+#: runs them all (`python -m pytest -m slow`).
+SLOW_IN_CI_ONLY = {
+    "test_calibrate.py::test_fit_gradients_match_finite_differences",
+    "test_references.py::test_loads_series_and_energy_balance_against_numpy",
+    "test_references.py::test_beam_matrices_match_a_numpy_assembly[patch]",
+    "test_solve.py::test_fixed_step_convergence_order[solver0-5]",
+    "test_solve.py::test_unrolled_rk_equals_diffeqsolve",
+    "test_solve.py::test_monodromy_equals_jacfwd_of_flow_map",
+    "test_design.py::test_frequency_and_mass_outputs_against_hand_values",
+    "test_kinematics3d.py::test_kinematics_conformance[stroke-deviation-pitch]",
+    "test_kinematics3d.py::test_kinematics_conformance[triangular-fourier]",
+    "test_kinematics3d.py::test_kinematics_conformance[body-constant]",
+    "test_kinematics3d.py::test_kinematics_conformance[rotor]",
+    "test_config_cli.py::test_demo_writes_results",
+    "test_outputs.py::test_sweep_of_registry_outputs_equals_a_loop",
+    "test_outputs.py::test_rotor_outputs_match_previous",
+    "test_loads.py::test_energy_balance[exact-drag]",
+    "test_loads.py::test_section_motion_of_a_rigid_pitching_wing",
+    "test_structure.py::test_high_modes_finite_and_stable",
+    "test_sweep.py::test_more_workers_than_points_per_chunk",
+    "test_sweep.py::test_neutral_orbits_are_not_flagged_at_low_frequency",
+    "test_beam.py::test_mode_table_without_strain_rows_uses_curvature",
+}
+
+
+@pytest.hookimpl(tryfirst=True)
+def pytest_collection_modifyitems(config, items):
+    for item in items:
+        if item.nodeid.split("/")[-1] in SLOW_IN_CI_ONLY:
+            item.add_marker(pytest.mark.slow)
+
+
+def run_cli(*args, cwd=None):
+    """`flapjax ARGS` in this process (no interpreter and JAX start, about 4 s each): an object
+    with `returncode`, `stdout` and `stderr`, like `subprocess.run`. The tests that are about
+    the process itself (exit status, no traceback) keep a real subprocess."""
+    import contextlib
+    import io
+    from types import SimpleNamespace
+
+    from flapjax import cli
+
+    out, err = io.StringIO(), io.StringIO()
+    old = os.getcwd()
+    try:
+        if cwd is not None:
+            os.chdir(cwd)
+        with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
+            try:
+                code = cli.main([str(a) for a in args])
+            except SystemExit as e:  # argparse
+                code = e.code if isinstance(e.code, int) else 2
+    finally:
+        os.chdir(old)
+    return SimpleNamespace(returncode=code, stdout=out.getvalue(), stderr=err.getvalue())
+
+
 @pytest.fixture(scope="session")
 def air2():
     return fj.presets.schwab2019("air", "two-way")

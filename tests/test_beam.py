@@ -1,8 +1,6 @@
 """Beam finite elements, composite sections, mode tables and the structure presets."""
 
 import json
-import subprocess
-import sys
 from pathlib import Path
 
 import jax
@@ -10,6 +8,7 @@ import jax.numpy as jnp
 import numpy as np
 import pytest
 import scipy.linalg
+from conftest import run_cli
 
 import flapjax as fj
 from flapjax.config import build_modes, build_wing
@@ -389,8 +388,7 @@ def test_cantilever_refuses_nonuniform_wing():
 
 
 def _cli(*args):
-    return subprocess.run([sys.executable, "-m", "flapjax", *args], capture_output=True,
-                          text=True, cwd=ROOT)
+    return run_cli(*args, cwd=ROOT)
 
 
 @pytest.mark.slow

@@ -10,6 +10,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 import pytest
+from conftest import run_cli
 
 import flapjax as fj
 from flapjax.config import to_toml
@@ -174,9 +175,7 @@ def test_design_file_errors(tmp_path):
     (tmp_path / "c.toml").write_text(to_toml(cfg))
     (tmp_path / "d.toml").write_text('[design]\nvariable = "thickness"\nlower = 5e-4\n'
                                      'upper = 3e-5\n[objective]\noutput = "mass"\n')
-    r = subprocess.run([sys.executable, "-m", "flapjax", "optimize", str(tmp_path / "c.toml"),
-                        "--design", str(tmp_path / "d.toml")], capture_output=True, text=True,
-                       cwd=ROOT)
+    r = run_cli("optimize", tmp_path / "c.toml", "--design", tmp_path / "d.toml", cwd=ROOT)
     assert r.returncode == 2
     assert len(r.stderr.strip().splitlines()) == 1 and "reversed" in r.stderr
 

@@ -5,6 +5,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 import pytest
+from conftest import run_cli
 
 import flapjax as fj
 from flapjax.config import apply_set, build_model, load_config
@@ -236,13 +237,10 @@ def test_config_kinematics_types_and_body_rotation():
 @pytest.mark.slow
 def test_cli_steady_reports_sidebands():
     import json
-    import subprocess
-    import sys
     from pathlib import Path
 
-    r = subprocess.run([sys.executable, "-m", "flapjax", "steady", "mohren2015-periodic-x",
-                        "--json"], capture_output=True, text=True,
-                       cwd=Path(__file__).resolve().parents[1])
+    r = run_cli("steady", "mohren2015-periodic-x", "--json",
+                cwd=Path(__file__).resolve().parents[1])
     assert r.returncode == 0, r.stderr
     out = json.loads(r.stdout)
     assert out["period_s"] == pytest.approx(1.0)
