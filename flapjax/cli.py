@@ -407,9 +407,12 @@ def _optimize(args) -> int:
     cfg = _load_config(args)
     problem, objective, constraints, kwargs = load_design(args.design, cfg)
     res = optimize(problem, objective, constraints, progress=not args.quiet, **kwargs)
-    if args.plot:
+    if args.plot and res.feasible:  # an exit 1 (infeasible design) writes nothing
         plot.save(plot.design(res, title=f"{args.config}: {res.objective_label}"), args.plot)
-    if args.write_config:
+    if (args.plot or args.write_config) and not res.feasible:
+        print("flapjax: note: the design is infeasible (exit 1): --plot and --write-config "
+              "are not written", file=sys.stderr)
+    if args.write_config and res.feasible:
         write_text(args.write_config, to_toml(design_config(res)))
         if len(problem.operating_points) > 1:
             print(f"flapjax: note: {args.write_config} has the first of "
@@ -808,7 +811,10 @@ def _fit(args) -> int:
     data = read_table(args.data)
     res = calibrate(model, data, names, bounds=bounds, steps=args.steps)
     out = res.as_dict()
-    if args.plot:
+    if args.plot and not res.converged:
+        print("flapjax: note: the fit did not converge (exit 1): --plot is not written",
+              file=sys.stderr)
+    if args.plot and res.converged:  # an exit 1 (not converged) writes nothing
 
         fig, ax = plot._figure()
         for k in sorted(set(data.order)):
