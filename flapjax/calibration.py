@@ -31,7 +31,7 @@ import optax
 from scipy.stats import chi2 as chi2_dist
 
 from ._io import csv_rows, excerpt, read_text
-from .errors import InputError
+from .errors import InputError, SolveError
 from .outputs import OUTPUTS
 from .params import REGISTRY, Axis, Transform, current_value, lookup, resolve, set_value
 from .signal import fit_sinusoids
@@ -485,6 +485,8 @@ def _optimise(problem: _Problem, u, opt, steps, gauss_newton, tol):
     for _ in range(gauss_newton):
         r = np.asarray(problem.residual(u))
         J = np.asarray(problem.jacobian(u))
+        if not (np.all(np.isfinite(r)) and np.all(np.isfinite(J))):
+            break  # _assemble names the point
         A = J.T @ J
         g = J.T @ r
         damp = lam * np.diag(np.diag(A) + 1e-12 * (np.trace(A) + 1e-300))
@@ -512,6 +514,11 @@ def _assemble(problem: _Problem, u, val, lm_converged, history, u0) -> Calibrati
     pred = np.asarray(problem.predict(u))
     # standard errors in physical units: J_phys = J_u (du/dtheta)
     J = np.asarray(problem.jacobian(u))
+    if not (np.all(np.isfinite(r)) and np.all(np.isfinite(J))):
+        at = ", ".join(f"{p.name} = {float(np.ravel(p.to_physical(uk))[0]) / p.axis.factor:.3g}"
+                       for p, uk in zip(spec, u[:P], strict=True))
+        raise SolveError(f"the fit reached a point where the model is not finite ({at}): "
+                         "give narrower bounds or a start")
     dtheta = np.asarray(jax.jacfwd(lambda uu: jnp.stack(
         [p.to_physical(x) for p, x in zip(spec, uu[:P], strict=True)] + list(uu[P:])))(u))
     dof = problem.n_rows - len(u)

@@ -576,6 +576,8 @@ REGRESSIONS = [
     # found by the deep fuzz
     (["harmonics", "{d}/rec.csv", "--channel", "A0", "--stop=inf"], 2),
     (["fit", "schwab2019-air", "--data", "{d}/t.csv", "--steps=100000000"], 2),
+    (["fit", "schwab2019-air", "--data", "{d}/t.csv", "--steps=2",
+      "--params=modes.damping_ratio=0:1e300"], 1),
     # a fit that cannot converge (aero.C has no effect in vacuum): exit 1, no plot written
     (["fit", "schwab2019-vacuum", "--data", "{d}/t.csv", "--steps=2", "--params=aero.C",
       "--plot", "{d}/fit.png"], 1),
