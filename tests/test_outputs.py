@@ -220,8 +220,9 @@ def all_specs(model, wing, *, feathering=False, rotor=False):
         specs += [f"harmonic(sensor={g[0]})", f"peak_strain(sensor={g[0]})"]
     if model.kinematics.single_axis:
         specs.append("peak_torque")
-    if feathering:
-        specs += [f"feathering_amplitude(y={Y})", f"feathering_lead(y={Y})"]
+    if feathering:  # the quasi-steady wing: also the forward-flight outputs (issue 17)
+        specs += [f"feathering_amplitude(y={Y})", f"feathering_lead(y={Y})", "flight_lift",
+                  "flight_thrust", "side_force", "suction_force", "aero_power"]
     if rotor:
         specs += ["yaw_moment"]
     return O.plan(specs, model, wing)
@@ -366,7 +367,11 @@ def test_issue16_acceptance_command(tmp_path, capsys):
     assert cli.main(["sweep", "resonant_wing_model2", "--grid", "kinematics.frequency_hz=20:90:15",
                      "--outputs", "thrust,power", "--out", str(out), "--json"]) == 0
     summary = json.loads(capsys.readouterr().out)
-    assert summary["status"]["ok"] == 15 and summary["variables"]["thrust"] == "N"
+    # every point solved; those near the resonance are beyond the linear model's validity
+    # (tip deflection amplitude > 30 % of the span: status nonlinear, issue 15), not failed
+    st = summary["status"]
+    assert st["ok"] + st["nonlinear"] == 15 and st["ok"] > 0, st
+    assert summary["variables"]["thrust"] == "N"
     ds = fj.sweep_load(out)
     assert ds["thrust"].attrs["units"] == "N" and ds["power"].attrs["units"] == "W"
     thrust, power = ds["thrust"].values, ds["power"].values
