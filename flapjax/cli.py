@@ -857,6 +857,11 @@ def _calibrate(args) -> int:
     res.warnings[:0] = cal.warnings
     out_d = res.as_dict()
     out_d.update(_calibration_summary(cal))
+    if not res.converged:  # an exit 1 writes nothing (README, "Exit status and errors")
+        print(f"flapjax: note: the fit did not converge (exit 1): nothing is written to {out}",
+              file=sys.stderr)
+        out_d["files"] = []
+        return _fit_report(res, args, out_d, len(res.residuals))
     try:
         (out / "figures").mkdir(parents=True, exist_ok=True)
     except OSError as e:

@@ -473,14 +473,7 @@ def judge(argv, rc, out, err, seconds, tb, before, after) -> str | None:
     if rc == 1:
         if not any(ln.startswith(("flapjax: error:", "flapjax: warning:")) for ln in lines):
             return f"exit 1 without saying why: {lines[-3:]!r}"
-        written = set(after) - set(before) or any(after[k] != before[k] for k in before
-                                                  if k in after)
-        # the one documented exception: calibrate writes a fit that did not converge (its
-        # fit.json says so) for inspection
-        fits = [k for k in set(after) - set(before) if k.endswith("fit.json")]
-        excused = argv[:1] == ["calibrate"] and fits and all(
-            json.loads(Path(k).read_text()).get("converged") is False for k in fits)
-        if written and not excused:
+        if set(after) - set(before) or any(after[k] != before[k] for k in before if k in after):
             return "exit 1 but files were written"
     if "--json" in argv and out.strip():
         last = out.strip().splitlines()[-1]
