@@ -95,6 +95,10 @@ class Bridge:
 #: largest strain magnitude a record may convert to [-]: 10 % is beyond any foil gauge
 #: (rated to 1-5 %); more means the bridge settings are wrong.
 MAX_STRAIN = 0.1
+#: smallest peak-to-peak strain a record may convert to [-]: 1e-12 is four orders below the
+#: resolution of any strain gauge (about 1e-8 with a 24-bit bridge); less means the bridge
+#: settings are wrong, and such values underflow the fits (their squares are subnormal).
+MIN_STRAIN_PP = 1e-12
 
 
 @dataclass
@@ -134,6 +138,11 @@ class Record:
                 f"channel {name!r} converts to a strain of {big:.3g} (more than "
                 f"{MAX_STRAIN:g}): check the bridge settings (gauge factor, gain, excitation, "
                 "vref, offset) or pass --units microstrain")
+        if np.ptp(e) < MIN_STRAIN_PP:
+            raise InputError(
+                f"channel {name!r} converts to a peak-to-peak strain of {np.ptp(e):.3g} (less "
+                f"than {MIN_STRAIN_PP:g}): check the bridge settings (gauge factor, gain, "
+                "excitation, vref, offset)")
         return e
 
     def gaps(self, threshold_s: float) -> list[tuple[float, float]]:

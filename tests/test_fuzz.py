@@ -556,6 +556,9 @@ REGRESSIONS = [
       "modes.table='{d}/fifo'"], 2),
     (["harmonics", "{d}/fifo", "--channel", "A0"], 2),
     (["ringdown", "{d}/rec.csv", "--channel", "A0", "--gauge-factor", "1e-300"], 2),
+    # found by CI's fuzz pass: a strain of ~1e-300 underflowed inside the decay fit's SVD
+    (["ringdown", "{d}/rec.csv", "--channel", "A0", "--gauge-factor", "1e300"], 2),
+    (["harmonics", "{d}/rec.csv", "--channel", "A0", "--gauge-factor", "1e300"], 2),
     # a valid value whose modes are not finite: "failed", exit 1, not null strains with exit 0
     (["modes", "schwab2019-air-beam", "--set", "wing.youngs_modulus=1e-300", "--json"], 1),
     (["steady", "schwab2019-air", "--set", "gauges[0].grid_height=1e300", "--json"], 2),
