@@ -240,8 +240,13 @@ EXAMPLES = {
 def _record_flags(p) -> None:
     p.add_argument("file", help="logger CSV file")
     p.add_argument("--channel", required=True, help="channel (column) name")
-    p.add_argument("--time-column", default="micros")
-    p.add_argument("--time-unit", default="us", help="s, ms, us or ns (default us)")
+    p.add_argument("--time-column", default="auto",
+                   help="time column (default: the first whose name says time: micros, "
+                        "millis, time, t, Time (s), ...)")
+    p.add_argument("--time-unit", default="auto",
+                   help="s, ms, us or ns (default: from the time column's name, micros = us)")
+    p.add_argument("--delimiter", default="auto",
+                   help=", ; tab or space (default: found from the header line)")
     p.add_argument("--units", default="counts", help="counts (ADC, default) or microstrain")
     p.add_argument("--adc-bits", type=int, default=10)
     p.add_argument("--vref", type=_number, default=5.0, help="ADC reference voltage [V]")
@@ -264,7 +269,7 @@ def _read_microstrain(args):
     bridge = Bridge(bridge=args.bridge, gauge_factor=args.gauge_factor, excitation=args.excitation,
                     adc_bits=args.adc_bits, vref=args.vref, gain=args.gain, offset=args.offset)
     rec = read_csv(args.file, time_column=args.time_column, time_unit=args.time_unit,
-                   units=args.units)
+                   units=args.units, delimiter=args.delimiter)
     return rec, rec.strain(args.channel, bridge) * 1e6
 
 

@@ -25,6 +25,7 @@ Records whose channel is already strain in microstrain skip the chain (`units="m
 from __future__ import annotations
 
 import math
+import re
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -152,36 +153,133 @@ class Record:
         return [(float(self.t[i]), float(dt[i])) for i in idx]
 
 
-def read_csv(path, *, time_column: str = "micros", time_unit: str = "us",
-             units: str = "counts", wrap: float | None = None) -> Record:
+#: line prefixes of comment lines, skipped anywhere in a record (logger preambles, notes)
+COMMENT_PREFIXES = ("#", "%", "//")
+#: delimiters a record may use, by the name the `delimiter` argument takes
+DELIMITERS = {",": ",", ";": ";", "tab": "\t", "space": None}
+_UNIT_TOKENS = {"us": ("us", "\u00b5s", "usec", "micros", "micro", "microseconds", "microsecond"),
+                "ms": ("ms", "msec", "millis", "milli", "milliseconds", "millisecond"),
+                "ns": ("ns", "nsec", "nanos", "nano", "nanoseconds", "nanosecond"),
+                "s": ("s", "sec", "secs", "second", "seconds")}
+_TIME_TOKENS = {"time", "t", "timestamp", "elapsed", "micros", "millis", "nanos", "seconds"}
+
+
+def _tokens(name: str) -> list[str]:
+    return [w for w in re.split(r"[^a-z0-9\u00b5]+", name.lower()) if w]
+
+
+def time_unit_of(name: str) -> str | None:
+    """The time unit a column's name states (`micros`, `t_ms`, `Time (s)`, `time [us]`, a bare
+    `time` or `t` in seconds), or None when the name does not say."""
+    tokens = _tokens(name)
+    for unit, words in _UNIT_TOKENS.items():
+        if any(w in words for w in tokens):
+            return unit
+    return "s" if tokens in (["time"], ["t"]) else None
+
+
+def _find_time_column(header, path) -> str:
+    for h in header:
+        if set(_tokens(h)) & _TIME_TOKENS:
+            return h
+    raise InputError(f"{path}: no time column found (columns: {excerpt(', '.join(header), 120)}):"
+                     " pass --time-column")
+
+
+def _sniff_delimiter(header_line: str) -> str | None:
+    """The delimiter of a header line: the most frequent of , ; and tab, else white space."""
+    counts = {d: header_line.count(d) for d in (",", ";", "\t")}
+    best = max(counts, key=counts.get)
+    return best if counts[best] else None
+
+
+def read_csv(path, *, time_column: str | None = None, time_unit: str | None = None,
+             units: str = "counts", wrap: float | None = None,
+             delimiter: str | None = None) -> Record:
     """Read a logger CSV: a header line, a time column and one or more numeric channels.
 
     **Arguments:**
 
     - `path`: the file.
-    - `time_column`: name of the time column; `time_unit`: one of s, ms, us, ns.
+    - `time_column`: name of the time column; None or "auto" (default): the first column whose
+      name says time (`micros`, `millis`, `time`, `t`, `Time (s)`, `timestamp`, ...).
+    - `time_unit`: one of s, ms, us, ns; None or "auto" (default): the unit the column's name
+      states (`micros` us, `millis` ms, `time_s`/`Time (s)`/bare `time` or `t` s); a name that
+      does not say is an error asking for it.
     - `units`: "counts" (ADC) or "microstrain" for every channel.
     - `wrap`: the counter modulus of the time stamps if known (Arduino `micros()`: $2^{32}$);
       a time stamp that goes backwards is an error unless it is a wrap of this modulus, which
       is then unwrapped and noted.
+    - `delimiter`: ",", ";", "tab" or "space"; None or "auto" (default): the most frequent of
+      comma, semicolon and tab in the header line, else white space.
 
+    The logger dialects this reads: comment lines (`#`, `%`, `//`) anywhere, a byte-order mark,
+    CRLF line ends, quoted fields, white space around fields, an empty trailing column (a
+    delimiter at the end of each line), decimal commas with a semicolon or tab delimiter, and
+    one row of units (`us,counts`) after the header (skipped and noted).
     Rows that cannot be parsed and time stamps that go backwards raise `InputError` naming the
     row (1-based line number in the file). Constant channels are noted.
     """
     path = Path(path)
-    if time_unit not in TIME_UNITS:
+    time_column = None if time_column == "auto" else time_column
+    time_unit = None if time_unit == "auto" else time_unit
+    delimiter = None if delimiter == "auto" else delimiter
+    if time_unit is not None and time_unit not in TIME_UNITS:
         raise InputError(f"time unit must be one of {', '.join(TIME_UNITS)}, got {time_unit!r}")
     if units not in ("counts", "microstrain"):
         raise InputError(f"units must be counts or microstrain, got {units!r}")
+    if delimiter is not None and delimiter not in DELIMITERS:
+        raise InputError(f"delimiter must be one of {', '.join(DELIMITERS)} or auto, got "
+                         f"{excerpt(delimiter)}")
     text = read_text(path, "record")
-    lines = text.splitlines()
+    raw_lines = text.splitlines()
+    lines = ([("" if ln.lstrip().startswith(COMMENT_PREFIXES) else ln) for ln in raw_lines]
+             if re.search(r"^[ \t]*(#|%|//)", text, re.M) else list(raw_lines))
     first = next((i for i, ln in enumerate(lines) if ln.strip()), None)
     if first is None:
         raise InputError(f"{path}: empty file")
+    sep = _sniff_delimiter(lines[first]) if delimiter is None else DELIMITERS[delimiter]
+    notes = []
+    if first > 0 and all(_is_number(c.strip().strip('"')) for c in lines[first].split(sep)):
+        # no header line, but a commented one above the data (numpy.savetxt's "# a,b")
+        head = raw_lines[first - 1].lstrip().lstrip("#%/").strip()
+        if len(head.split(sep)) == len(lines[first].split(sep)):
+            lines[first - 1] = head
+            first -= 1
+            notes.append(f"the header is the comment on line {first + 1}")
+    if sep != ",":  # one dialect for the parser: comma-separated, decimal points
+        comma_decimal = sep is not None and "," in "".join(lines[first + 1:first + 50])
+        body = "\n".join(lines[first:])
+        if comma_decimal:
+            head, _, rest = body.partition("\n")
+            body = head + "\n" + rest.replace(",", ".")
+            notes.append("decimal commas read as decimal points")
+        if sep is None:  # runs of white space, none at the ends of a line
+            body = re.sub(r"[ \t]+", ",", re.sub(r"^[ \t]+|[ \t]+$", "", body, flags=re.M))
+        else:
+            body = body.replace(sep, ",")
+        lines[first:] = body.split("\n")
+    if '"' in text:
+        lines = [ln.replace('"', "") for ln in lines]
     header = [h.strip() for h in next(csv_rows(lines[first], path, "record", first + 1))]
+    if len(header) > 1 and header[-1] == "":  # a delimiter at the end of every line
+        header = header[:-1]
+        lines[first + 1:] = [ln.rstrip()[:-1] if ln.rstrip().endswith(",") else ln
+                             for ln in lines[first + 1:]]
+    if time_column is None:
+        time_column = _find_time_column(header, path)
     if time_column not in header:
         raise InputError(f"{path}: no time column {excerpt(time_column)} (columns: "
                           f"{excerpt(', '.join(header), 120)})")
+    if time_unit is None:
+        time_unit = time_unit_of(time_column)
+        if time_unit is None:
+            raise InputError(f"{path}: the time column {excerpt(time_column)} does not say its "
+                             "unit: pass --time-unit (s, ms, us or ns)")
+    units_row = next((i for i in range(first + 1, len(lines)) if lines[i].strip()), None)
+    if units_row is not None and not any(_is_number(c) for c in lines[units_row].split(",")):
+        notes.append(f"line {units_row + 1} is not numeric (a units row?): skipped")
+        lines[units_row] = ""
     data, line_of = _parse_rows(path, lines, first + 1, len(header))
     if len(data) < 2:
         raise InputError(f"{path}: fewer than two data rows")
@@ -190,7 +288,6 @@ def read_csv(path, *, time_column: str = "micros", time_unit: str = "us",
         raise InputError(f"{path}:{int(line_of[row])}: non-finite value")
     ti = header.index(time_column)
     raw = data[:, ti]
-    notes = []
     steps = np.diff(raw)
     back = np.nonzero(steps <= 0)[0]
     if back.size:
@@ -212,6 +309,14 @@ def read_csv(path, *, time_column: str = "micros", time_unit: str = "us",
             notes.append(f"channel {name} is constant ({x[0]:g}): not connected?")
     return Record(t=t - t[0], channels=channels, units={h: units for h in channels},
                   path=str(path), notes=notes)
+
+
+def _is_number(text: str) -> bool:
+    try:
+        float(text)
+    except ValueError:
+        return False
+    return True
 
 
 def _parse_rows(path, lines, start, width):

@@ -15,8 +15,9 @@ orders = [1, 3]                    # harmonics fitted (default [1, 3])
 [defaults]                         # conditions shared by the records (each may override)
 channel = "A0"
 gauge = "left"                     # the model's gauge this channel measures
-time_column = "micros"
-time_unit = "us"
+time_column = "micros"                # default "auto": the first column whose name says time
+time_unit = "us"                   # default "auto": from the column's name (micros = us)
+delimiter = ","                    # default "auto": , ; tab or space, from the header line
 units = "counts"                   # or "microstrain"
 window_s = 5.0
 bridge = { bridge = "quarter", gauge_factor = 2.0, excitation = 5.0, adc_bits = 10,
@@ -70,7 +71,7 @@ import numpy as np
 from ._io import excerpt, read_text
 from .calibration import HarmonicData, calibrate, predict
 from .config import apply_set, build_model, load_config
-from .data import BRIDGES, TIME_UNITS, Bridge, read_csv
+from .data import BRIDGES, DELIMITERS, TIME_UNITS, Bridge, read_csv
 from .errors import InputError
 from .params import resolve
 from .ringdown import fit_decays
@@ -79,7 +80,8 @@ from .signal import windowed_harmonics
 TOP_KEYS = {"model", "set", "steps", "orders", "params", "defaults", "records", "out",
             "steps_per_period"}
 RECORD_KEYS = {"file", "kind", "name", "frequency_hz", "amplitude_deg", "rotation_hz",
-               "channel", "gauge", "time_column", "time_unit", "units", "window_s", "start_s",
+               "channel", "gauge", "time_column", "time_unit", "delimiter", "units", "window_s",
+               "start_s",
                "stop_s", "bridge", "all_windows", "holdout", "natural_frequency_hz",
                "damping_ratio", "damping_ratio_std"}
 DEFAULT_KEYS = RECORD_KEYS - {"file", "name", "natural_frequency_hz", "damping_ratio",
@@ -240,9 +242,9 @@ def _record(path, i, r, defaults) -> RecordSpec:
     if not isinstance(r, dict):
         raise _err(path, where, "must be a table")
     _unknown(path, f"{where}.", r, RECORD_KEYS)
-    o = {"kind": "flapping", "channel": None, "gauge": None, "time_column": "micros",
-         "time_unit": "us", "units": "counts", "window_s": 5.0, "start_s": None,
-         "stop_s": None, "bridge": {}, "all_windows": False, "holdout": False,
+    o = {"kind": "flapping", "channel": None, "gauge": None, "time_column": "auto",
+         "time_unit": "auto", "delimiter": "auto", "units": "counts", "window_s": 5.0,
+         "start_s": None, "stop_s": None, "bridge": {}, "all_windows": False, "holdout": False,
          "frequency_hz": None, "amplitude_deg": None, "rotation_hz": 0.0}
     o.update(defaults)
     o.update(r)
@@ -282,7 +284,8 @@ def _record(path, i, r, defaults) -> RecordSpec:
     if file is not None:
         _string(path, f"{where}.channel", o["channel"])
         _string(path, f"{where}.time_column", o["time_column"])
-        _string(path, f"{where}.time_unit", o["time_unit"], tuple(TIME_UNITS))
+        _string(path, f"{where}.time_unit", o["time_unit"], (*TIME_UNITS, "auto"))
+        _string(path, f"{where}.delimiter", o["delimiter"], (*DELIMITERS, "auto"))
         _string(path, f"{where}.units", o["units"], ("counts", "microstrain"))
     if o["gauge"] is not None:
         _string(path, f"{where}.gauge", o["gauge"])
@@ -340,7 +343,7 @@ def analyse(spec: RecordSpec, orders, path="manifest") -> RecordAnalysis:
         return a
     try:
         rec = read_csv(spec.file, time_column=o["time_column"], time_unit=o["time_unit"],
-                       units=o["units"])
+                       units=o["units"], delimiter=o["delimiter"])
         micro = rec.strain(o["channel"], o["bridge"]) * 1e6
     except InputError as e:
         raise InputError(f"{path}: {where}: {e}") from None

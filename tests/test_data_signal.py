@@ -69,12 +69,79 @@ def test_reader_ok_and_constant_channel(tmp_path):
         r.channel("A7")
 
 
+# the logger dialects: one record (times in us, two channels) written as each would write it;
+# every one must read to the plain comma-separated record's values exactly
+_T = [1000, 2000, 3500, 4000]
+_A0 = [512.0, 530.5, 498.25, 515.0]
+_A1 = [-1.5, 2.0, 0.5, -0.25]
+
+
+def _rows(fmt, dec="."):
+    return "".join(fmt.format(t, f"{a}".replace(".", dec), f"{b}".replace(".", dec))
+                   for t, a, b in zip(_T, _A0, _A1, strict=True))
+
+
+DIALECTS = {
+    "plain": "micros,A0,A1\n" + _rows("{},{},{}\n"),
+    "crlf": "micros,A0,A1\r\n" + _rows("{},{},{}\r\n"),
+    "bom": "\ufeffmicros,A0,A1\n" + _rows("{},{},{}\n"),
+    "semicolon": "micros;A0;A1\n" + _rows("{};{};{}\n"),
+    "semicolon, decimal comma": "micros;A0;A1\n" + _rows("{};{};{}\n", dec=","),
+    "tab": "micros\tA0\tA1\n" + _rows("{}\t{}\t{}\n"),
+    "white space": "micros   A0   A1\n" + _rows("{}  {}   {}\n"),
+    "comments": "# logger v2.1\n% rate 1 kHz\nmicros,A0,A1\n// started\n" + _rows("{},{},{}\n"),
+    "commented header": "# micros,A0,A1\n" + _rows("{},{},{}\n"),
+    "trailing delimiter": "micros,A0,A1,\n" + _rows("{},{},{},\n"),
+    "spaces": "micros, A0, A1\n" + _rows("{}, {}, {}\n"),
+    "quoted": '"micros","A0","A1"\n' + _rows('"{}","{}","{}"\n'),
+    "units row": "micros,A0,A1\nus,counts,counts\n" + _rows("{},{},{}\n"),
+}
+
+
+@pytest.mark.parametrize("dialect", list(DIALECTS))
+def test_reader_logger_dialects(tmp_path, dialect):
+    p = tmp_path / "log.csv"
+    p.write_bytes(DIALECTS[dialect].encode("utf-8"))
+    r = read_csv(p)
+    np.testing.assert_allclose(r.t, (np.array(_T) - _T[0]) * 1e-6, rtol=1e-15, atol=1e-20)
+    assert list(r.channels) == ["A0", "A1"]
+    np.testing.assert_array_equal(r.channels["A0"], _A0)
+    np.testing.assert_array_equal(r.channels["A1"], _A1)
+    if dialect == "units row":
+        assert any("line 2 is not numeric" in n for n in r.notes)
+
+
+@pytest.mark.parametrize("name, unit", [
+    ("micros", "us"), ("time_us", "us"), ("Time [us]", "us"), ("millis", "ms"),
+    ("t_ms", "ms"), ("Time (ms)", "ms"), ("time", "s"), ("t", "s"), ("Time (s)", "s"),
+    ("time_s", "s"), ("elapsed seconds", "s"), ("time_ns", "ns"), ("timestamp", None),
+    ("A0", None)])
+def test_time_unit_from_the_column_name(name, unit):
+    assert fj.data.time_unit_of(name) == unit
+
+
+def test_time_column_found_and_its_unit_read(tmp_path):
+    p = tmp_path / "log.csv"
+    p.write_text("A0,Time (ms),A1\n5,0,1\n6,2.5,2\n7,5,3\n")
+    r = read_csv(p)
+    np.testing.assert_allclose(r.t, [0, 2.5e-3, 5e-3], rtol=1e-15)
+    assert list(r.channels) == ["A0", "A1"]
+    r = read_csv(p, time_column="Time (ms)", time_unit="s")  # the caller's unit wins
+    np.testing.assert_allclose(r.t, [0, 2.5, 5.0], rtol=1e-15)
+    p.write_text("micros;A0\n1;2\n2;3\n")
+    with pytest.raises(fj.ConfigError, match=r"log.csv:3: non-numeric"):
+        read_csv(p, delimiter=",")  # a wrong delimiter: one column, whose rows do not parse
+    with pytest.raises(fj.ConfigError, match="delimiter must be one of"):
+        read_csv(p, delimiter="|")
+
+
 @pytest.mark.parametrize("text, match", [
     ("micros,A0\n1000,500\n2000,x5\n", r"log.csv:3: non-numeric"),
     ("micros,A0\n1000,500\n2000\n", r"log.csv:3: 1 fields"),
     ("micros,A0\n1000,500\n3000,501\n2000,502\n", r"log.csv:4: time stamp 2000 goes backwards"),
     ("micros,A0\n4294966000,500\n4294967000,501\n300,502\n", r"log.csv:4: .*wraps around"),
-    ("time,A0\n1,2\n2,3\n", "no time column"),
+    ("stamp,A0\n1,2\n2,3\n", "no time column found"),
+    ("timestamp,A0\n1,2\n2,3\n", "time column 'timestamp' does not say its unit"),
     ("micros,A0\n1000,500\n", "fewer than two"),
 ])
 def test_reader_rejects(tmp_path, text, match):
