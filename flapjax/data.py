@@ -261,7 +261,9 @@ def read_csv(path, *, time_column: str | None = None, time_unit: str | None = No
         lines[first:] = body.split("\n")
     if '"' in text:
         lines = [ln.replace('"', "") for ln in lines]
-    header = [h.strip() for h in next(csv_rows(lines[first], path, "record", first + 1))]
+    header = [h.strip() for h in next(csv_rows(lines[first], path, "record", first + 1), [])]
+    if not any(header):
+        raise InputError(f"{path}:{first + 1}: the header line names no columns")
     if len(header) > 1 and header[-1] == "":  # a delimiter at the end of every line
         header = header[:-1]
         lines[first + 1:] = [ln.rstrip()[:-1] if ln.rstrip().endswith(",") else ln
@@ -328,6 +330,8 @@ def _parse_rows(path, lines, start, width):
     """
     body = [(i + 1, ln) for i, ln in enumerate(lines[start:], start=start) if ln.strip()]
     numbers = [ln for _, ln in body]
+    if not numbers:
+        raise InputError(f"{path}: fewer than two data rows")
     try:
         data = np.loadtxt(numbers, delimiter=",", ndmin=2, dtype=float, comments=None)
         if data.shape[1] != width and len(numbers):
