@@ -2,7 +2,8 @@
 (issue 17).
 
 1. Quasi-steady `steady_state` with and without `circulation_lag` (Jones' two states per
-   Legendre function of the span, `lag_functions` K = 2 by default, and one pair per point),
+   Legendre function of the span, `lag_functions` K = 2 by default, and one pair per point;
+   and K = 2 with the separation delay `separation_lag`, four states per function),
    on the resonant wing (`resonant_wing_model2`, 2 beam modes, quasi-steady, two-way) and on
    the rigid forward-flight plate of `validation/plate.py` (k = 0.2, alpha0 = 10 deg, suction
    on). Seconds per compiled solve (best of `--repeats`); the ratio lag / quasi-steady.
@@ -45,9 +46,10 @@ def best(model, repeats):
     return min(times), int(sol.status), int(sol.z.shape[-1])
 
 
-def with_lag(model, lag_functions):
+def with_lag(model, lag_functions, separation_lag=False):
     return dataclasses.replace(model, aero=dataclasses.replace(
-        model.aero, circulation_lag=True, lag_functions=lag_functions))
+        model.aero, circulation_lag=True, lag_functions=lag_functions,
+        separation_lag=separation_lag))
 
 
 def main():
@@ -73,6 +75,10 @@ def main():
             lag, st_l, n_l = best(with_lag(model, K), a.repeats)
             key = f"lag_K{K}" if K else "lag_per_point"
             row[key] = {"s": lag, "ratio": lag / qs, "states": n_l, "status": st_l}
+        # the separation delay of Leishman & Beddoes: two more state fields (4 K in all)
+        lag, st_l, n_l = best(with_lag(model, 2, separation_lag=True), a.repeats)
+        row["lag_K2_separation_lag"] = {"s": lag, "ratio": lag / qs, "states": n_l,
+                                        "status": st_l}
         out["cases"][name] = row
     plate = build_model(plate_config(0.2, 10.0, terms=(
         "translational", "rotational", "added-mass", "suction", "pitch-added-mass"),

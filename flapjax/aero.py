@@ -219,6 +219,14 @@ class StripState(eqx.Module):
     x_le: Array
     x_mid: Array
     axis_fraction: Array
+    #: angle of the attached/separated blend `attached_fraction` [rad]: None is `alpha`; with
+    #: the separation lag of `QuasiSteady` the delayed angle of Leishman & Beddoes (1989)
+    separation_alpha: Array | None = None
+
+    @property
+    def blend_alpha(self) -> Array:
+        """The angle the attached fraction is evaluated at."""
+        return self.alpha if self.separation_alpha is None else self.separation_alpha
 
 
 def strip_state(modes: Modes, motion: FrameMotion, q, qdot, two_way: bool) -> StripState:
@@ -256,6 +264,13 @@ class AbstractStripTerm(eqx.Module):
     def normal_force(self, s: StripState, density) -> tuple[Array, Array]:
         """(force per unit span along +z [N/m], x of its centre of pressure [m])."""
 
+    def strip_forces(self, s: StripState, sc: StripState, density) -> list:
+        """[(force per unit span along +z [N/m], x of its centre of pressure [m]), ...] given
+        the quasi-steady strip state `s` and the effective one `sc` of the circulation lag
+        (the same object without it). The default: `normal_force` of `sc` for a circulatory
+        term, of `s` otherwise."""
+        return [self.normal_force(sc if self.circulatory else s, density)]
+
     def added_mass_density(self, s_chord) -> Array | None:
         """Added mass per unit span at mid-chord [kg/m] (None if the term has none)."""
         return None
@@ -288,6 +303,16 @@ def finite_span_factor(aspect_ratio):
     return a / (2.0 + math.sqrt(a * a + 4.0))
 
 
+#: default `sign_width` of the config [m/s] (`aero.sign_width`): the width over which
+#: $\mathrm{sgn}(v_z)$ of eq. 1.9 is smoothed as $\tanh(v_z/w)$. Chosen for smooth periodic
+#: solves, measured by `validation/sign_width.py`: the flapping rotor DW-A converges at 8 rev/s
+#: (eq. 1.9 as printed does not: Newton cycles about v_z = 0 and stops after 41 iterations) in 5
+#: Newton steps, at 4 rev/s in 6 instead of 8, while its mean lift moves by +0.075 % and the
+#: resonant wing's thrust at 60 and 70 Hz by < 1e-9 (relative). 0.02 m/s is too narrow
+#: (17 steps at 4 rev/s), 0.1 m/s moves the lift by 0.18 %. It is 1-2 % of the section speeds
+#: of insect-scale wings (a few m/s); a much slower or faster wing may want it scaled.
+SIGN_WIDTH = 0.05
+
 #: default stall angle and half-width of the attached/separated blend [rad]: attached flow up
 #: to 10 deg, fully separated (eqs. 1.10-1.11, the leading-edge vortex) from 30 deg.
 STALL_ANGLE, STALL_WIDTH = float(np.deg2rad(20.0)), float(np.deg2rad(10.0))
@@ -299,11 +324,12 @@ class Translational(AbstractStripTerm):
     at the centre of pressure `center_of_pressure(alpha)` (fraction of the chord from the
     leading edge). Any coefficient functions of alpha [rad] may replace the defaults.
 
-    `sign_width` [m/s] (default 0: eq. 1.9 as printed) replaces $\mathrm{sgn}(v_z)$ by
-    $\tanh(v_z/w)$. Eq. 1.9 keeps $|F'| = 0.39\,\tfrac12\rho c U^2$ at $\alpha = 0$ (the
-    $C_D(0)$ of eq. 1.11), so the force jumps when $v_z$ changes sign; a two-way wing can then
-    chatter about $v_z = 0$ and the periodic solve does not converge (the flapping rotor
-    above 6 rev/s). A width of a few cm/s, small against the section speeds, removes it.
+    `sign_width` [m/s] (default 0 here: eq. 1.9 as printed; a config's default is `SIGN_WIDTH` =
+    0.05 m/s, chosen for smooth periodic solves) replaces $\mathrm{sgn}(v_z)$ by $\tanh(v_z/w)$.
+    Eq. 1.9 keeps $|F'| = 0.39\,\tfrac12\rho c U^2$ at $\alpha = 0$ (the $C_D(0)$ of eq. 1.11),
+    so the force jumps when $v_z$ changes sign; a two-way wing can then chatter about $v_z = 0$
+    and the periodic solve does not converge (the flapping rotor above 6 rev/s). A width of a
+    few cm/s, small against the section speeds, removes it.
     Static (a setting, not a fitted parameter)."""
 
     circulatory: ClassVar[bool] = True
@@ -323,25 +349,54 @@ class Translational(AbstractStripTerm):
     #: \cos\alpha$ of a wing of aspect ratio A (1: strip theory, no tip loss)
     span_factor: float = eqx.field(static=True, default=1.0)
 
-    def normal_force(self, s, density):
-        cn = jnp.sqrt(self.lift(s.alpha) ** 2 + self.drag(s.alpha) ** 2)
-        xcp = s.x_le - self.center_of_pressure(s.alpha) * s.chord
-        if self.attached:
-            f = attached_fraction(s.alpha, self.stall_angle, self.stall_width)
-            cn_att = self.span_factor * 2.0 * jnp.pi * jnp.sin(s.alpha) * jnp.cos(s.alpha)
-            # centre of pressure of the blend: moments of the two parts
-            xcp = (f * cn_att * (s.x_le - 0.25 * s.chord) + (1 - f) * cn * xcp) / (
-                f * cn_att + (1 - f) * cn + 1e-300)
-            cn = f * cn_att + (1 - f) * cn
+    def _sign(self, vz):
         if self.sign_width > 0:
             # eq. 1.9 keeps |F| = 0.39 q c at alpha = 0 (C_D(0) of eq. 1.11), so the force
             # jumps when v_z changes sign; a two-way wing can then chatter about v_z = 0 and
             # the periodic solve does not converge. tanh(v_z / width) smooths the jump.
-            sgn = jnp.tanh(s.vz / self.sign_width)
-        else:
-            sgn = jnp.sign(s.vz)
-        f = -sgn * 0.5 * density * s.chord * s.speed**2 * cn
-        return f, xcp
+            return jnp.tanh(vz / self.sign_width)
+        return jnp.sign(vz)
+
+    def _separated(self, s, density):
+        """Eq. 1.9 with eqs. 1.10-1.11: (force per unit span, centre of pressure)."""
+        cn = jnp.sqrt(self.lift(s.alpha) ** 2 + self.drag(s.alpha) ** 2)
+        xcp = s.x_le - self.center_of_pressure(s.alpha) * s.chord
+        return -self._sign(s.vz) * 0.5 * density * s.chord * s.speed**2 * cn, xcp
+
+    def _attached(self, s, density):
+        """Thin-airfoil normal force at the quarter chord (force per unit span, x)."""
+        cn = self.span_factor * 2.0 * jnp.pi * jnp.sin(s.alpha) * jnp.cos(s.alpha)
+        return (-self._sign(s.vz) * 0.5 * density * s.chord * s.speed**2 * cn,
+                s.x_le - 0.25 * s.chord)
+
+    def normal_force(self, s, density):
+        if not self.attached:
+            return self._separated(s, density)
+        f = attached_fraction(s.blend_alpha, self.stall_angle, self.stall_width)
+        fa, xa = self._attached(s, density)
+        fs, xs = self._separated(s, density)
+        # centre of pressure of the blend: moments of the two parts
+        force = f * fa + (1 - f) * fs
+        return force, (f * fa * xa + (1 - f) * fs * xs) / jnp.where(force == 0, 1.0, force)
+
+    def strip_forces(self, s, sc, density):
+        r"""The two parts of the blend at their own flow: the attached (circulatory,
+        thin-airfoil) part $f\,C_{N,att}$ at the effective flow `sc` of the circulation lag,
+        the separated (leading-edge-vortex) part $(1 - f)\sqrt{C_L^2 + C_D^2}$ of eqs.
+        1.10-1.11 at the quasi-steady flow `s`: Wagner's function is attached-flow theory,
+        and the force of the leading-edge vortex of a wing started at high angle builds up
+        within about two chords of travel, without the Wagner delay of attached flow
+        (Dickinson & Goetz 1993, J. Exp. Biol. 174, 45-64; the same split as the
+        Leishman-Beddoes model, whose vortex lift is not lagged by the Wagner states,
+        Leishman & Beddoes 1989). Without the blend (`attached=False`) the whole force is
+        the separated one: no lag. $f$ is evaluated at `sc.blend_alpha` (the effective
+        angle, or the delayed angle of the separation lag)."""
+        fs, xs = self._separated(s, density)
+        if not self.attached:
+            return [(fs, xs)]
+        f = attached_fraction(sc.blend_alpha, self.stall_angle, self.stall_width)
+        fa, xa = self._attached(sc, density)
+        return [(f * fa, xa), ((1 - f) * fs, xs)]
 
 
 class LeadingEdgeSuction(AbstractStripTerm):
@@ -373,7 +428,7 @@ class LeadingEdgeSuction(AbstractStripTerm):
         return jnp.zeros_like(s.chord), s.x_mid
 
     def chordwise_force(self, s, density):
-        f = attached_fraction(s.alpha, self.stall_angle, self.stall_width)
+        f = attached_fraction(s.blend_alpha, self.stall_angle, self.stall_width)
         k = self.span_factor
         cs = (self.efficiency * f * k * 2.0 * jnp.pi * jnp.sin(s.alpha) * jnp.cos(s.alpha)
               * jnp.tan(k * s.alpha))
@@ -422,6 +477,11 @@ class PitchAddedMass(AbstractStripTerm):
 #: $\phi(s) = 1 - A_1 e^{-b_1 s} - A_2 e^{-b_2 s}$, s = U t / b (semichords travelled).
 JONES_A = (0.165, 0.335)
 JONES_B = (0.0455, 0.3)
+#: time constants of the separation delay [semichords]: the leading-edge pressure lag T_p and
+#: the separation-point lag T_f of Leishman & Beddoes (1989, J. Am. Helicopter Soc. 34(3),
+#: 3-17; Leishman 2006, Principles of Helicopter Aerodynamics, sect. 9.14: T_p = 1.7,
+#: T_f = 3.0 for the NACA 0012 at low Mach number). Literature values, not fitted here.
+LB_TP, LB_TF = 1.7, 3.0
 
 
 class QuasiSteady(AbstractAero):
@@ -449,22 +509,40 @@ class QuasiSteady(AbstractAero):
     velocity at the three-quarter chord ($d = c(0.75 - \hat x_0)$, the pitch-rate part that
     `Rotational` carries; $d = 0$ without that term). For harmonic motion of reduced frequency
     $k = \omega b/U$ this gives $w_e/w = 1 - \sum_i A_i\,ik/(ik + b_i)$, Jones' approximation
-    of Theodorsen's $C(k)$, and $w_e \to w$ (quasi-steady) as $k \to 0$. The translational
-    force and the suction are evaluated at the effective normal velocity $v_{z,e} = w_e -
-    d\,\omega_y$ (its angle and speed); `Rotational` keeps the quasi-steady $d\,\omega_y$, so in
-    attached flow the circulatory normal force is $-\pi\rho U c\,w_e$, Theodorsen's
-    $2\pi\rho U b\,C(k)\,w_{3/4}$. The added-mass terms are non-circulatory and have no lag
-    (Theodorsen 1935). The states follow $(q, \dot q)$ in the state vector: a pair per
-    quadrature point ($2m$; `lag_functions=None`), or, with `lag_functions` = K, a Galerkin
-    projection of the state fields $x_i(y)$ on the Legendre polynomials $P_0..P_{K-1}$ of the
-    span coordinate, $x_i = \sum_j a_{ij}P_j(y)$, $M\dot a_i = \int P (w - b_i\tfrac{U}{b}x_i)
-    \,dy$ with $M = \int P P^T dy$ on the quadrature (2K states; exact for a uniform span, and
-    the cost of the periodic solve grows with the state count).
+    of Theodorsen's $C(k)$, and $w_e \to w$ (quasi-steady) as $k \to 0$. The attached part
+    of the translational force and the suction are evaluated at the effective normal
+    velocity $v_{z,e} = w_e - d\,\omega_y$ (its angle and speed); `Rotational` keeps the
+    quasi-steady $d\,\omega_y$, so in attached flow the circulatory normal force is
+    $-\pi\rho U c\,w_e$, Theodorsen's $2\pi\rho U b\,C(k)\,w_{3/4}$. The added-mass terms
+    are non-circulatory and have no lag (Theodorsen 1935). The states follow $(q, \dot q)$
+    in the state vector: a pair per quadrature point ($2m$; `lag_functions=None`), or, with
+    `lag_functions` = K, a Galerkin projection of the state fields $x_i(y)$ on the Legendre
+    polynomials $P_0..P_{K-1}$ of the span coordinate, $x_i = \sum_j a_{ij}P_j(y)$, $M\dot a_i =
+    \int P (w - b_i\tfrac{U}{b}x_i) \,dy$ with $M = \int P P^T dy$ on the quadrature (2K states;
+    exact for a uniform span, and the cost of the periodic solve grows with the state count).
+
+    The lag acts on the attached (circulatory) flow only: the attached part of the
+    `Translational` blend and the suction; the separated (leading-edge-vortex) part of the
+    blend, and the whole `Translational` force without the blend, keep the quasi-steady flow
+    (see `Translational.strip_forces`).
+
+    **Separation delay** (`separation_lag=True`, needs `circulation_lag`): the angle at which
+    the attached fraction $f$ of the blend is evaluated is delayed like the separation of
+    Leishman & Beddoes (1989): the effective normal velocity $v_{z,e}$ passes a first-order
+    lag of $T_p$ = 1.7 semichords (their leading-edge pressure lag) and a second of $T_f$ =
+    3.0 (their separation-point lag), $\dot x_3 = \tfrac{U}{bT_p}(v_{z,e} - x_3)$,
+    $\dot x_4 = \tfrac{U}{bT_f}(x_3 - x_4)$, and $f = f(\arctan|x_4|/|v_x|)$. Leishman and
+    Beddoes lag the separation point $f'(\alpha')$ itself by $T_f$; lagging its argument
+    instead keeps the states linear in the flow (so the spanwise Galerkin projection below
+    applies) and is the same to first order in the oscillation about a mean. In a fast
+    oscillation the flow then stays attached to larger angles and separates later, as in
+    dynamic stall; as $k \to 0$, $x_4 \to v_{z,e}$ and $f$ is the static blend. Two more
+    state fields (4 in all).
 
     **Arguments:** `density` [kg/m^3]; `terms`; `coupling` `"two-way"` or `"one-way"`;
-    `circulation_lag` (static, default False); `lag_functions` (static, default 2: a linear
-    spanwise variation of the lag, within 0.05 % of one pair per point on the forward-flight
-    plate of `validation/plate.py`).
+    `circulation_lag` (static, default False); `separation_lag` (static, default False);
+    `lag_functions` (static, default 2: a linear spanwise variation of the lag, within 0.05 %
+    of one pair per point on the forward-flight plate of `validation/plate.py`).
     """
 
     density: Float[Array, ""] = eqx.field(converter=_f)
@@ -472,6 +550,7 @@ class QuasiSteady(AbstractAero):
     coupling: Literal["two-way", "one-way"] = eqx.field(static=True, default="two-way")
     circulation_lag: bool = eqx.field(static=True, default=False)
     lag_functions: int | None = eqx.field(static=True, default=2)
+    separation_lag: bool = eqx.field(static=True, default=False)
     # (P, G): Legendre basis at the points (K, m) and the Galerkin projector M^-1 P W (K, m),
     # set by `prepare` (computed on the fly otherwise)
     lag_projection: tuple | None = None
@@ -484,6 +563,12 @@ class QuasiSteady(AbstractAero):
         if not isinstance(self.circulation_lag, bool):
             raise InputError(
                 f"aero.circulation_lag must be true or false, got {self.circulation_lag!r}")
+        if not isinstance(self.separation_lag, bool):
+            raise InputError(
+                f"aero.separation_lag must be true or false, got {self.separation_lag!r}")
+        if self.separation_lag and not self.circulation_lag:
+            raise InputError("aero.separation_lag delays the separation of the lagged "
+                             "(attached) flow; it needs aero.circulation_lag = true")
         k = self.lag_functions
         if k is not None and (not isinstance(k, int) or isinstance(k, bool) or k < 1):
             raise InputError(f"aero.lag_functions must be a positive integer, got {k!r}")
@@ -499,7 +584,13 @@ class QuasiSteady(AbstractAero):
     def state_count(self, modes):
         if not self.circulation_lag:
             return 0
-        return 2 * (self.lag_functions if self._galerkin(modes) else modes.y.shape[-1])
+        return self._groups * (self.lag_functions if self._galerkin(modes)
+                               else modes.y.shape[-1])
+
+    @property
+    def _groups(self):
+        """State fields: Jones' two, and the two of the separation lag."""
+        return 4 if self.separation_lag else 2
 
     def _projection(self, modes):
         if self.lag_projection is not None:
@@ -527,7 +618,8 @@ class QuasiSteady(AbstractAero):
             return jnp.max(s.speed / (0.5 * s.chord))
 
         r = concrete(jax.vmap(rate)(jnp.linspace(0.0, 1.0, 65)[:-1]))
-        return None if r is None else JONES_B[1] * float(np.max(r))
+        fastest = max(JONES_B[1], 1.0 / LB_TP) if self.separation_lag else JONES_B[1]
+        return None if r is None else fastest * float(np.max(r))
 
     def prepare(self, modes, kinematics):
         if not self._galerkin(modes):
@@ -535,13 +627,14 @@ class QuasiSteady(AbstractAero):
         return dataclasses.replace(self, lag_projection=self._projection(modes))
 
     def _point_states(self, modes, xa):
-        """(x_1, x_2) at the quadrature points from the state vector."""
-        h = xa.shape[-1] // 2
-        x1, x2 = xa[..., :h], xa[..., h:]
+        """(x_1, x_2[, x_3, x_4]) at the quadrature points from the state vector."""
+        g = self._groups
+        h = xa.shape[-1] // g
+        xs = tuple(xa[..., i * h:(i + 1) * h] for i in range(g))
         if self._galerkin(modes):
             P, _ = self._projection(modes)
-            return x1 @ P, x2 @ P
-        return x1, x2
+            return tuple(x @ P for x in xs)
+        return xs
 
     def _lag_arm(self, s):
         if any(isinstance(t, Rotational) for t in self.terms):
@@ -554,7 +647,8 @@ class QuasiSteady(AbstractAero):
         if xa is None:
             raise InputError("QuasiSteady with circulation_lag needs the aerodynamic states "
                              "(the state vector beyond (q, qdot))")
-        x1, x2 = self._point_states(modes, xa)
+        xs = self._point_states(modes, xa)
+        x1, x2 = xs[:2]
         (a1, a2), (b1, b2) = JONES_A, JONES_B
         d = self._lag_arm(s)
         w = s.vz + d * s.pitch_rate
@@ -564,8 +658,10 @@ class QuasiSteady(AbstractAero):
         eff = StripState(vx=s.vx, vz=vz, speed=jnp.sqrt(s.vx**2 + vz**2),
                          alpha=jnp.arctan2(jnp.abs(vz), jnp.abs(s.vx)),
                          pitch_rate=s.pitch_rate, accel_mid=s.accel_mid, chord=s.chord,
-                         x_le=s.x_le, x_mid=s.x_mid, axis_fraction=s.axis_fraction)
-        return w, rate, eff, (x1, x2)
+                         x_le=s.x_le, x_mid=s.x_mid, axis_fraction=s.axis_fraction,
+                         separation_alpha=(jnp.arctan2(jnp.abs(xs[3]), jnp.abs(s.vx))
+                                           if self.separation_lag else None))
+        return w, rate, eff, xs
 
     def strip_states(self, modes, motion, q, qdot, xa=None):
         """(quasi-steady strip state, the one the circulatory terms see)."""
@@ -576,22 +672,24 @@ class QuasiSteady(AbstractAero):
 
     def state_rate(self, modes, motion, q, qdot, xa):
         s = strip_state(modes, motion, q, qdot, self.coupling == "two-way")
-        w, rate, _, (x1, x2) = self._lag(modes, s, xa)
+        w, rate, eff, xs = self._lag(modes, s, xa)
         b1, b2 = JONES_B
-        r1, r2 = w - b1 * rate * x1, w - b2 * rate * x2
+        r = [w - b1 * rate * xs[0], w - b2 * rate * xs[1]]
+        if self.separation_lag:  # the two first-order lags of the separation delay
+            r += [rate / LB_TP * (eff.vz - xs[2]), rate / LB_TF * (xs[2] - xs[3])]
         if self._galerkin(modes):
             _, G = self._projection(modes)
-            r1, r2 = G @ r1, G @ r2
-        return jnp.concatenate([r1, r2], axis=-1)
+            r = [G @ ri for ri in r]
+        return jnp.concatenate(r, axis=-1)
 
     def pressure(self, modes, motion, q, qdot, xa=None):
         """Pressure at the quadrature points [Pa] along +z."""
         s, sc = self.strip_states(modes, motion, q, qdot, xa)
         p = jnp.zeros_like(s.chord)
         for term in self.terms:
-            f, xcp = term.normal_force(sc if term.circulatory else s, self.density)
-            p = p + f / s.chord * (1.0 + 12.0 * (xcp - s.x_mid) * (modes.x - s.x_mid)
-                                   / s.chord**2)
+            for f, xcp in term.strip_forces(s, sc, self.density):
+                p = p + f / s.chord * (1.0 + 12.0 * (xcp - s.x_mid) * (modes.x - s.x_mid)
+                                       / s.chord**2)
         return p
 
     def chordwise_traction(self, modes, motion, q, qdot, xa=None):

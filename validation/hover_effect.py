@@ -6,8 +6,10 @@
 - The paper wing (`000_...txt` Table 3) uses normal drag, which has none of the new terms: its
   Table 3 values do not change.
 
-Each with: the published model; + "suction" (attached-flow blend and suction); + circulation
-lag; + both. Prints one JSON object.
+Each with: the published model (the config's default `sign_width` 0.05 m/s); the same with
+eq. 1.9 as printed (`sign_width` 0); + "suction" (attached-flow blend and suction); +
+circulation lag (on the attached flow only: without "suction" it has nothing to act on);
++ both; + both and the separation delay (`separation_lag`). Prints one JSON object.
 
     python validation/hover_effect.py [--frequency 60]
 """
@@ -23,9 +25,13 @@ from flapjax.config.published import pan2024_config, resonant_wing_config
 from flapjax.loads import loads
 
 BASE = ["translational", "rotational", "added-mass"]
-VARIANTS = {"published": {}, "suction": {"terms": BASE + ["suction"]},
+VARIANTS = {"published": {}, "eq. 1.9 as printed (sign_width 0)": {"sign_width": 0.0},
+            "suction": {"terms": BASE + ["suction"]},
             "lag": {"circulation_lag": True},
-            "suction + lag": {"terms": BASE + ["suction"], "circulation_lag": True}}
+            "suction + lag": {"terms": BASE + ["suction"], "circulation_lag": True},
+            "suction + lag + separation lag": {"terms": BASE + ["suction"],
+                                               "circulation_lag": True,
+                                               "separation_lag": True}}
 
 
 def main():

@@ -10,6 +10,7 @@ import numpy as np
 
 from .. import kinematics as K
 from ..aero import (
+    SIGN_WIDTH,
     AddedMass,
     LeadingEdgeSuction,
     NormalDrag,
@@ -153,7 +154,7 @@ def build_aero(cfg: dict):
     if a["model"] == "vacuum":
         aero = Vacuum()
     elif a["model"] == "quasi-steady":
-        width = a.get("sign_width", 0.0)
+        width = a.get("sign_width", SIGN_WIDTH)
         REGISTRY["aero.sign_width"].check(width)
         names = a.get("terms", list(QS_TERMS))
         stall = dict(stall_angle=float(np.deg2rad(a.get("stall_angle_deg", 20.0))),
@@ -169,7 +170,8 @@ def build_aero(cfg: dict):
         terms = tuple(make[t]() for t in names)
         aero = QuasiSteady(density=a["density"], terms=terms,
                            coupling=a.get("coupling", "two-way"),
-                           circulation_lag=a.get("circulation_lag", False))
+                           circulation_lag=a.get("circulation_lag", False),
+                           separation_lag=a.get("separation_lag", False))
     else:
         aero = NormalDrag(
             C=a["C"], density=a["density"], coupling=a.get("coupling", "two-way"),

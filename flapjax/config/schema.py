@@ -34,11 +34,13 @@ Schema (SI units unless the key names another unit)::
                   "suction" for attached flow: the blend of the translational force with the
                   thin-airfoil normal force and the leading-edge suction, and
                   "pitch-added-mass" for Theodorsen's non-circulatory pi rho b^2 U alpha'),
-                  sign_width [m/s] (quasi-steady: smooths sgn(v_z) of eq. 1.9 as tanh),
+                  sign_width [m/s] (quasi-steady: smooths sgn(v_z) of eq. 1.9 as tanh;
+                  default 0.05, 0 is eq. 1.9 as printed),
                   stall_angle_deg (20), stall_width_deg (10) (the attached/separated blend),
                   suction_efficiency (1), aspect_ratio (of the wing pair; the finite-span
                   lift slope of the attached flow, Helmbold; absent: strip theory),
-                  circulation_lag = true | false (Wagner/Jones states)
+                  circulation_lag = true | false (Wagner/Jones states), separation_lag =
+                  true | false (Leishman-Beddoes delay of the blend; needs circulation_lag)
     [solver]      steps_per_period (optional, default 128)
 
 Every error is a `InputError` with a one-line message naming the key and the value. The
@@ -99,7 +101,7 @@ SCHEMA: dict[str, dict[str, str]] = {
     },
     "aero": {"model": STR, "C": NUMBER, "density": NUMBER, "coupling": STR, "linearised": BOOL,
              "terms": STRS, "sign_width": NUMBER, "circulation_lag": BOOL,
-             "stall_angle_deg": NUMBER, "stall_width_deg": NUMBER,
+             "separation_lag": BOOL, "stall_angle_deg": NUMBER, "stall_width_deg": NUMBER,
              "suction_efficiency": NUMBER, "aspect_ratio": NUMBER},
     "solver": {"steps_per_period": INT},
 }
