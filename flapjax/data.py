@@ -216,7 +216,10 @@ def read_csv(path, *, time_column: str | None = None, time_unit: str | None = No
     The logger dialects this reads: comment lines (`#`, `%`, `//`) anywhere, a byte-order mark,
     CRLF line ends, quoted fields, white space around fields, an empty trailing column (a
     delimiter at the end of each line), decimal commas with a semicolon or tab delimiter, and
-    one row of units (`us,counts`) after the header (skipped and noted).
+    one row of units (`us,counts`) after the header (skipped and noted). Missing values (empty
+    fields, `nan`) are left out and noted: a column with none is dropped, then every row with
+    one (the record then has a gap there, which the analyses see and report); a missing time
+    stamp is an error.
     Rows that cannot be parsed and time stamps that go backwards raise `InputError` naming the
     row (1-based line number in the file). Constant channels are noted.
     """
@@ -285,10 +288,26 @@ def read_csv(path, *, time_column: str | None = None, time_unit: str | None = No
     data, line_of = _parse_rows(path, lines, first + 1, len(header))
     if len(data) < 2:
         raise InputError(f"{path}: fewer than two data rows")
-    if not np.all(np.isfinite(data)):
-        row = int(np.nonzero(~np.all(np.isfinite(data), axis=1))[0][0])
-        raise InputError(f"{path}:{int(line_of[row])}: non-finite value")
     ti = header.index(time_column)
+    if np.any(np.isinf(data)) or np.any(np.isnan(data[:, ti])):
+        row = int(np.nonzero(np.any(np.isinf(data), axis=1) | np.isnan(data[:, ti]))[0][0])
+        raise InputError(f"{path}:{int(line_of[row])}: non-finite value")
+    missing = np.isnan(data)
+    if missing.any():  # missing values (empty fields, nan): columns all missing, then rows
+        empty = [k for k in range(len(header)) if missing[:, k].all()]
+        if empty:
+            notes.append(f"column(s) {', '.join(header[k] for k in empty)} have no values: "
+                         "left out")
+            keep = [k for k in range(len(header)) if k not in empty]
+            header = [header[k] for k in keep]
+            data, missing, ti = data[:, keep], missing[:, keep], keep.index(ti)
+        rows = missing.any(axis=1)
+        if rows.any():
+            notes.append(f"{int(rows.sum())} row(s) with missing values left out (the first "
+                         f"at line {int(line_of[np.argmax(rows)])}); they read as a gap")
+            data, line_of = data[~rows], line_of[~rows]
+        if len(data) < 2:
+            raise InputError(f"{path}: fewer than two complete data rows")
     raw = data[:, ti]
     steps = np.diff(raw)
     back = np.nonzero(steps <= 0)[0]
@@ -336,16 +355,16 @@ def _parse_rows(path, lines, start, width):
         data = np.loadtxt(numbers, delimiter=",", ndmin=2, dtype=float, comments=None)
         if data.shape[1] != width and len(numbers):
             raise ValueError
-    except ValueError:
-        for line, text in body:
+    except ValueError:  # name the bad line; empty fields are missing values (NaN)
+        data = np.empty((len(body), width))
+        for k, (line, text) in enumerate(body):
             row = next(csv_rows(text, path, "record", line), [])
             if len(row) != width:
                 raise InputError(f"{path}:{line}: {len(row)} fields, expected {width}") from None
             try:
-                [float(c) for c in row]
+                data[k] = [float(c) if c.strip() else math.nan for c in row]
             except ValueError:
                 raise InputError(f"{path}:{line}: non-numeric value in {excerpt(text)}") from None
-        raise InputError(f"{path}: cannot parse the rows as numbers") from None
     line = np.fromiter((i for i, _ in body), dtype=np.int64, count=len(body))
     return data.reshape(len(numbers), width), line
 

@@ -111,6 +111,25 @@ def test_reader_logger_dialects(tmp_path, dialect):
         assert any("line 2 is not numeric" in n for n in r.notes)
 
 
+def test_reader_missing_values_are_left_out_and_noted(tmp_path):
+    p = tmp_path / "log.csv"
+    p.write_text("micros,A0,A1,spare\n1000,1,2,\n2000,,3,\n3000,4,nan,\n4000,5,6,\n"
+                 "5000,7,8,\n")
+    r = read_csv(p)
+    assert list(r.channels) == ["A0", "A1"]  # the empty column is dropped
+    np.testing.assert_allclose(r.t, [0, 3e-3, 4e-3], rtol=1e-15)  # lines 3 and 4 left out
+    np.testing.assert_array_equal(r.channels["A0"], [1, 5, 7])
+    assert any("spare have no values" in n for n in r.notes)
+    assert any("2 row(s) with missing values" in n and "line 3" in n for n in r.notes)
+    assert r.gaps(1.5e-3) == [(0.0, 3e-3)]
+    p.write_text("micros,A0\n1000,1\n,2\n3000,3\n")
+    with pytest.raises(fj.ConfigError, match=r"log.csv:3: non-finite value"):
+        read_csv(p)
+    p.write_text("micros,A0\n1000,1\n2000,inf\n3000,3\n")
+    with pytest.raises(fj.ConfigError, match=r"log.csv:3: non-finite value"):
+        read_csv(p)
+
+
 @pytest.mark.parametrize("name, unit", [
     ("micros", "us"), ("time_us", "us"), ("Time [us]", "us"), ("millis", "ms"),
     ("t_ms", "ms"), ("Time (ms)", "ms"), ("time", "s"), ("t", "s"), ("Time (s)", "s"),
