@@ -991,7 +991,8 @@ def _ringdown(args) -> int:
     else:
         result = {}
     result.update(out)
-    result.update({"channel": args.channel, "amplitude_units": "microstrain"})
+    result.update({"channel": args.channel, "amplitude_units": "microstrain",
+                   "notes": rec.notes})
     if args.plot and acc:  # an exit 1 (no decay accepted) writes nothing
         plot.save(plot.ringdown_decays(rec.t, micro, an.decays,
                                        title=f"{args.file}: channel {args.channel}"), args.plot)
@@ -1019,6 +1020,8 @@ def _ringdown(args) -> int:
                   f"{dfit['zeta0_stderr']:.2g}) + {dfit['zeta1']:.4g} (+- "
                   f"{dfit['zeta1_stderr']:.2g}) / microstrain x a, for a in "
                   f"{dfit['amplitude_range'][0]:.0f}-{dfit['amplitude_range'][1]:.0f} microstrain")
+        for n in rec.notes:
+            print(f"note: {n}")
     if not window and not acc:
         print("flapjax: error: no decay passed the quality gate (reasons above); nothing "
               "written", file=sys.stderr)
