@@ -153,6 +153,9 @@ class Record:
         return [(float(self.t[i]), float(dt[i])) for i in idx]
 
 
+#: counter moduli of time stamps that roll over, recognised without `wrap` (2^32: Arduino
+#: `micros()` after 71.6 min, `millis()` after 49.7 days; 2^16: 16-bit counters)
+WRAP_MODULI = (2**32, 2**16)
 #: line prefixes of comment lines, skipped anywhere in a record (logger preambles, notes)
 COMMENT_PREFIXES = ("#", "%", "//")
 #: delimiters a record may use, by the name the `delimiter` argument takes
@@ -209,7 +212,8 @@ def read_csv(path, *, time_column: str | None = None, time_unit: str | None = No
     - `units`: "counts" (ADC) or "microstrain" for every channel.
     - `wrap`: the counter modulus of the time stamps if known (Arduino `micros()`: $2^{32}$);
       a time stamp that goes backwards is an error unless it is a wrap of this modulus, which
-      is then unwrapped and noted.
+      is then unwrapped and noted. None (default): a step back by $2^{32}$ or $2^{16}$ less
+      at most ten typical sampling steps is recognised as such a wrap.
     - `delimiter`: ",", ";", "tab" or "space"; None or "auto" (default): the most frequent of
       comma, semicolon and tab in the header line, else white space.
 
@@ -311,6 +315,11 @@ def read_csv(path, *, time_column: str | None = None, time_unit: str | None = No
     raw = data[:, ti]
     steps = np.diff(raw)
     back = np.nonzero(steps <= 0)[0]
+    if back.size and wrap is None:  # a counter that rolled over: 2^32 (Arduino micros,
+        # millis) or 2^16, where the step plus the modulus is an ordinary sampling step
+        i = int(back[0])
+        typical = float(np.median(steps[steps > 0])) if np.any(steps > 0) else 0.0
+        wrap = next((m for m in WRAP_MODULI if 0 < steps[i] + m <= 10 * typical), None)
     if back.size:
         i = int(back[0])
         if wrap is not None and steps[i] < -0.5 * wrap:
@@ -323,12 +332,12 @@ def read_csv(path, *, time_column: str | None = None, time_unit: str | None = No
             kind = "wraps around" if steps[i] < -0.5 * np.max(raw) else "goes backwards"
             raise InputError(f"{path}:{int(line_of[i + 1])}: time stamp {data[i + 1, ti]:g} {kind} "
                               f"(previous {data[i, ti]:g})")
-    t = raw * TIME_UNITS[time_unit]
+    t = (raw - raw[0]) * TIME_UNITS[time_unit]  # from the first stamp: exact for large counts
     channels = {h: data[:, k] for k, h in enumerate(header) if k != ti}
     for name, x in channels.items():
         if np.ptp(x) == 0:
             notes.append(f"channel {name} is constant ({x[0]:g}): not connected?")
-    return Record(t=t - t[0], channels=channels, units={h: units for h in channels},
+    return Record(t=t, channels=channels, units={h: units for h in channels},
                   path=str(path), notes=notes)
 
 

@@ -158,7 +158,7 @@ def test_time_column_found_and_its_unit_read(tmp_path):
     ("micros,A0\n1000,500\n2000,x5\n", r"log.csv:3: non-numeric"),
     ("micros,A0\n1000,500\n2000\n", r"log.csv:3: 1 fields"),
     ("micros,A0\n1000,500\n3000,501\n2000,502\n", r"log.csv:4: time stamp 2000 goes backwards"),
-    ("micros,A0\n4294966000,500\n4294967000,501\n300,502\n", r"log.csv:4: .*wraps around"),
+    ("micros,A0\n900000000,500\n900001000,501\n300,502\n", r"log.csv:4: .*wraps around"),
     ("stamp,A0\n1,2\n2,3\n", "no time column found"),
     ("timestamp,A0\n1,2\n2,3\n", "time column 'timestamp' does not say its unit"),
     ("micros,A0\n1000,500\n", "fewer than two"),
@@ -173,6 +173,19 @@ def test_reader_unwraps_known_modulus(tmp_path):
     r = read_csv(p, wrap=2**32)
     np.testing.assert_allclose(np.diff(r.t), [1e-3, 1e-3], rtol=1e-9)
     assert any("wrapped" in n for n in r.notes)
+
+
+@pytest.mark.parametrize("modulus, stamps", [
+    (2**32, [4294965000, 4294966000, 4294967000, 704, 1704]),  # Arduino micros() at 71.6 min
+    (2**16, [63536, 64536, 65535 - 465, 40, 1040]),  # a 16-bit counter (1000 per sample)
+])
+def test_reader_unwraps_a_counter_roll_over_by_itself(tmp_path, modulus, stamps):
+    p = write(tmp_path, "micros,A0\n" + "".join(f"{s},{k}\n" for k, s in enumerate(stamps)))
+    r = read_csv(p)
+    expected = np.array(stamps, float)
+    expected[3:] += modulus
+    np.testing.assert_allclose(r.t, (expected - expected[0]) * 1e-6, rtol=1e-12)
+    assert any(f"wrapped around {modulus:g}" in n for n in r.notes)
 
 
 def test_resample_reports_gaps():
