@@ -51,6 +51,25 @@ class _Flight(eqx.Module):
         _flight_fields(self.flight_speed, self.flight_direction)
 
 
+class _FlightOfFlapping(eqx.Module):
+    """Mixin of the kinematics that wrap a `flapping` (body rotation, base excitation): the
+    flight velocity, speed and axis are the flapping's, given in the axes of the body that
+    carries it (so that `kinematics.flight_speed` addresses the flapping's leaf)."""
+
+    @property
+    def flight_velocity(self):
+        return self.flapping.flight_velocity
+
+    @property
+    def flight_speed(self):
+        """The flapping's `flight_speed` [m/s]."""
+        return self.flapping.flight_speed
+
+    @property
+    def flight_axis(self):
+        return self.flapping.flight_axis
+
+
 def rot_x(angle):
     c, s = jnp.cos(angle), jnp.sin(angle)
     one, zero = jnp.ones_like(angle), jnp.zeros_like(angle)
@@ -514,7 +533,7 @@ def _rational_gcd(a: float, b: float) -> float:
     return num / (fa.denominator * fb.denominator)
 
 
-class BodyRotation(AbstractKinematics):
+class BodyRotation(_FlightOfFlapping, AbstractKinematics):
     r"""Flapping on a rotating body: $R(t) = R_{body}(t)\,R_{flap}(t)$, $r_0 = R_{body} r_{0,flap}$.
 
     The body turns about the fixed `axis` (body = inertial axes; the wing frame at rest) by
@@ -627,20 +646,6 @@ class BodyRotation(AbstractKinematics):
     def translating(self):
         return self.flapping.translating
 
-    @property
-    def flight_velocity(self):
-        # given in the axes of the (rotating) body that carries the flapping
-        return self.flapping.flight_velocity
-
-    @property
-    def flight_speed(self):
-        """The flapping's `flight_speed` (so that `kinematics.flight_speed` addresses it)."""
-        return self.flapping.flight_speed
-
-    @property
-    def flight_axis(self):
-        return self.flapping.flight_axis
-
     def body_rotation(self, t):
         return self.flapping.rotation(t)
 
@@ -664,7 +669,7 @@ class BodyRotation(AbstractKinematics):
         return tuple((j + p) / n for j in range(n) for p in self.flapping.reversal_phases)
 
 
-class BaseExcitation(AbstractKinematics):
+class BaseExcitation(_FlightOfFlapping, AbstractKinematics):
     r"""Flapping with a heaving root: rotation of `flapping` and the origin moving along the
     inertial Z axis by `heave(p)` [m] (a shape of the flapping phase p = t/T). With
     `Sinusoidal` flapping $\phi_0\sin\omega t$ and `Harmonic(R_r)` heave, the displacement of a
@@ -683,19 +688,6 @@ class BaseExcitation(AbstractKinematics):
     @property
     def translating(self):
         return True
-
-    @property
-    def flight_velocity(self):
-        return self.flapping.flight_velocity
-
-    @property
-    def flight_speed(self):
-        """The flapping's `flight_speed` (so that `kinematics.flight_speed` addresses it)."""
-        return self.flapping.flight_speed
-
-    @property
-    def flight_axis(self):
-        return self.flapping.flight_axis
 
     @property
     def period(self):
