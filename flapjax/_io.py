@@ -94,11 +94,11 @@ def read_text(path, what: str = "file") -> str:
                          f"(byte 0x{data[e.start]:02x}); save it as UTF-8") from None
 
 
-def csv_rows(text: str, path, what: str = "file", first_line: int = 1):
+def csv_rows(text: str, path, what: str = "file", first_line: int = 1, delimiter: str = ","):
     """An iterator over the CSV rows of `text` (parsed at once); a malformed row (a field over
     the csv module's limit, a bad quote) is a one-line `InputError` naming `path` and line
     (`first_line`: the file's line number of the first line of `text`)."""
-    reader = csv.reader(io.StringIO(text, newline=""))
+    reader = csv.reader(io.StringIO(text, newline=""), delimiter=delimiter)
     rows = []
     try:
         for row in reader:

@@ -78,12 +78,21 @@ def read_table(path) -> HarmonicData:
     per-row conditions.
 
     A file that is not a regular file (folder, FIFO, device), binary or not UTF-8 is refused
-    before parsing (`flapjax._io.read_text`); an offending value is quoted in short."""
+    before parsing (`flapjax._io.read_text`); an offending value is quoted in short.
+
+    A table written by a spreadsheet reads too: semicolon- or tab-separated (found from the
+    header line) with decimal commas, and comment lines (`#`) anywhere."""
     path = Path(path)
     text = read_text(path, "data table")
-    reader = csv_rows(text, path, "data table")
+    lines = ["" if ln.lstrip().startswith("#") else ln for ln in text.splitlines()]
+    first = next((i for i, ln in enumerate(lines) if ln.strip()), None)
+    if first is None:
+        raise InputError(f"{path}: no header line")
+    sep = max((",", ";", "\t"), key=lines[first].count)
+    comma_decimal = sep != ","
+    reader = csv_rows("\n".join(lines[first:]), path, "data table", first + 1, delimiter=sep)
     header = [h.strip() for h in next(reader, [])]
-    if not header:
+    if not any(header):
         raise InputError(f"{path}: no header line")
     for c in REQUIRED_COLUMNS:
         if c not in header:
@@ -95,7 +104,7 @@ def read_table(path) -> HarmonicData:
 
     def num(line, key, value):
         try:
-            v = float(value)
+            v = float(value.replace(",", ".") if comma_decimal else value)
         except (TypeError, ValueError):
             raise InputError(f"{path}:{line}: {key} is not a number: {excerpt(value)}") from None
         if not math.isfinite(v):
@@ -103,12 +112,12 @@ def read_table(path) -> HarmonicData:
         return v
 
     data = {c: [] for c in header}
-    for line, row in enumerate(reader, start=2):
+    for line, row in enumerate(reader, start=first + 2):
         if not row or all(not x.strip() for x in row):
             continue
         if len(row) != len(header):
             raise InputError(f"{path}:{line}: {len(row)} fields, expected {len(header)}: "
-                             f"{excerpt(','.join(row))}")
+                             f"{excerpt(sep.join(row))}")
         for c, value in zip(header, row, strict=True):
             data[c].append(value.strip() if c == "gauge" else num(line, c, value))
     if not data[header[0]]:

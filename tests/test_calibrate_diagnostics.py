@@ -204,3 +204,24 @@ def test_bound_hit_gives_warning_and_not_converged(tmp_path, capsys):
     assert code == 1 and out["converged"] is False
     assert out["at_bound"] == {"aero.C": "lower bound 2.5"}
     assert "aero.C" in cap.err and "sits at its lower bound 2.5" in cap.err
+
+
+def test_fit_table_from_a_spreadsheet_reads_as_the_plain_one(tmp_path):
+    plain = ("frequency_hz,order,pp_microstrain,std_microstrain,gauge\n"
+             "10.5,1,1395.25,10.5,left\n10.5,3,415,5,left\n12,1,1700.75,12,right\n")
+    sheet = ("# exported from a spreadsheet (semicolons, decimal commas)\n"
+             "frequency_hz;order;pp_microstrain;std_microstrain;gauge\n"
+             "10,5;1;1395,25;10,5;left\n# a note between rows\n10,5;3;415;5;left\n"
+             "12;1;1700,75;12;right\n")
+    (tmp_path / "plain.csv").write_text(plain)
+    (tmp_path / "sheet.csv").write_text(sheet)
+    (tmp_path / "tabs.csv").write_text(plain.replace(",", "\t"))
+    a = read_table(tmp_path / "plain.csv")
+    for name in ("sheet.csv", "tabs.csv"):
+        b = read_table(tmp_path / name)
+        for key in ("frequency_hz", "order", "pp", "std"):
+            np.testing.assert_array_equal(getattr(b, key), getattr(a, key))
+        assert list(b.gauge) == ["left", "left", "right"]
+    (tmp_path / "bad.csv").write_text(sheet.replace("415;5", "415;x"))
+    with pytest.raises(InputError, match=r"bad.csv:5: std_microstrain is not a number"):
+        read_table(tmp_path / "bad.csv")
