@@ -4,7 +4,8 @@
 1. Quasi-steady `steady_state` with and without `circulation_lag` (Jones' two states per
    Legendre function of the span, `lag_functions` K = 2 by default, and one pair per point;
    and K = 2 with the separation delay `separation_lag`, four states per function),
-   on the resonant wing (`resonant_wing_model2`, 2 beam modes, quasi-steady, two-way) and on
+   on the resonant wing (`resonant_wing_model2`, 2 beam modes, quasi-steady with suction,
+   two-way) and on
    the rigid forward-flight plate of `validation/plate.py` (k = 0.2, alpha0 = 10 deg, suction
    on). Seconds per compiled solve (best of `--repeats`); the ratio lag / quasi-steady.
 2. The plate against PteraSoftware: flapjax's compiled solve of the plate against the UVLM
@@ -60,6 +61,8 @@ def main():
     a = p.parse_args()
     cfg = PRESETS["resonant_wing_model2"]()
     cfg["modes"].update(count=2, elements=10)
+    # the lag acts on the attached flow: "suction" (the blend) in the baseline and the lag
+    cfg["aero"]["terms"] = ["translational", "rotational", "added-mass", "suction"]
     models = {
         "resonant_wing_model2 (2 beam modes, two-way)": build_model(cfg),
         "forward-flight plate (k = 0.2, alpha0 = 10 deg, suction)": build_model(plate_config(

@@ -264,6 +264,11 @@ class AbstractStripTerm(eqx.Module):
     def normal_force(self, s: StripState, density) -> tuple[Array, Array]:
         """(force per unit span along +z [N/m], x of its centre of pressure [m])."""
 
+    @property
+    def lagged(self) -> bool:
+        """The term sees the lagged flow of the circulation lag (circulatory terms)."""
+        return self.circulatory
+
     def strip_forces(self, s: StripState, sc: StripState, density) -> list:
         """[(force per unit span along +z [N/m], x of its centre of pressure [m]), ...] given
         the quasi-steady strip state `s` and the effective one `sc` of the circulation lag
@@ -379,6 +384,11 @@ class Translational(AbstractStripTerm):
         force = f * fa + (1 - f) * fs
         return force, (f * fa * xa + (1 - f) * fs * xs) / jnp.where(force == 0, 1.0, force)
 
+    @property
+    def lagged(self):
+        """Only the attached part of the blend is lagged: without it, nothing."""
+        return self.attached
+
     def strip_forces(self, s, sc, density):
         r"""The two parts of the blend at their own flow: the attached (circulatory,
         thin-airfoil) part $f\,C_{N,att}$ at the effective flow `sc` of the circulation lag,
@@ -473,6 +483,15 @@ class PitchAddedMass(AbstractStripTerm):
         return -density * jnp.pi / 4 * s.chord**2 * s.vx * s.pitch_rate, s.x_le - 0.75 * s.chord
 
 
+def _angle(vz, vx):
+    """arctan(|vz|/|vx|) in [0, pi/2], 0 with a zero derivative where both vanish (the
+    separation-lag state starts at 0, and a stroke reversal has vx = 0 on a step: plain
+    arctan2 has a NaN derivative there, which the variational equation would carry)."""
+    num, den = jnp.abs(vz), jnp.abs(vx)
+    zero = (num == 0) & (den == 0)
+    return jnp.where(zero, 0.0, jnp.arctan2(jnp.where(zero, 1.0, num), jnp.where(zero, 1.0, den)))
+
+
 #: Jones' (1938, NACA Report 681) two-exponential fit of the Wagner function,
 #: $\phi(s) = 1 - A_1 e^{-b_1 s} - A_2 e^{-b_2 s}$, s = U t / b (semichords travelled).
 JONES_A = (0.165, 0.335)
@@ -524,7 +543,9 @@ class QuasiSteady(AbstractAero):
     The lag acts on the attached (circulatory) flow only: the attached part of the
     `Translational` blend and the suction; the separated (leading-edge-vortex) part of the
     blend, and the whole `Translational` force without the blend, keep the quasi-steady flow
-    (see `Translational.strip_forces`).
+    (see `Translational.strip_forces`). Without an attached-flow term (the `Translational`
+    blend with `attached=True`, `LeadingEdgeSuction`) there is nothing to lag:
+    `circulation_lag` is then refused (InputError).
 
     **Separation delay** (`separation_lag=True`, needs `circulation_lag`): the angle at which
     the attached fraction $f$ of the blend is evaluated is delayed like the separation of
@@ -566,6 +587,10 @@ class QuasiSteady(AbstractAero):
         if not isinstance(self.separation_lag, bool):
             raise InputError(
                 f"aero.separation_lag must be true or false, got {self.separation_lag!r}")
+        if self.circulation_lag and not any(t.lagged for t in self.terms):
+            raise InputError("aero.circulation_lag lags the attached flow, and no term has "
+                             "any: add 'suction' to aero.terms (the translational force alone "
+                             "is the separated, quasi-steady one)")
         if self.separation_lag and not self.circulation_lag:
             raise InputError("aero.separation_lag delays the separation of the lagged "
                              "(attached) flow; it needs aero.circulation_lag = true")
@@ -659,8 +684,8 @@ class QuasiSteady(AbstractAero):
                          alpha=jnp.arctan2(jnp.abs(vz), jnp.abs(s.vx)),
                          pitch_rate=s.pitch_rate, accel_mid=s.accel_mid, chord=s.chord,
                          x_le=s.x_le, x_mid=s.x_mid, axis_fraction=s.axis_fraction,
-                         separation_alpha=(jnp.arctan2(jnp.abs(xs[3]), jnp.abs(s.vx))
-                                           if self.separation_lag else None))
+                         separation_alpha=(_angle(xs[3], s.vx) if self.separation_lag
+                                           else None))
         return w, rate, eff, xs
 
     def strip_states(self, modes, motion, q, qdot, xa=None):

@@ -13,13 +13,16 @@ import numpy as np
 import pytest
 
 import flapjax as fj
-from flapjax.aero import QuasiSteady, StripState, Translational
+from flapjax.aero import QuasiSteady, StripState, Translational, _angle
 from flapjax.config import published
 from flapjax.config.build import build_aero
 from flapjax.config.schema import validate
 from flapjax.errors import InputError
 from flapjax.modes import cantilever_modes
 from flapjax.wing import Wing
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "validation"))
+from theodorsen import CHORD, SPEED, plate_model  # noqa: E402
 
 RHO, C = 1.2, 0.02
 KAPPA = 0.7
@@ -90,11 +93,23 @@ def test_separation_lag_states_and_config():
     assert aero.state_count(modes) == 4 * aero.lag_functions
     assert dataclasses.replace(aero, lag_functions=None).state_count(modes) == (
         4 * modes.y.shape[-1])
+    # the delayed angle starts at zero state; at a stroke reversal vx = 0 on a step: its
+    # derivative must be finite there (plain arctan2(0, 0) has a NaN one)
+    g = jax.jacfwd(lambda v: _angle(v, jnp.array([0.0, 0.0, 2.0])))(jnp.array([0.0, 1.0, 1.0]))
+    assert np.all(np.isfinite(np.asarray(g)))
+    np.testing.assert_allclose(np.diag(np.asarray(g)), [0.0, 0.0, 2.0 / 5.0], atol=1e-15)
     cfg["aero"]["circulation_lag"] = False
     with pytest.raises(InputError, match="separation_lag"):
         build_aero(validate(cfg))
     with pytest.raises(InputError, match="separation_lag"):
         QuasiSteady(density=1.2, circulation_lag=True, separation_lag=1)
+    # nothing attached to lag: the default terms (eq. 1.9 is the separated force)
+    with pytest.raises(InputError, match="circulation_lag"):
+        QuasiSteady(density=1.2, circulation_lag=True)
+    cfg["aero"].update(circulation_lag=True, separation_lag=False,
+                       terms=["translational", "rotational", "added-mass"])
+    with pytest.raises(InputError, match="add 'suction'"):
+        build_aero(validate(cfg))
 
 
 @pytest.mark.slow
@@ -102,9 +117,6 @@ def test_separation_delay_is_two_first_order_lags_of_the_effective_flow():
     """On the 2-D plunging plate the last state of the separation delay is the effective
     normal velocity through 1/((1 + i k T_p)(1 + i k T_f)), k = omega b/U, T_p = 1.7 and
     T_f = 3.0 semichords (Leishman & Beddoes 1989): first harmonics from the orbit."""
-    sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "validation"))
-    from theodorsen import CHORD, SPEED, plate_model
-
     k = 0.3
     m = plate_model(k, "plunge", 2e-3, lag=True)
     m = dataclasses.replace(m, aero=dataclasses.replace(m.aero, separation_lag=True,

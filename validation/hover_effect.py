@@ -7,9 +7,10 @@
   Table 3 values do not change.
 
 Each with: the published model (the config's default `sign_width` 0.05 m/s); the same with
-eq. 1.9 as printed (`sign_width` 0); + "suction" (attached-flow blend and suction); +
-circulation lag (on the attached flow only: without "suction" it has nothing to act on);
-+ both; + both and the separation delay (`separation_lag`). Prints one JSON object.
+eq. 1.9 as printed (`sign_width` 0); + "suction" (attached-flow blend and suction); + suction
+and circulation lag (the lag acts on the attached flow only: without "suction" it has nothing
+to act on and is refused); + both and the separation delay (`separation_lag`). Prints one
+JSON object.
 
     python validation/hover_effect.py [--frequency 60]
 """
@@ -27,7 +28,6 @@ from flapjax.loads import loads
 BASE = ["translational", "rotational", "added-mass"]
 VARIANTS = {"published": {}, "eq. 1.9 as printed (sign_width 0)": {"sign_width": 0.0},
             "suction": {"terms": BASE + ["suction"]},
-            "lag": {"circulation_lag": True},
             "suction + lag": {"terms": BASE + ["suction"], "circulation_lag": True},
             "suction + lag + separation lag": {"terms": BASE + ["suction"],
                                                "circulation_lag": True,

@@ -6,7 +6,7 @@ eq. 1.11), so the normal force jumps where a strip's normal velocity changes sig
 $w$ replaces $\\mathrm{sgn}(v_z)$ by $\\tanh(v_z/w)$. For each width: the resonant wing model 2
 (`003_...txt`) mean thrust F_X at 60 Hz and 70 Hz (the thrust peak of docs/validation.md), the
 flapping rotor DW-A (`002_...txt`) mean lift and rotor drag at 4 rev/s (C_l, C_d scale the same,
-P_f with them), with circulation lag, and at 8 rev/s (beyond the 6 rev/s where eq. 1.9 as
+P_f with them), and at 8 rev/s (beyond the 6 rev/s where eq. 1.9 as
 printed does not converge); each with its solve status and Newton steps. Prints one JSON object.
 
     python validation/sign_width.py [--widths 0 0.02 0.05 0.1]
@@ -34,9 +34,6 @@ def cases():
         out[f"resonant wing model 2, {f:g} Hz: mean F_X [N]"] = (cfg, "thrust")
     cfg = pan2024_config()
     out["rotor DW-A, 4 rev/s: mean lift [N]"] = (cfg, "lift")
-    lag = pan2024_config()
-    lag["aero"] = {**lag["aero"], "circulation_lag": True}
-    out["rotor DW-A, 4 rev/s, circulation lag: mean lift [N]"] = (lag, "lift")
     fast = pan2024_config()
     fast["kinematics"] = {**fast["kinematics"], "rotation_hz": 8.0}
     out["rotor DW-A, 8 rev/s: mean lift [N]"] = (fast, "lift")

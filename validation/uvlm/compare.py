@@ -3,9 +3,10 @@
 
 For every UVLM case, the same plate (`validation/plate.py`) is solved with flapjax's
 quasi-steady strip model in the `SETTINGS`: all terms (suction, circulation lag and the
-finite-span lift slope of the attached flow for the pair's aspect ratio 5), the same as plain
-strip theory, then suction off, lag off, and both off (the quasi-steady model of
-`004_...txt`). Lift and thrust are per wing,
+finite-span lift slope of the attached flow for the pair's aspect ratio 5), the same with the
+separation delay, in the attached regime (stall 80 deg) and as plain strip theory, then
+suction off (the lag then has nothing to act on), lag off, and both off (the quasi-steady
+model of `004_...txt`). Lift and thrust are per wing,
 in wind axes (lift normal to the flight velocity, thrust along it); the lift peak's phase
 (t/T) is found on a Fourier interpolation (20 harmonics) of each periodic series. Times: the
 UVLM's solve as run by `run_uvlm.py`; flapjax's repeated (compiled) `steady_state` on this
@@ -47,7 +48,8 @@ SETTINGS = {
     "all, attached flow (stall 80 deg: the UVLM's regime)": (
         FULL, True, A, {"stall_angle_deg": 80.0, "stall_width_deg": 10.0}),
     "all, strip theory (no finite span)": (FULL, True, None),
-    "suction off": (BASE + ("pitch-added-mass",), True, A),
+    # without the suction blend the lag has nothing to act on (and is refused)
+    "suction off (so no lag)": (BASE + ("pitch-added-mass",), False, A),
     "lag off": (FULL, False, A),
     "suction and lag off (QS)": (BASE, False, None),
 }
