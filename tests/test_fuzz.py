@@ -572,11 +572,13 @@ REGRESSIONS = [
     # found by the deep fuzz
     (["harmonics", "{d}/rec.csv", "--channel", "A0", "--stop=inf"], 2),
     (["fit", "schwab2019-air", "--data", "{d}/t.csv", "--steps=100000000"], 2),
-    (["fit", "schwab2019-air", "--data", "{d}/t.csv", "--steps=2",
-      "--params=modes.damping_ratio=0:1e300"], 1),
+    pytest.param(["fit", "schwab2019-air", "--data", "{d}/t.csv", "--steps=2",
+                  "--params=modes.damping_ratio=0:1e300"], 1, marks=pytest.mark.slow,
+                 id="fit a bound of 1e300"),  # 9 s of solves: in CI's slow set
     # a fit that cannot converge (aero.C has no effect in vacuum): exit 1, no plot written
-    (["fit", "schwab2019-vacuum", "--data", "{d}/t.csv", "--steps=2", "--params=aero.C",
-      "--plot", "{d}/fit.png"], 1),
+    pytest.param(["fit", "schwab2019-vacuum", "--data", "{d}/t.csv", "--steps=2",
+                  "--params=aero.C", "--plot", "{d}/fit.png"], 1, marks=pytest.mark.slow,
+                 id="fit that cannot converge writes no plot"),  # 7 s: in CI's slow set
     (["modes", "schwab2019-air", "--set", "modes.source=table", "--set",
       "modes.table='{d}/long_field.csv'"], 2),
 ]
