@@ -109,6 +109,14 @@ def csv_rows(text: str, path, what: str = "file", first_line: int = 1, delimiter
     return iter(rows)
 
 
+def sniff_delimiter(header_line: str) -> str | None:
+    """The delimiter of a CSV header line: the most frequent of comma, semicolon and tab, or
+    None (white space) when it has none of them."""
+    counts = {d: header_line.count(d) for d in (",", ";", "\t")}
+    best = max(counts, key=counts.get)
+    return best if counts[best] else None
+
+
 def excerpt(text, limit: int = 40) -> str:
     """`repr` of `text` shortened to about `limit` characters, for error messages."""
     text = str(text)

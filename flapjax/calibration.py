@@ -30,7 +30,7 @@ import numpy as np
 import optax
 from scipy.stats import chi2 as chi2_dist
 
-from ._io import csv_rows, excerpt, read_text
+from ._io import csv_rows, excerpt, read_text, sniff_delimiter
 from .errors import InputError, SolveError
 from .outputs import OUTPUTS
 from .params import REGISTRY, Axis, Transform, current_value, lookup, resolve, set_value
@@ -88,7 +88,7 @@ def read_table(path) -> HarmonicData:
     first = next((i for i, ln in enumerate(lines) if ln.strip()), None)
     if first is None:
         raise InputError(f"{path}: no header line")
-    sep = max((",", ";", "\t"), key=lines[first].count)
+    sep = sniff_delimiter(lines[first]) or ","
     comma_decimal = sep != ","
     reader = csv_rows("\n".join(lines[first:]), path, "data table", first + 1, delimiter=sep)
     header = [h.strip() for h in next(reader, [])]

@@ -31,7 +31,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ._io import csv_rows, excerpt, read_text
+from ._io import csv_rows, excerpt, read_text, sniff_delimiter
 from .errors import InputError
 
 TIME_UNITS = {"s": 1.0, "ms": 1e-3, "us": 1e-6, "ns": 1e-9}
@@ -189,13 +189,6 @@ def _find_time_column(header, path) -> str:
                      " pass --time-column")
 
 
-def _sniff_delimiter(header_line: str) -> str | None:
-    """The delimiter of a header line: the most frequent of , ; and tab, else white space."""
-    counts = {d: header_line.count(d) for d in (",", ";", "\t")}
-    best = max(counts, key=counts.get)
-    return best if counts[best] else None
-
-
 def read_csv(path, *, time_column: str | None = None, time_unit: str | None = None,
              units: str = "counts", wrap: float | None = None,
              delimiter: str | None = None) -> Record:
@@ -245,7 +238,7 @@ def read_csv(path, *, time_column: str | None = None, time_unit: str | None = No
     first = next((i for i, ln in enumerate(lines) if ln.strip()), None)
     if first is None:
         raise InputError(f"{path}: empty file")
-    sep = _sniff_delimiter(lines[first]) if delimiter is None else DELIMITERS[delimiter]
+    sep = sniff_delimiter(lines[first]) if delimiter is None else DELIMITERS[delimiter]
     notes = []
     if first > 0 and all(_is_number(c.strip().strip('"')) for c in lines[first].split(sep)):
         # no header line, but a commented one above the data (numpy.savetxt's "# a,b")
