@@ -47,7 +47,23 @@ class Modes(eqx.Module):
       shape (n, m) (the local twist of the section); `chord`, `leading_edge`: local chord and x
       of the leading edge at the points [m], shape (m,). Used by strip-theory aerodynamics.
     - `character`: one word per mode, `"bending"`, `"torsion"` or `"coupled"` (see
-      `mode_character`).
+      `mode_character`; plate modes also `"chordwise"` and `"in-plane"`).
+
+    Modes that also move in the wing's plane (plate modes, `flapjax.modes.plate`) carry, with
+    $\phi_k = (U_k, V_k, W_k)$ the displacement field of mode k (mass-normalised,
+    $\int\phi_j\cdot\phi_k\,dm = \delta_{jk}$):
+
+    - `inplane_shape`: $(U_k, V_k)$ at the quadrature points [kg$^{-1/2}$], shape (n, 2, m).
+    - `inplane_moment`: $\int (U_k, V_k)\,(1, x, y)\,dm$, shape (n, 2, 3) [kg$^{1/2}$,
+      kg$^{1/2}$ m, kg$^{1/2}$ m] (the z row is `mass_moment_0/x/y`).
+    - `mass_coupling`: $B_{kj,il} = \int\phi_{k,i}\,\phi_{j,l}\,dm$, shape (n, n, 3, 3) [-]
+      (the rotating-frame couplings of the modal equation, `flapjax.model`).
+    - `chord_line`: W of each strip's deformed chord line (leading edge to trailing edge)
+      extended to x = 0, per point [kg$^{-1/2}$], shape (n, m); with `shape_dx` the chord
+      line's slope, strip theory sees the section as that straight line (camber left out).
+
+    All four are None for transverse-only modes (cantilever, beam, table), whose modal equation
+    is then exactly the transverse one.
     """
 
     natural_frequency: Float[Array, " n"]
@@ -65,6 +81,10 @@ class Modes(eqx.Module):
     shape_dx: Float[Array, "n m"] | None = None
     chord: Float[Array, " m"] | None = None
     leading_edge: Float[Array, " m"] | None = None
+    inplane_shape: Float[Array, "n 2 m"] | None = None
+    inplane_moment: Float[Array, "n 2 3"] | None = None
+    mass_coupling: Float[Array, "n n 3 3"] | None = None
+    chord_line: Float[Array, "n m"] | None = None
     # static: labels that select output rows; they never change inside a compiled function.
     gauge_names: tuple[str, ...] = eqx.field(static=True, default=())
     character: tuple[str, ...] = eqx.field(static=True, default=())
