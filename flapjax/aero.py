@@ -241,8 +241,8 @@ def strip_state(modes: Modes, motion: FrameMotion, q, qdot, two_way: bool) -> St
     vz = v0[2] + w[0] * y
     pitch = jnp.broadcast_to(w[1], y.shape)
     if two_way:
-        dx = modes.shape_dx if modes.shape_dx is not None else jnp.zeros_like(modes.shape)
-        w_ref = qdot @ (modes.shape - modes.x * dx)  # W' at x = 0
+        dx = modes.slope()
+        w_ref = qdot @ modes.reference_shape()  # W' of the chord line at x = 0
         twist = q @ dx
         twist_rate = qdot @ dx
         vz = vz + w_ref - twist * vx
@@ -729,7 +729,12 @@ class QuasiSteady(AbstractAero):
         return out
 
     def modal_force(self, modes, motion, q, qdot, xa=None):
-        return modes.integral_dA(self.pressure(modes, motion, q, qdot, xa))
+        force = modes.integral_dA(self.pressure(modes, motion, q, qdot, xa))
+        if modes.inplane_shape is not None:  # the suction does work on the in-plane U_k
+            tx = self.chordwise_traction(modes, motion, q, qdot, xa)
+            if tx is not None:
+                force = force + modes.inplane_shape[:, 0, :] @ (modes.area * tx)
+        return force
 
     def added_mass_matrix(self, modes):
         """$\\rho\\int m_a(y) W_j(x_m) W_k(x_m)\\,dy$ for the two-way model (None otherwise)."""
@@ -739,9 +744,8 @@ class QuasiSteady(AbstractAero):
         dens = [d for d in dens if d is not None]
         if not dens:
             return None
-        dx = modes.shape_dx if modes.shape_dx is not None else jnp.zeros_like(modes.shape)
         xm = modes.leading_edge - modes.chord / 2
-        w_mid = modes.shape + (xm - modes.x) * dx  # W at mid-chord of each strip
+        w_mid = modes.reference_shape() + xm * modes.slope()  # W at mid-chord of each strip
         # area weights / chord = spanwise weight of each point (points of a strip share it)
         wy = modes.area / modes.chord
         return self.density * (w_mid * (wy * sum(dens))) @ w_mid.T

@@ -168,8 +168,8 @@ def station_shapes(modes, y):
     if ys is not None and not (ys.min() <= float(y) <= ys.max()):
         raise InputError(f"section y = {float(y):g} m lies outside the wing's quadrature "
                           f"[{ys.min():g}, {ys.max():g}] m")
-    dx = jnp.zeros_like(modes.shape) if modes.shape_dx is None else modes.shape_dx
-    w0 = modes.shape - modes.x * dx
+    dx = modes.slope()
+    w0 = modes.reference_shape()
     order = jnp.argsort(modes.y)
     yy = modes.y[order]
     at = jax.vmap(lambda row: jnp.interp(y, yy, row[order]))

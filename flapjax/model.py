@@ -22,18 +22,53 @@ inertial load opposes the acceleration of each wing point, $\ddot\alpha y$, exac
 velocity of eq. 3, $\dot R_z = \dot\alpha y + \dot W$, implies. The paper's printed $+\ddot\alpha$
 would make the inertial load and the drag of eq. 8 (which opposes $\dot\alpha y$) act as if
 one of them had the wrong sign. Modal damping $\zeta_k$ is added after the fact, as in the paper.
+
+**Modes that also move in the plane** (plate modes, $\phi_k = (U_k, V_k, W_k)$, mass-normalised
+$\int\phi_j\cdot\phi_k\,dm = \delta_{jk}$). A point at $r = r_0 + u$, $r_0 = (x, y, 0)$,
+$u = \sum_j\phi_j q_j$, has the absolute acceleration (wing-frame components)
+
+$$a = a_0 + \dot\Omega\times r + \Omega\times(\Omega\times r) + 2\Omega\times\dot u
+  + \ddot u.$$
+
+Projecting $\rho a = -\mathcal{L}u + p$ on $\phi_k$, with the mass tensors
+$B_{kj,il} = \int\phi_{k,i}\phi_{j,l}\,dm$ and moments $S_{k,ia} = \int\phi_{k,i}\rho_a\,dm$,
+$\rho = (1, x, y)$, and the identities $\phi_k\cdot(\omega\times\phi_j) =
+\epsilon_{iml}\,\omega_m\,\phi_{k,i}\phi_{j,l}$ and
+$\phi_k\cdot(\Omega\times(\Omega\times\phi_j)) = (\Omega\cdot\phi_k)(\Omega\cdot\phi_j)
+- |\Omega|^2\phi_k\cdot\phi_j$:
+
+$$\ddot q + 2\zeta\omega\dot q + \omega^2 q + [G(\dot\Omega) + C(\Omega)]\,q
+  + 2G(\Omega)\,\dot q = -F(a_0, \Omega, \dot\Omega) + Q,$$
+
+$G_{kj}(\omega) = \epsilon_{iml}\,\omega_m B_{kj,il}$ (antisymmetric: the gyroscopic coupling
+$2\Omega\times\dot u$ and the Euler term $\dot\Omega\times u$),
+$C_{kj}(\Omega) = \Omega_i\Omega_l B_{kj,il} - |\Omega|^2\delta_{kj}$ (centrifugal), and the
+rigid load $F_k = \int\phi_k\cdot[a_0 + \dot\Omega\times r_0 + \Omega\times(\Omega\times r_0)]\,dm
+= a_{0,i}S_{k,i1} + \epsilon_{imn}\dot\Omega_m S_{k,in} + \Omega_i\Omega_n S_{k,in}
+- |\Omega|^2 (S_{k,xx} + S_{k,yy})$ (n over x, y). Gravity adds $\int\phi_k\cdot g\,dm$ with
+$g$ in wing axes. For transverse-only modes ($U = V = 0$: $B_{kj,zz} = \delta_{kj}$, every other
+component zero) $G = 0$, $C = -(\Omega_x^2 + \Omega_y^2)I$ and $F$ is the z load above: the
+equation is exactly the transverse one, which is what the code evaluates for modes without
+`mass_coupling` (tested to round-off against the general form, and the general form against a
+point-mass evaluation of $a$).
 """
 
 from __future__ import annotations
 
 import equinox as eqx
 import jax.numpy as jnp
+import numpy as np
 from jaxtyping import Array, Float
 
 from .aero import AbstractAero
 from .kinematics import AbstractKinematics
 from .modes import Modes
 from .wing import TIP_DEFLECTION_NAMES, TIP_TWIST_NAMES
+
+#: the Levi-Civita symbol eps_{ijk}.
+_LEVI_CIVITA = np.zeros((3, 3, 3))
+for _i, _j, _k in ((0, 1, 2), (1, 2, 0), (2, 0, 1)):
+    _LEVI_CIVITA[_i, _j, _k], _LEVI_CIVITA[_i, _k, _j] = 1.0, -1.0
 
 
 class FlappingWing(eqx.Module):
@@ -72,7 +107,13 @@ class FlappingWing(eqx.Module):
         md = self.modes
         added = self.aero.added_mass_matrix(md)
         mass_inverse = None if added is None else jnp.linalg.inv(jnp.eye(md.count) + added)
+        moments = gyro = None
+        if md.mass_coupling is not None:
+            z_row = jnp.stack([md.mass_moment_0, md.mass_moment_x, md.mass_moment_y], -1)
+            moments = jnp.concatenate([md.inplane_moment, z_row[:, None, :]], axis=1)
+            gyro = jnp.einsum("iml,kjil->mkj", _LEVI_CIVITA, md.mass_coupling)
         return ReducedSystem(
+            moments=moments, gyroscopic=gyro,
             natural_frequency=md.natural_frequency,
             damping_ratio=md.damping_ratio,
             mass_moment_0=md.mass_moment_0,
@@ -145,6 +186,9 @@ class ReducedSystem(eqx.Module):
     gravity: Float[Array, ""] | None = None
     # (I + M_a)^-1 when the aerodynamics has an added-mass matrix (two-way quasi-steady).
     mass_inverse: Float[Array, "n n"] | None = None
+    # in-plane modes only: S_{k,ia} (n, 3, 3) and eps_{iml} B_{kj,il} (3, n, n) (module doc)
+    moments: Float[Array, "n 3 3"] | None = None
+    gyroscopic: Float[Array, "3 n n"] | None = None
 
     @property
     def period(self):
@@ -153,12 +197,16 @@ class ReducedSystem(eqx.Module):
     def _gravity_z(self, t):
         if self.gravity is None:
             return None
+        if self.moments is not None:  # the whole vector in wing axes: -g R^T e_Z
+            return -self.gravity * self.kinematics.rotation(t)[2, :]
         return -self.gravity * self.kinematics.rotation(t)[2, 2]
 
     def acceleration(self, t, q, qdot, xa=None):
         return self._acceleration(self.kinematics.motion(t), q, qdot, self._gravity_z(t), xa)
 
     def _acceleration(self, mo, q, qdot, gz=None, xa=None):
+        if self.moments is not None:
+            return self._acceleration_3d(mo, q, qdot, gz, xa)
         w, wd = mo.omega, mo.omega_dot
         inertial = -(
             mo.acceleration[2] * self.mass_moment_0
@@ -174,6 +222,32 @@ class ReducedSystem(eqx.Module):
         if gz is not None:
             inertial = inertial + gz * self.mass_moment_0
         acc = -damping * qdot - stiffness * q + inertial + aero
+        if self.mass_inverse is not None:
+            acc = self.mass_inverse @ acc
+        return acc
+
+    def _acceleration_3d(self, mo, q, qdot, g=None, xa=None):
+        # modes with in-plane parts: the general modal equation of the module docstring
+        w, wd, a0 = mo.omega, mo.omega_dot, mo.acceleration
+        S, B = self.moments, self.modes.mass_coupling
+        Sr = S[:, :, 1:]  # int phi_k,i (x, y) dm: r0 has no z component
+        rigid = (S[:, :, 0] @ a0
+                 + jnp.einsum("imn,m,kin->k", _LEVI_CIVITA[:, :, :2], wd, Sr)
+                 + jnp.einsum("i,n,kin->k", w, w[:2], Sr)
+                 - (w @ w) * (Sr[:, 0, 0] + Sr[:, 1, 1]))
+        if g is not None:
+            rigid = rigid - S[:, :, 0] @ g
+        n = q.shape[-1]
+        coupling = (jnp.einsum("m,mkj->kj", wd, self.gyroscopic)
+                    + jnp.einsum("i,l,kjil->kj", w, w, B) - (w @ w) * jnp.eye(n))
+        gyro = 2.0 * jnp.einsum("m,mkj->kj", w, self.gyroscopic)
+        damping = 2.0 * self.damping_ratio * self.natural_frequency
+        if xa is None:
+            aero = self.aero.modal_force(self.modes, mo, q, qdot)
+        else:
+            aero = self.aero.modal_force(self.modes, mo, q, qdot, xa=xa)
+        acc = (-damping * qdot - self.natural_frequency**2 * q - coupling @ q - gyro @ qdot
+               - rigid + aero)
         if self.mass_inverse is not None:
             acc = self.mass_inverse @ acc
         return acc

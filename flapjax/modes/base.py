@@ -50,13 +50,13 @@ class Modes(eqx.Module):
       `mode_character`; plate modes also `"chordwise"` and `"in-plane"`).
 
     Modes that also move in the wing's plane (plate modes, `flapjax.modes.plate`) carry, with
-    $\phi_k = (U_k, V_k, W_k)$ the displacement field of mode k (mass-normalised,
-    $\int\phi_j\cdot\phi_k\,dm = \delta_{jk}$):
+    $\\phi_k = (U_k, V_k, W_k)$ the displacement field of mode k (mass-normalised,
+    $\\int\\phi_j\\cdot\\phi_k\\,dm = \\delta_{jk}$):
 
     - `inplane_shape`: $(U_k, V_k)$ at the quadrature points [kg$^{-1/2}$], shape (n, 2, m).
-    - `inplane_moment`: $\int (U_k, V_k)\,(1, x, y)\,dm$, shape (n, 2, 3) [kg$^{1/2}$,
+    - `inplane_moment`: $\\int (U_k, V_k)\\,(1, x, y)\\,dm$, shape (n, 2, 3) [kg$^{1/2}$,
       kg$^{1/2}$ m, kg$^{1/2}$ m] (the z row is `mass_moment_0/x/y`).
-    - `mass_coupling`: $B_{kj,il} = \int\phi_{k,i}\,\phi_{j,l}\,dm$, shape (n, n, 3, 3) [-]
+    - `mass_coupling`: $B_{kj,il} = \\int\\phi_{k,i}\\,\\phi_{j,l}\\,dm$, shape (n, n, 3, 3) [-]
       (the rotating-frame couplings of the modal equation, `flapjax.model`).
     - `chord_line`: W of each strip's deformed chord line (leading edge to trailing edge)
       extended to x = 0, per point [kg$^{-1/2}$], shape (n, m); with `shape_dx` the chord
@@ -105,6 +105,20 @@ class Modes(eqx.Module):
     def integral_dA(self, p: Array) -> Array:
         """$\\int W_k p\\,dA$ for a pressure p [Pa] at the quadrature points; shape (n,)."""
         return self.shape @ (self.area * p)
+
+    def slope(self) -> Array:
+        """Chordwise slope of each strip's chord line at the points, $W_{k,x}$ [kg$^{-1/2}$],
+        shape (n, m); zeros for modes without one."""
+        return jnp.zeros_like(self.shape) if self.shape_dx is None else self.shape_dx
+
+    def reference_shape(self) -> Array:
+        r"""W of each point's strip chord line at x = 0 [kg$^{-1/2}$], shape (n, m): the
+        strip's chord line is $W_{ref} + x\,W_{,x}$. `chord_line` where the modes carry one
+        (plate modes, whose sections also camber), else $W - x W_{,x}$ (exact for beam modes,
+        whose sections stay straight)."""
+        if self.chord_line is not None:
+            return self.chord_line
+        return self.shape - self.x * self.slope()
 
     def gauge_index(self, name: str) -> int:
         try:
