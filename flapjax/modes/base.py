@@ -162,17 +162,27 @@ def check_count(count) -> int:
     return int(count)
 
 
-def mode_character(x, y, area, shape, threshold: float = 0.1) -> tuple[str, ...]:
+def mode_character(x, y, area, shape, threshold: float = 0.1,
+                   inplane=None) -> tuple[str, ...]:
     """One word per mode from the chordwise variation of its shape (numpy, static).
 
     At each spanwise station (points sharing a y) the shape is split into its area-weighted
     chordwise mean (bending) and the rest (twist, chordwise bending). A mode whose twist part
     carries less than `threshold` of $\\int W^2 dA$ is `"bending"`, more than `1 - threshold`
     is `"torsion"`, otherwise `"coupled"`.
+
+    With `inplane` (U, V) at the points (n, 2, m) (plate modes): a mode whose
+    $\\int(U^2 + V^2)dA$ exceeds half of $\\int(U^2 + V^2 + W^2)dA$ is `"in-plane"`. Otherwise
+    W is split per station into its mean (bending), its area-weighted least-squares linear part
+    in x (torsion) and the rest (chordwise bending); the largest part names the mode when it
+    carries more than `1 - threshold` of $\\int W^2 dA$; else `"chordwise"` when the chordwise
+    part is the largest, `"coupled"` otherwise.
     """
     x, y, a, W = (np.asarray(v, dtype=float) for v in (x, y, area, shape))
     keys = np.round(y / (np.max(np.abs(y)) + 1e-300), 10)
     _, inv = np.unique(keys, return_inverse=True)
+    if inplane is not None:
+        return _plate_character(x, a, W, np.asarray(inplane, dtype=float), inv, threshold)
     out = []
     for Wk in W:
         total = np.sum(a * Wk**2)
@@ -181,6 +191,32 @@ def mode_character(x, y, area, shape, threshold: float = 0.1) -> tuple[str, ...]
         twist = np.sum(a * (Wk - mean[inv]) ** 2)
         f = twist / total if total > 0 else 0.0
         out.append("bending" if f < threshold else "torsion" if f > 1 - threshold else "coupled")
+    return tuple(out)
+
+
+def _plate_character(x, a, W, UV, inv, threshold) -> tuple[str, ...]:
+    wsum = np.bincount(inv, a)
+    xm = np.bincount(inv, a * x) / wsum
+    dx = x - xm[inv]
+    sxx = np.bincount(inv, a * dx**2)
+    out = []
+    for Wk, Pk in zip(W, UV, strict=True):
+        w2 = np.sum(a * Wk**2)
+        p2 = np.sum(a * (Pk**2).sum(0))
+        if p2 > 0.5 * (w2 + p2):
+            out.append("in-plane")
+            continue
+        mean = np.bincount(inv, a * Wk) / wsum
+        slope = np.bincount(inv, a * dx * Wk) / np.where(sxx > 0, sxx, 1.0)
+        lin = slope[inv] * dx
+        parts = np.array([np.sum(a * mean[inv] ** 2), np.sum(a * lin**2),
+                          np.sum(a * (Wk - mean[inv] - lin) ** 2)]) / max(w2, 1e-300)
+        names = ("bending", "torsion", "chordwise")
+        k = int(np.argmax(parts))
+        if parts[k] > 1 - threshold:
+            out.append(names[k])
+        else:
+            out.append("chordwise" if k == 2 else "coupled")
     return tuple(out)
 
 

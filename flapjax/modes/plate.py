@@ -1,0 +1,711 @@
+r"""Plate (flat-shell) finite-element modes of a wing's planform (pure JAX, float64).
+
+**Mesh.** A structured quad mesh of the planform of `Wing`: `elements` rows along the span (node
+rows at fixed spanwise fractions s, with extra rows at the station breaks, layer ends and gauge
+grid ends, as `beam_mesh` does) times `chord_elements` columns across the chord. Node (i, j) of
+row i (fraction $s_i$) sits at $x = x_{le}(s_i) - c(s_i)\,\eta_j$, $y = y_{root} + s_i L$, with
+$\eta_j$ the chord fractions from the leading edge (0) to the trailing edge (1) ($j/n_c$, with
+lines moved or added at the chordwise edges of rect layers). Each row takes its own leading edge
+and chord, so tapered and curved planforms work. `PlateMesh` holds the node coordinates (N, 2),
+the quads (E, 4) (counter-clockwise in x-y: natural $\xi$ towards +x, the leading edge, natural
+$\eta$ towards the tip) and the root nodes. Node index = i (n_c + 1) + j.
+
+**DOFs (fixed; `flapjax.modes.stiffener` codes against it).** Six per node, in this order:
+$[u, v, w, r_x, r_y, r_z]$: displacements along x (chordwise), y (span), z (normal) and the
+right-handed rotations about x, y, z. Global DOF of node n, component c: 6 n + c. A point at height
+z above the reference plane (the plate mid-plane) moves by
+$(U, V, W) = (u + z\,r_y,\; v - z\,r_x,\; w)$, so Kirchhoff's normal gives $r_x = w_{,y}$,
+$r_y = -w_{,x}$. The plate gives no stiffness to $r_z$ (no drilling stiffness); those DOFs are
+removed unless a caller's contribution makes them active.
+
+**Element.** Bilinear isoparametric flat-shell quad (2 x 2 Gauss):
+
+- bending + transverse shear: MITC4 (Bathe & Dvorkin 1985, Int. J. Numer. Meth. Eng. 21:367),
+  Reissner-Mindlin with the covariant transverse shear strains interpolated from the edge
+  mid-points (tying points (0, +-1) for $\gamma_{\xi z}$, (+-1, 0) for $\gamma_{\eta z}$). Chosen
+  over DKT/DKQ because it is isoparametric (tapered, curved quads are exact in geometry), shares
+  the bilinear interpolation and the 2 x 2 rule with the membrane, does not lock in shear at
+  t/c = 0.005 (the assumed shear field has no spurious shear in pure bending), passes the patch
+  test and is the standard thin/thick shell quad (ADINA, Abaqus S4-family). The shear stiffness
+  is $\kappa G t$ with $\kappa = 5/6$; for thin wings its effect on frequencies is $O((t/a)^2)$.
+- membrane: plane stress, QM6 (Taylor, Beresford & Wilson 1976, Int. J. Numer. Meth. Eng.
+  10:1211): Q4 plus Wilson's incompatible modes $1 - \xi^2$, $1 - \eta^2$ in u and v, their
+  derivatives taken with the centre Jacobian and scaled by $\det J_0/\det J$ (passes the patch
+  test on distorted quads), condensed statically per element. Exact in pure in-plane bending on
+  rectangles, so the in-plane cantilever needs no fine chordwise mesh (plain Q4 locks there).
+- laminate: per Gauss point the A, B, D matrices about the plate mid-plane, the plate plus every
+  `wing.layers` entry with `shape="rect"` whose extent covers the element's centroid (layer
+  `x` +- `width`/2, `start`..`end`; centroid height $z_i = \pm(t + h_i)/2$ for top/bottom, 0 for
+  mid, as in `Wing.section`): $A = \sum Q_i h_i$, $B = \sum Q_i h_i z_i$,
+  $D = \sum Q_i (h_i^3/12 + h_i z_i^2)$, $Q_i$ the isotropic plane-stress matrix
+  ($Q_{66} = G_i$). B couples membrane and bending for an asymmetric laminate (a gauge patch on
+  one side), so the mid-plane reference is exact and the neutral surface is implied.
+  `shape="round"` layers (rods) are not plate layers: they are beams, added by `extra`
+  (`flapjax.modes.stiffener`).
+- mass: consistent, from the 3-D field above: per area $m_0 = \sum\rho_i h_i$,
+  $m_1 = \sum\rho_i h_i z_i$, $m_2 = \sum\rho_i(h_i^3/12 + h_i z_i^2)$ (in-plane and normal
+  translational mass, the offset of an asymmetric laminate's mass, rotary inertia). The mass
+  matrix is split by displacement component, $M = \sum_i M_{ii}$ with
+  $M_{il} = \int N_i^T N_l\,dm$ ($N_i$ the rows of the interpolation of component i), which
+  gives the modal mass couplings exactly (below).
+
+**Supports.** `root="clamped"` (default) clamps all six DOFs of the nodes at s = 0;
+`root="free"` leaves them free (a support then comes from `extra`, e.g. a rod stub).
+
+**Extra contributions (stiffeners, stubs).** `extra` is a callable `extra(mesh) -> Extra`
+evaluated inside the trace with the plate's `PlateMesh`; it returns an `Extra` (a NamedTuple):
+`mesh` (the same or an extended `PlateMesh`: plate nodes first, appended nodes after, quads
+unchanged), `K`, `M` (6 N' x 6 N' jnp arrays added to the plate's, padded), `clamp` (numpy bool
+(6 N',) of DOFs to clamp, or None), `active` (numpy bool (6 N',) of DOFs that the contribution
+stiffens, or None: then the $r_z$ of plate nodes stay inactive and every DOF of appended nodes is
+active) and `M_split` (optional (3, 3, 6 N', 6 N') component split of its M, see above; None
+takes the translational blocks of its M, exact for masses whose rotary inertia is negligible).
+
+**Eigen-solve.** The rotational DOFs carry only the small rotary inertia $m_2 \sim \rho t^3/12$
+while their shear stiffness is $\kappa G t$: their eigenvalues are $O((a/t)^4)$ times the first
+one, which would cost a direct `eigh` of the whole system about 1e-6 of relative accuracy at
+t/a = 0.005. So the rotations are condensed statically (Guyan): with $X = -K_{rr}^{-1}K_{rt}$,
+$T = [I; X]$, $K_r = T^T K T$, $M_r = T^T M T$ over the translational DOFs (exact for massless
+rotations; the rotary inertia then enters to first order, a relative frequency error of
+$O((t/h)^2 \cdot (\omega/\omega_{shear})^2)$, far below 1e-6). Then `safe_eigh` of
+$L^{-1}K_r L^{-T}$ ($M_r = LL^T$), as `flapjax.modes.beam`: every step is differentiable in
+every station value. Mode vectors $v = T v_t$ satisfy $v^T M v = \delta$.
+
+**Modes.** The area quadrature runs along the strips of the mesh: `span_points` Gauss points in
+$\eta$ per element row times `chord_points` Gauss points in $\xi$ per chordwise element (a strip
+is a line $\eta$ = const, at one y, across all chordwise elements). At each point: `shape` = the
+bilinear w, `inplane_shape` = the bilinear (u, v) of the mid-plane, `chord`, `leading_edge` of
+the strip (linear between node rows), and the strip's deformed chord line (leading edge to
+trailing edge): slope `shape_dx` $= (W_{le} - W_{te})/c$ (x grows towards the leading edge, so
+$W \approx W_{ref} + x\,\partial W/\partial x$ as the beam modes have it) and `chord_line`
+$= W_{le} - x_{le}\,$`shape_dx` (its value at x = 0). Mass integrals are exact for the discrete
+model: with $g$ the DOF vector of the field whose component i is f(x, y) (1, x or y: exact in the
+bilinear interpolation, rotations 0), $\int\phi_{k,i} f\,dm = v_k^T M_{ii}\,g$ (`mass_moment_*`
+for i = z, `inplane_moment` for x, y) and $B_{kj,il} = v_k^T M_{il} v_j$ (`mass_coupling`),
+evaluated element by element. `tip_shape`: W of the tip row at x = 0; `tip_twist`: the tip chord
+line's slope. `gauge_strain`: $\varepsilon = \varepsilon^0 + z\,\kappa$ (membrane with the
+recovered incompatible modes, plus bending) at $z = \pm(t/2 + h_g)$ from the plate mid-plane, read
+as $\cos^2\beta\,\varepsilon_{yy} + \sin^2\beta\,\varepsilon_{xx} + \sin\beta\cos\beta\,
+\gamma_{xy}$, averaged along the grid (3 Gauss points per element row under the grid, at the
+gauge's x). Sign: W of the tip's leading-edge node is positive (for in-plane modes, whose W
+there is ~0, u + v of that node).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from typing import NamedTuple
+
+import equinox as eqx
+import jax.numpy as jnp
+import jax.scipy.linalg as jsl
+import numpy as np
+from jaxtyping import Array
+
+from .._checks import concrete
+from ..errors import InputError
+from ..wing import Wing
+from .base import Modes, check_count, mode_character
+from .beam import _warn_degenerate, safe_eigh
+
+#: DOFs per node and their names, in order.
+NDOF = 6
+DOF_NAMES = ("u", "v", "w", "rx", "ry", "rz")
+SHEAR_CORRECTION = 5.0 / 6.0
+ROOTS = ("clamped", "free")
+
+_XG2 = np.array([-1.0, 1.0]) / np.sqrt(3.0)
+_XI_NODE = np.array([-1.0, 1.0, 1.0, -1.0])
+_ETA_NODE = np.array([-1.0, -1.0, 1.0, 1.0])
+
+
+@dataclasses.dataclass(frozen=True)
+class PlateMesh:
+    """Structured plate mesh (module docstring).
+
+    - `nodes`: (N, 2) x, y of the nodes [m] (jnp; may be traced); plate nodes first.
+    - `quads`: (E, 4) node indices of the plate quads, counter-clockwise in x-y (numpy).
+    - `root`: indices of the nodes at s = 0 (numpy).
+    - `s`: (rows + 1,) spanwise fractions of the node rows; `eta`: (cols + 1,) chord fractions
+      from the leading edge (numpy).
+    - `plate_nodes`: number of plate nodes (nodes beyond it were appended by `extra`).
+    """
+
+    nodes: Array
+    quads: np.ndarray
+    root: np.ndarray
+    s: np.ndarray
+    eta: np.ndarray
+    plate_nodes: int
+
+    @property
+    def rows(self) -> int:
+        return len(self.s) - 1
+
+    @property
+    def cols(self) -> int:
+        return len(self.eta) - 1
+
+    def node(self, i, j):
+        """Index of the node of row i (spanwise) and column j (0 at the leading edge)."""
+        return np.asarray(i) * (self.cols + 1) + np.asarray(j)
+
+    def dof(self, node, component):
+        """Global DOF index of `component` (0..5 or a name of `DOF_NAMES`) of `node`."""
+        c = DOF_NAMES.index(component) if isinstance(component, str) else component
+        return NDOF * np.asarray(node) + c
+
+
+class Extra(NamedTuple):
+    """What an `extra` callable returns (module docstring)."""
+
+    mesh: PlateMesh
+    K: Array
+    M: Array
+    clamp: np.ndarray | None = None
+    active: np.ndarray | None = None
+    M_split: Array | None = None
+
+
+# ---- mesh ---------------------------------------------------------------------------------
+
+def _insert(nodes: np.ndarray, points, h: float) -> np.ndarray:
+    """Nodes of a uniform grid with each point moved to (if within 0.3 h) or added."""
+    nodes = nodes.copy()
+    pts = sorted(min(max(float(p), 0.0), 1.0) for p in points)
+    for p in pts:
+        i = int(np.argmin(np.abs(nodes - p)))
+        if abs(nodes[i] - p) < 1e-12:
+            continue
+        pinned = any(abs(nodes[i] - q) < 1e-12 for q in pts)
+        if 0 < i < len(nodes) - 1 and abs(nodes[i] - p) < 0.3 * h and not pinned:
+            nodes[i] = p
+        else:
+            nodes = np.sort(np.append(nodes, p))
+    return np.unique(nodes)
+
+
+def _positive_int(key, value):
+    if not isinstance(value, (int, np.integer)) or isinstance(value, bool) or value < 1:
+        raise InputError(f"modes.{key} must be a positive integer, got {value!r}")
+    return int(value)
+
+
+def mesh_lines(wing: Wing, elements: int = 20, chord_elements: int = 6):
+    """Spanwise fractions of the node rows and chord fractions of the node columns (numpy):
+    uniform, with lines at station breaks, layer ends, gauge grid ends and (chordwise) the edges
+    of rect layers at their mid-extent (the values must be concrete)."""
+    elements = _positive_int("elements", elements)
+    chord_elements = _positive_int("chord_elements", chord_elements)
+    span = concrete(wing.span)
+    extra = []
+    if wing.stations is not None:
+        st = concrete(wing.stations)
+        extra += [None] if st is None else list(st[1:-1])
+    for la in wing.layers:
+        extra += [concrete(la.start), concrete(la.end)]
+    for g in wing.gauges:
+        y, length = concrete(g.y), concrete(g.length)
+        if y is None or length is None or span is None:
+            extra.append(None)
+        else:
+            extra += [(y - length / 2) / span, (y + length / 2) / span]
+    if any(e is None for e in extra):
+        raise InputError("plate modes need concrete stations, layer extents and gauge positions "
+                         "(they set the mesh); do not batch them")
+    s = _insert(np.linspace(0.0, 1.0, elements + 1), extra, 1.0 / elements)
+    cuts = []
+    for la in wing.layers:
+        if la.shape != "rect" or la.width is None:
+            continue
+        sm = np.atleast_1d(0.5 * (float(concrete(la.start)) + float(concrete(la.end))))
+        sec = wing.section(jnp.asarray(sm))
+        c, le = concrete(sec.chord), concrete(sec.leading_edge)
+        w = concrete(wing._interp(la.width, jnp.asarray(sm)))
+        xc = le - c / 2 if la.x is None else concrete(wing._interp(la.x, jnp.asarray(sm)))
+        if any(v is None for v in (c, le, w, xc)):
+            continue
+        cuts += [float((le[0] - (xc[0] + w[0] / 2)) / c[0]),
+                 float((le[0] - (xc[0] - w[0] / 2)) / c[0])]
+    eta = _insert(np.linspace(0.0, 1.0, chord_elements + 1), cuts, 1.0 / chord_elements)
+    return s, eta
+
+
+def plate_mesh(wing: Wing, s: np.ndarray, eta: np.ndarray) -> PlateMesh:
+    """The `PlateMesh` on node rows `s` and columns `eta` (see `mesh_lines`)."""
+    sec = wing.section(jnp.asarray(s))
+    x = sec.leading_edge[:, None] - sec.chord[:, None] * jnp.asarray(eta)[None, :]
+    y = jnp.broadcast_to((wing.root_offset + wing.span * jnp.asarray(s))[:, None], x.shape)
+    nr, nc = len(s) - 1, len(eta) - 1
+    i, j = np.meshgrid(np.arange(nr), np.arange(nc), indexing="ij")
+    n = lambda a, b: a * (nc + 1) + b  # noqa: E731
+    quads = np.stack([n(i, j + 1), n(i, j), n(i + 1, j), n(i + 1, j + 1)], -1).reshape(-1, 4)
+    nodes = jnp.stack([x.reshape(-1), y.reshape(-1)], -1)
+    return PlateMesh(nodes=nodes, quads=quads, root=np.arange(nc + 1), s=np.asarray(s),
+                     eta=np.asarray(eta), plate_nodes=(nr + 1) * (nc + 1))
+
+
+# ---- element kernels ----------------------------------------------------------------------
+
+def _shape(xi, eta):
+    """Bilinear N (..., 4) and dN/d(xi, eta) (..., 2, 4) at natural points (numpy)."""
+    xi, eta = np.asarray(xi, float)[..., None], np.asarray(eta, float)[..., None]
+    N = 0.25 * (1 + xi * _XI_NODE) * (1 + eta * _ETA_NODE)
+    dN = np.stack([0.25 * _XI_NODE * (1 + eta * _ETA_NODE),
+                   0.25 * _ETA_NODE * (1 + xi * _XI_NODE)], -2)
+    return N, dN
+
+
+def _shape_j(xi, eta):
+    """`_shape` for traced points: N (..., 4), dN (..., 2, 4)."""
+    xi, eta = xi[..., None], eta[..., None]
+    N = 0.25 * (1 + xi * _XI_NODE) * (1 + eta * _ETA_NODE)
+    dN = jnp.stack([0.25 * _XI_NODE * (1 + eta * _ETA_NODE),
+                    0.25 * _ETA_NODE * (1 + xi * _XI_NODE)], -2)
+    return N, dN
+
+
+def _jac(dN, X):
+    """J[r, c] = d x_c / d xi_r for dN (..., 2, 4) and element coordinates X (E, 4, 2)."""
+    return jnp.einsum("...ra,...ac->...rc", dN, X)
+
+
+def _inv2(J):
+    det = J[..., 0, 0] * J[..., 1, 1] - J[..., 0, 1] * J[..., 1, 0]
+    inv = jnp.stack([jnp.stack([J[..., 1, 1], -J[..., 0, 1]], -1),
+                     jnp.stack([-J[..., 1, 0], J[..., 0, 0]], -1)], -2) / det[..., None, None]
+    return inv, det
+
+
+def _place(rows, dof):
+    """(..., k, 4) nodal coefficients -> (..., k, 24) at component `dof` of every node."""
+    out = jnp.zeros(rows.shape[:-1] + (4, NDOF))
+    return out.at[..., dof].set(rows).reshape(rows.shape[:-1] + (4 * NDOF,))
+
+
+def _strain_rows(X, xi, eta):
+    """Strain-displacement rows at natural points (xi, eta) (each (E, P)) of elements X (E,4,2).
+
+    Returns Bm (E, P, 3, 24) membrane, Bb (E, P, 3, 24) curvature, Bs (E, P, 2, 24) MITC4
+    transverse shear, Bi (E, P, 3, 4) incompatible membrane modes, det J (E, P)."""
+    N, dN = _shape_j(xi, eta)  # (E,P,4), (E,P,2,4)
+    J = _jac(dN, X[:, None])
+    Jinv, det = _inv2(J)
+    dNx = jnp.einsum("...cr,...ra->...ca", Jinv, dN)  # (E,P,2,4) d/dx, d/dy
+    nx, ny = dNx[..., 0, :], dNx[..., 1, :]
+    z4 = jnp.zeros_like(nx)
+    # membrane: eps_xx = u,x; eps_yy = v,y; gamma_xy = u,y + v,x
+    Bm = _place(jnp.stack([nx, z4, ny], -2), 0) + _place(jnp.stack([z4, ny, nx], -2), 1)
+    # curvature with beta_x = r_y, beta_y = -r_x: k_xx = ry,x; k_yy = -rx,y; k_xy = ry,y - rx,x
+    Bb = _place(jnp.stack([nx, z4, ny], -2), 4) - _place(jnp.stack([z4, ny, nx], -2), 3)
+    # MITC4 shear: covariant gamma_xi z tied at A (0, 1), C (0, -1); gamma_eta z at D (1, 0),
+    # B (-1, 0); gamma_r = w,r + beta_x x,r + beta_y y,r.
+    tie = np.array([[0.0, 1.0], [0.0, -1.0], [1.0, 0.0], [-1.0, 0.0]])
+    Nt, dNt = _shape(tie[:, 0], tie[:, 1])  # (4,4), (4,2,4)
+    Jt = _jac(jnp.asarray(dNt)[None], X[:, None])  # (E,4,2,2)
+    r_of = np.array([0, 0, 1, 1])  # the covariant component tied at each point
+    dw = jnp.broadcast_to(jnp.asarray(dNt[np.arange(4), r_of])[None], (X.shape[0], 4, 4))
+    xr = Jt[:, np.arange(4), r_of, 0]  # (E, 4): x,r at each tying point
+    yr = Jt[:, np.arange(4), r_of, 1]
+    Ntj = jnp.asarray(Nt)[None]
+    cov = (_place(dw[..., None, :], 2) + _place((Ntj * xr[..., None])[..., None, :], 4)
+           - _place((Ntj * yr[..., None])[..., None, :], 3))[..., 0, :]  # (E, 4, 24)
+    e1, x1 = eta[..., None], xi[..., None]
+    g_xi = 0.5 * (1 + e1) * cov[:, None, 0] + 0.5 * (1 - e1) * cov[:, None, 1]
+    g_eta = 0.5 * (1 + x1) * cov[:, None, 2] + 0.5 * (1 - x1) * cov[:, None, 3]
+    Bs = jnp.einsum("epcr,eprk->epck", Jinv, jnp.stack([g_xi, g_eta], -2))
+    # QM6 incompatible modes P = (1 - xi^2, 1 - eta^2): derivatives with the centre Jacobian,
+    # scaled by det J0 / det J (Taylor et al. 1976).
+    _, dN0 = _shape(0.0, 0.0)
+    J0inv, det0 = _inv2(_jac(jnp.asarray(dN0)[None], X))  # (E,2,2), (E,)
+    dP = jnp.stack([jnp.stack([-2 * xi, jnp.zeros_like(xi)], -1),
+                    jnp.stack([jnp.zeros_like(eta), -2 * eta], -1)], -2)  # (E,P,2 r,2 modes)
+    dPx = jnp.einsum("ecr,eprk->epck", J0inv, dP) * (det0[:, None] / det)[..., None, None]
+    px, py = dPx[..., 0, :], dPx[..., 1, :]
+    z2 = jnp.zeros_like(px)
+    Bi = jnp.concatenate([jnp.stack([px, z2, py], -2), jnp.stack([z2, py, px], -2)], -1)
+    return Bm, Bb, Bs, Bi, det, N
+
+
+def _iso_q(E, nu, G):
+    z = jnp.zeros_like(E)
+    f = E / (1 - nu**2)
+    return jnp.stack([jnp.stack([f, nu * f, z], -1), jnp.stack([nu * f, f, z], -1),
+                      jnp.stack([z, z, G], -1)], -2)
+
+
+def _at(wing: Wing, value, s):
+    if jnp.ndim(value) == 0:
+        return jnp.broadcast_to(jnp.asarray(value, jnp.float64), jnp.shape(s))
+    return jnp.interp(s, wing.stations, value)
+
+
+def _laminate(wing: Wing, s, xc, sc):
+    """ABD (…, 6, 6), transverse shear (…, 2, 2), mass per area (m0, m1, m2) at spanwise
+    fractions s (E, P); layers cover an element when its centroid (xc, sc) (E,) lies inside."""
+    sec = wing.section(s)
+    t = sec.thickness
+    E = _at(wing, wing.youngs_modulus, s)
+    rho = _at(wing, wing.plate_density(), s)
+    nu = wing.poisson_ratio
+    G = wing.shear_modulus if wing.shear_modulus is not None else E / (2 * (1 + nu))
+    G = jnp.broadcast_to(G, s.shape)
+    Q = _iso_q(E, nu, G)
+    A, Bc, D = Q * t[..., None, None], jnp.zeros_like(Q), Q * (t**3 / 12)[..., None, None]
+    Gs = G * t
+    m0, m1, m2 = rho * t, jnp.zeros_like(t), rho * t**3 / 12
+    csec = wing.section(sc)
+    for la in wing.layers:
+        if la.shape != "rect":
+            continue  # rods are beams: flapjax.modes.stiffener adds them through `extra`
+        w = csec.chord if la.width is None else _at(wing, la.width, sc)
+        x0 = csec.leading_edge - csec.chord / 2 if la.x is None else _at(wing, la.x, sc)
+        cover = ((sc >= la.start - 1e-12) & (sc <= la.end + 1e-12)
+                 & (jnp.abs(xc - x0) <= w / 2 + 1e-12))
+        a = cover.astype(jnp.float64)[:, None]  # (E, 1)
+        h = _at(wing, la.thickness, s) * a
+        z = {"top": (t + h) / 2, "bottom": -(t + h) / 2, "mid": jnp.zeros_like(t)}[la.side]
+        Ql = _iso_q(jnp.broadcast_to(la.youngs_modulus, s.shape), la.poisson_ratio,
+                    jnp.broadcast_to(la.shear, s.shape))
+        A = A + Ql * h[..., None, None]
+        Bc = Bc + Ql * (h * z)[..., None, None]
+        D = D + Ql * (h**3 / 12 + h * z**2)[..., None, None]
+        Gs = Gs + la.shear * h
+        m0, m1, m2 = m0 + la.density * h, m1 + la.density * h * z, \
+            m2 + la.density * (h**3 / 12 + h * z**2)
+    C = jnp.concatenate([jnp.concatenate([A, Bc], -1), jnp.concatenate([Bc, D], -1)], -2)
+    S = SHEAR_CORRECTION * Gs[..., None, None] * jnp.eye(2)
+    return C, S, (m0, m1, m2), t
+
+
+def _elements(wing: Wing, mesh: PlateMesh):
+    """Element stiffness (E, 24, 24), component mass (E, 3, 3, 24, 24), condensation rows
+    R (E, 4, 24) (incompatible modes alpha = R d) and the DOF indices (E, 24)."""
+    X = mesh.nodes[mesh.quads]  # (E, 4, 2)
+    ne = X.shape[0]
+    gx, gy = np.meshgrid(_XG2, _XG2, indexing="ij")
+    xi = jnp.broadcast_to(jnp.asarray(gx.ravel()), (ne, 4))
+    eta = jnp.broadcast_to(jnp.asarray(gy.ravel()), (ne, 4))
+    Bm, Bb, Bs, Bi, det, N = _strain_rows(X, xi, eta)
+    rows = np.repeat(np.arange(mesh.rows), mesh.cols)
+    s0, s1 = mesh.s[rows], mesh.s[rows + 1]
+    s = jnp.asarray(s0[:, None] + 0.5 * (1 + gy.ravel()[None, :]) * (s1 - s0)[:, None])
+    sc = jnp.asarray(0.5 * (s0 + s1))
+    xc = jnp.mean(X[..., 0], axis=1)
+    C, S, (m0, m1, m2), _ = _laminate(wing, s, xc, sc)
+    wd = det  # Gauss weights are 1 for the 2 x 2 rule
+    Bmb = jnp.concatenate([Bm, Bb], -2)  # (E, P, 6, 24)
+    Bia = jnp.concatenate([Bi, jnp.zeros_like(Bi)], -2)  # (E, P, 6, 4)
+    Kdd = (jnp.einsum("ep,epai,epab,epbj->eij", wd, Bmb, C, Bmb)
+           + jnp.einsum("ep,epai,epab,epbj->eij", wd, Bs, S, Bs))
+    Kda = jnp.einsum("ep,epai,epab,epbj->eij", wd, Bmb, C, Bia)
+    Kaa = jnp.einsum("ep,epai,epab,epbj->eij", wd, Bia, C, Bia)
+    R = -jnp.linalg.solve(Kaa, jnp.swapaxes(Kda, -1, -2))  # (E, 4, 24)
+    Ke = Kdd + Kda @ R
+    Ke = 0.5 * (Ke + jnp.swapaxes(Ke, -1, -2))
+    # 3-D displacement rows: Phi0 (u, v, w), Phi1 (the z coefficient: r_y, -r_x, 0).
+    Nj = jnp.asarray(N)
+    z4 = jnp.zeros_like(Nj)
+    Phi0 = _place(jnp.stack([Nj, z4, z4], -2), 0) + _place(jnp.stack([z4, Nj, z4], -2), 1) \
+        + _place(jnp.stack([z4, z4, Nj], -2), 2)
+    Phi1 = _place(jnp.stack([Nj, z4, z4], -2), 4) - _place(jnp.stack([z4, Nj, z4], -2), 3)
+    Mc = (jnp.einsum("ep,epia,eplb->eilab", wd * m0, Phi0, Phi0)
+          + jnp.einsum("ep,epia,eplb->eilab", wd * m1, Phi0, Phi1)
+          + jnp.einsum("ep,epia,eplb->eilab", wd * m1, Phi1, Phi0)
+          + jnp.einsum("ep,epia,eplb->eilab", wd * m2, Phi1, Phi1))
+    idx = (NDOF * mesh.quads[:, :, None] + np.arange(NDOF)[None, None, :]).reshape(ne, -1)
+    return Ke, Mc, R, idx
+
+
+def _diag(Mc):
+    """The component-diagonal blocks M_ii of a split mass (..., 3, 3, a, b) -> (..., 3, a, b)."""
+    return Mc[..., np.arange(3), np.arange(3), :, :]
+
+
+def _assemble(values, idx, n):
+    return jnp.zeros((n, n)).at[idx[:, :, None], idx[:, None, :]].add(values)
+
+
+def _matrices(wing: Wing, s, eta, extra, root):
+    mesh = plate_mesh(wing, s, eta)
+    Ke, Mc, R, idx = _elements(wing, mesh)
+    n = NDOF * mesh.plate_nodes
+    K = _assemble(Ke, idx, n)
+    M = _assemble(jnp.sum(_diag(Mc), axis=1), idx, n)
+    active = np.ones(n, bool)
+    active[NDOF - 1::NDOF] = False  # no drilling stiffness in the plate
+    clamp = np.zeros(n, bool)
+    if root == "clamped":
+        clamp[(NDOF * mesh.root[:, None] + np.arange(NDOF)).ravel()] = True
+    extra_split = None
+    if extra is not None:
+        ex = extra(mesh)
+        if not isinstance(ex, Extra):
+            ex = Extra(*ex)
+        n2 = NDOF * ex.mesh.nodes.shape[0]
+        if ex.K.shape != (n2, n2) or ex.M.shape != (n2, n2):
+            raise InputError(f"extra K, M must be {n2} x {n2} for the mesh it returns")
+        pad = n2 - n
+        K = jnp.pad(K, ((0, pad), (0, pad))) + ex.K
+        M = jnp.pad(M, ((0, pad), (0, pad))) + ex.M
+        if ex.active is None:
+            active = np.concatenate([active, np.ones(pad, bool)])
+        else:
+            ea = np.asarray(ex.active, bool)
+            active = np.concatenate([active | ea[:n], ea[n:]])
+        clamp = np.concatenate([clamp, np.zeros(pad, bool)])
+        if ex.clamp is not None:
+            clamp = clamp | np.asarray(ex.clamp, bool)
+        mesh = ex.mesh
+        if ex.M_split is not None:
+            extra_split = ex.M_split
+        else:
+            t = np.zeros((3, n2), bool)
+            for i in range(3):
+                t[i, i::NDOF] = True
+            extra_split = jnp.stack([jnp.stack([ex.M * (t[i][:, None] & t[j][None, :])
+                                                for j in range(3)]) for i in range(3)])
+    free = active & ~clamp
+    return mesh, K, M, free, dict(Ke=Ke, Mc=Mc, R=R, idx=idx, extra_split=extra_split)
+
+
+def plate_matrices(wing: Wing, elements: int = 20, chord_elements: int = 6, *, extra=None,
+                   root: str = "clamped"):
+    """Stiffness and mass matrices of the plate model (module docstring).
+
+    **Returns:** `(mesh, K, M, free)`: the `PlateMesh`, K and M (6 N x 6 N, all DOFs, supports
+    not applied) and the numpy bool mask of the DOFs kept in the eigenproblem (clamped DOFs and
+    DOFs without stiffness removed).
+    """
+    _check_root(root)
+    s, eta = mesh_lines(wing, elements, chord_elements)
+    mesh, K, M, free, _ = _matrices(wing, s, eta, extra, root)
+    return mesh, K, M, free
+
+
+def _check_root(root):
+    if root not in ROOTS:
+        raise InputError(f"modes.root must be one of {', '.join(ROOTS)}, got {root!r}")
+
+
+# ---- eigen-solve and Modes ----------------------------------------------------------------
+
+def _solve(K, M, free, count):
+    """Guyan-condensed (rotations) mass-normalised eigenpairs: (lam (n,), V (6N, n))."""
+    dof = np.arange(len(free)) % NDOF
+    t = np.flatnonzero(free & (dof < 3))
+    r = np.flatnonzero(free & (dof >= 3))
+    Ktt, Ktr, Krr = K[np.ix_(t, t)], K[np.ix_(t, r)], K[np.ix_(r, r)]
+    X = -jnp.linalg.solve(Krr, Ktr.T)  # (r, t)
+    Kr = Ktt + Ktr @ X
+    Mtt, Mtr, Mrr = M[np.ix_(t, t)], M[np.ix_(t, r)], M[np.ix_(r, r)]
+    Mr = Mtt + Mtr @ X + X.T @ Mtr.T + X.T @ Mrr @ X
+    Kr, Mr = 0.5 * (Kr + Kr.T), 0.5 * (Mr + Mr.T)
+    Lc = jnp.linalg.cholesky(Mr)
+    A = jsl.solve_triangular(Lc, jsl.solve_triangular(Lc, Kr, lower=True).T, lower=True)
+    lam, U = safe_eigh(0.5 * (A + A.T))
+    Vt = jsl.solve_triangular(Lc.T, U[:, :count], lower=False)
+    V = jnp.zeros((len(free), count)).at[t].set(Vt).at[r].set(X @ Vt)
+    return lam[:count], V
+
+
+def plate_modes(
+    wing: Wing,
+    count: int = 1,
+    *,
+    elements: int = 20,
+    chord_elements: int = 6,
+    natural_frequency_hz=None,
+    damping_ratio=0.0,
+    chord_points: int = 2,
+    span_points: int = 2,
+    root: str = "clamped",
+    extra=None,
+) -> Modes:
+    """Modes of `wing` from the plate finite-element model (module docstring).
+
+    **Arguments:**
+
+    - `wing`: the `Wing` (planform, sections, rect layers as laminate regions, gauges).
+    - `count`: number of modes kept (lowest natural frequencies).
+    - `elements`, `chord_elements`: mesh size along the span and across the chord (lines are
+      added at station breaks, layer ends and gauge grids).
+    - `natural_frequency_hz`, `damping_ratio`: measured values that replace the FE frequencies
+      (the FE shapes are kept) and the modal damping.
+    - `chord_points`, `span_points`: Gauss points per element across the chord and along the
+      span of the area quadrature.
+    - `root`: `"clamped"` (the root edge) or `"free"` (a support comes from `extra`).
+    - `extra`: callable `mesh -> Extra` adding stiffeners, stubs and supports.
+
+    **Returns:** `Modes` with the in-plane fields (`inplane_shape`, `inplane_moment`,
+    `mass_coupling`, `chord_line`).
+    """
+    count = check_count(count)
+    _check_root(root)
+    for key, v in (("chord_points", chord_points), ("span_points", span_points)):
+        _positive_int(key, v)
+    s, eta = mesh_lines(wing, elements, chord_elements)
+    gauges = _gauge_cells(wing, s, eta)
+    modes = _plate_core(wing, count, tuple(map(float, s)), tuple(map(float, eta)),
+                        chord_points, span_points, root,
+                        extra, gauges)
+    c_shape = concrete(modes.shape)
+    if c_shape is not None:
+        character = mode_character(modes.x, modes.y, modes.area, c_shape,
+                                   inplane=modes.inplane_shape)
+        modes = Modes(**{f.name: getattr(modes, f.name) for f in dataclasses.fields(modes)
+                         if f.name != "character"}, character=character)
+    _warn_degenerate(modes.natural_frequency)
+    return modes.with_measured(natural_frequency_hz, damping_ratio)
+
+
+def _gauge_cells(wing: Wing, s, eta):
+    """Per gauge: (element rows under the grid, for each the chordwise column holding the
+    gauge's x at 3 Gauss points in eta) as hashable tuples (needs concrete geometry)."""
+    if not wing.gauges:
+        return ()
+    span = float(concrete(wing.span))
+    sec = wing.section(jnp.asarray(s))
+    le, c = concrete(sec.leading_edge), concrete(sec.chord)
+    if le is None or c is None:
+        raise InputError("plate modes with gauges need a concrete planform")
+    g3, _ = np.polynomial.legendre.leggauss(3)
+    out = []
+    for g in wing.gauges:
+        y, length, gx = float(concrete(g.y)), float(concrete(g.length)), float(concrete(g.x))
+        s1, s2 = (y - length / 2) / span, (y + length / 2) / span
+        rows = [i for i in range(len(s) - 1) if s[i] >= s1 - 1e-12 and s[i + 1] <= s2 + 1e-12]
+        cols = []
+        for i in rows:
+            f = 0.5 * (1 + g3)
+            le_p, c_p = le[i] + f * (le[i + 1] - le[i]), c[i] + f * (c[i + 1] - c[i])
+            e = np.clip((le_p - gx) / c_p, 0.0, 1.0)  # chord fraction of the gauge
+            cols.append(tuple(int(min(np.searchsorted(eta, v, side="right") - 1,
+                                      len(eta) - 2)) for v in e))
+        out.append((tuple(rows), tuple(cols)))
+    return tuple(out)
+
+
+@eqx.filter_jit
+def _plate_core(wing, count, s, eta, chord_points, span_points, root, extra, gauges):
+    s, eta = np.asarray(s), np.asarray(eta)
+    mesh, K, M, free, el = _matrices(wing, s, eta, extra, root)
+    if count > int(np.sum(free & (np.arange(len(free)) % NDOF < 3))):
+        raise InputError(f"modes.count = {count} exceeds the plate's translational DOFs; "
+                         "raise modes.elements")
+    lam, V = _solve(K, M, free, count)
+    nr, nc = len(s) - 1, len(eta) - 1
+    Vn = V.reshape(-1, NDOF, count)  # (nodes, 6, n)
+    # deterministic sign: W of the tip's leading-edge node > 0 (u + v for in-plane modes)
+    tip_le = mesh.node(nr, 0)
+    w_le = Vn[tip_le, 2]
+    big = jnp.max(jnp.abs(Vn[:, 2]), axis=0)
+    ref = jnp.where(jnp.abs(w_le) > 1e-6 * big, w_le, Vn[tip_le, 0] + Vn[tip_le, 1])
+    sgn = jnp.where(ref >= 0, 1.0, -1.0)
+    V, Vn = V * sgn, Vn * sgn
+    Vp = Vn[:mesh.plate_nodes].reshape(nr + 1, nc + 1, NDOF, count)
+    X = mesh.nodes[:mesh.plate_nodes].reshape(nr + 1, nc + 1, 2)
+
+    # area quadrature along strips: (row, span point, col, chord point)
+    ge, we = np.polynomial.legendre.leggauss(span_points)
+    gc, wc = np.polynomial.legendre.leggauss(chord_points)
+    fe = 0.5 * (1 + ge)  # fraction along the element row
+    fc = 0.5 * (1 + gc)  # fraction across the element column (towards the trailing edge)
+    def lerp_r(a):  # (rows + 1, ...) -> (rows, P, ...) along each element row
+        f = jnp.asarray(fe).reshape((1, -1) + (1,) * (a.ndim - 1))
+        return a[:-1, None] + f * (a[1:, None] - a[:-1, None])
+
+    Xr = lerp_r(X)  # (nr, P, nc+1, 2)
+    Vr = lerp_r(Vp)  # (nr, P, nc+1, 6, n)
+    def lerp_c(a):  # (rows, P, cols + 1, ...) -> (rows, P, cols, C, ...) across each column
+        f = jnp.asarray(fc).reshape((1, 1, 1, -1) + (1,) * (a.ndim - 3))
+        return a[:, :, :-1, None] + f * (a[:, :, 1:, None] - a[:, :, :-1, None])
+
+    Xq = lerp_c(Xr)  # (nr, P, nc, C, 2)
+    Vq = lerp_c(Vr)  # (nr, P, nc, C, 6, n)
+    # area weight: |dx/dxi_c| |dy/deta| (rows at constant y) per unit fractions
+    dx = jnp.abs(Xr[:, :, :-1, 0] - Xr[:, :, 1:, 0])  # (nr, P, nc)
+    dy = (X[1:, 0, 1] - X[:-1, 0, 1])  # (nr,)
+    area = (dx[..., None] * dy[:, None, None, None] * (we / 2)[None, :, None, None]
+            * (wc / 2)[None, None, None, :])
+    m = area.size
+    xq, yq = Xq[..., 0].reshape(-1), Xq[..., 1].reshape(-1)
+    shape = Vq[..., 2, :].reshape(m, count).T
+    inplane = jnp.stack([Vq[..., 0, :].reshape(m, count).T, Vq[..., 1, :].reshape(m, count).T],
+                        1)
+    le_s = Xr[:, :, 0, 0]  # (nr, P)
+    te_s = Xr[:, :, -1, 0]
+    c_s = le_s - te_s
+    slope = (Vr[:, :, 0, 2] - Vr[:, :, -1, 2]) / c_s[..., None]  # (nr, P, n)
+    line0 = Vr[:, :, 0, 2] - le_s[..., None] * slope
+    bshape = (nr, span_points, nc, chord_points)
+    per_pt = lambda a: jnp.broadcast_to(a[:, :, None, None], bshape).reshape(-1)  # noqa: E731
+    per_pt_n = lambda a: jnp.broadcast_to(  # noqa: E731
+        a[:, :, None, None, :], bshape + (count,)).reshape(m, count).T
+
+    # mass integrals from the component-split element mass matrices
+    Mc, idx = el["Mc"], el["idx"]
+    de = V[idx]  # (E, 24, n) (plate elements)
+    B = jnp.einsum("ean,eilab,ebm->nmil", de, Mc, de)
+    xy = mesh.nodes
+    fields = jnp.stack([jnp.ones(xy.shape[0]), xy[:, 0], xy[:, 1]], -1)  # (N', 3)
+    gl = jnp.zeros((xy.shape[0], NDOF, 3, 3)).at[:, jnp.arange(3), jnp.arange(3), :].set(
+        fields[:, None, :])  # (nodes, dof, component i, field f)
+    ge_ = gl.reshape(-1, 3, 3)[idx]  # (E, 24, 3, 3)
+    moments = jnp.einsum("ean,eiab,ebif->nif", de, _diag(Mc), ge_)  # (n, 3 comp, 3 field)
+    if el["extra_split"] is not None:
+        Ms = el["extra_split"]
+        B = B + jnp.einsum("an,ilab,bm->nmil", V, Ms, V)
+        g_full = gl.reshape(-1, 3, 3)
+        moments = moments + jnp.einsum("an,iab,bif->nif", V, _diag(Ms), g_full)
+
+    # tip: W at x = 0 on the tip row, and the tip chord line's slope
+    xt, wt = X[-1, :, 0], Vp[-1, :, 2]  # x decreasing with j
+    x0 = jnp.clip(0.0, xt[-1], xt[0])
+    k = jnp.clip(jnp.searchsorted(-xt, -x0) - 1, 0, nc - 1)
+    ft = (xt[k] - x0) / (xt[k] - xt[k + 1])
+    tip_shape = wt[k] + ft * (wt[k + 1] - wt[k])
+    tip_twist = (wt[0] - wt[-1]) / (xt[0] - xt[-1])
+
+    gauge_strain = _gauge_strain(wing, mesh, el, V, gauges, count)
+    return Modes(
+        natural_frequency=jnp.sqrt(lam), damping_ratio=jnp.zeros(count),
+        x=xq, y=yq, area=area.reshape(-1), shape=shape,
+        mass_moment_0=moments[:, 2, 0], mass_moment_x=moments[:, 2, 1],
+        mass_moment_y=moments[:, 2, 2], tip_shape=tip_shape, gauge_strain=gauge_strain,
+        tip_twist=tip_twist, shape_dx=per_pt_n(slope), chord=per_pt(c_s),
+        leading_edge=per_pt(le_s), inplane_shape=inplane, inplane_moment=moments[:, :2],
+        mass_coupling=B, chord_line=per_pt_n(line0), gauge_names=wing.gauge_names,
+    )
+
+
+def _gauge_strain(wing, mesh, el, V, gauges, count):
+    if not wing.gauges:
+        return jnp.zeros((0, count))
+    g3, w3 = np.polynomial.legendre.leggauss(3)
+    R, idx = el["R"], el["idx"]
+    X = mesh.nodes[mesh.quads]
+    rows_out = []
+    for g, (rows, cols) in zip(wing.gauges, gauges, strict=True):
+        eids = np.array([i * mesh.cols + j for i, cc in zip(rows, cols, strict=True) for j in cc])
+        etas = jnp.asarray(np.tile(g3, len(rows)))
+        wts = np.tile(w3, len(rows))
+        Xe = X[eids]  # (P, 4, 2)
+        # x(xi) at fixed eta is linear: edge xi = -1 (nodes 0, 3), edge xi = +1 (nodes 1, 2)
+        fa, fb = 0.5 * (1 - etas), 0.5 * (1 + etas)
+        xa = fa * Xe[:, 0, 0] + fb * Xe[:, 3, 0]
+        xb = fa * Xe[:, 1, 0] + fb * Xe[:, 2, 0]
+        xi = jnp.clip(2 * (g.x - xa) / (xb - xa) - 1, -1.0, 1.0)
+        Bm, Bb, _, Bi, _, _ = _strain_rows(Xe, xi[:, None], etas[:, None])
+        de = V[idx[eids]]  # (P, 24, n)
+        alpha = jnp.einsum("pkd,pdn->pkn", R[eids], de)
+        e0 = jnp.einsum("pkd,pdn->pkn", Bm[:, 0], de) + jnp.einsum("pkd,pdn->pkn", Bi[:, 0], alpha)
+        kap = jnp.einsum("pkd,pdn->pkn", Bb[:, 0], de)
+        t = wing.section(jnp.atleast_1d(g.y / wing.span)).thickness[0]
+        zg = (t / 2 + g.grid_height) * (1.0 if g.side == "top" else -1.0)
+        eps = e0 + zg * kap  # (P, 3, n)
+        c, sn = jnp.cos(g.angle), jnp.sin(g.angle)
+        read = c**2 * eps[:, 1] + sn**2 * eps[:, 0] + sn * c * eps[:, 2]
+        dy = (Xe[:, 2, 1] - Xe[:, 1, 1]) / 2  # dy / d eta
+        rows_out.append(jnp.sum((jnp.asarray(wts) * dy)[:, None] * read, axis=0) / g.length)
+    return jnp.stack(rows_out)
