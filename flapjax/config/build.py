@@ -23,7 +23,8 @@ from ..aero import (
 )
 from ..errors import InputError
 from ..model import FlappingWing
-from ..modes import beam_modes, cantilever_modes, table_modes
+from ..modes import beam_modes, cantilever_modes, plate_modes, table_modes
+from ..modes.plate import PLATE_CHORD_ELEMENTS, PLATE_ELEMENTS
 from ..params import REGISTRY
 from ..wing import Layer, StrainGauge, Wing
 from .schema import QS_TERMS, validate
@@ -56,7 +57,8 @@ def build_wing(cfg: dict):
 
 
 def build_modes(cfg: dict, wing=None):
-    """The `Modes` of a validated config dict ([modes] source cantilever, beam or table)."""
+    """The `Modes` of a validated config dict ([modes] source cantilever, beam, plate or
+    table)."""
     wing = build_wing(cfg) if wing is None else wing
     m = cfg["modes"]
     modes = _build_modes(m, wing)
@@ -82,6 +84,11 @@ def _build_modes(m, wing):
                           chord_points=m.get("chord_points", 2),
                           torsion=m.get("torsion", "st-venant"),
                           damping_ratio=m.get("damping_ratio", 0.0), **common)
+    if source == "plate":
+        return plate_modes(wing, m["count"], elements=m.get("elements", PLATE_ELEMENTS),
+                           chord_elements=m.get("chord_elements", PLATE_CHORD_ELEMENTS),
+                           chord_points=m.get("chord_points", 2),
+                           damping_ratio=m.get("damping_ratio", 0.0), **common)
     return table_modes(wing, m["table"], m["count"], normalise=m.get("normalise", "apply"),
                        damping_ratio=m.get("damping_ratio"),
                        quadrature_points=m.get("quadrature_points", 48),

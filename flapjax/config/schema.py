@@ -10,9 +10,10 @@ Schema (SI units unless the key names another unit)::
                   shear_modulus, poisson_ratio, shape = "rect" | "round",
                   side = "top" | "bottom" | "mid"   (see `flapjax.Layer`)
     [[gauges]]    name, y, length, x, angle_deg, grid_height, side = "top" | "bottom"
-    [modes]       source = "cantilever" | "beam" | "table", count, natural_frequency_hz
-                  (optional list), damping_ratio (number or list), quadrature_points,
-                  elements (beam), chord_points, table (CSV path, relative to the config
+    [modes]       source = "cantilever" | "beam" | "plate" | "table", count,
+                  natural_frequency_hz (optional list), damping_ratio (number or list),
+                  quadrature_points, elements (beam, plate: spanwise), chord_elements (plate),
+                  chord_points, table (CSV path, relative to the config
                   file), normalise = "apply" | "check" | "none" (table),
                   torsion = "st-venant" | "plate" (beam), mass_proportional_damping
     [kinematics]  type = "sinusoidal" | "stroke-deviation-pitch" | "flapping-rotor",
@@ -54,6 +55,7 @@ import math
 
 from .. import limits
 from ..errors import InputError
+from ..modes.plate import PLATE_CHORD_ELEMENTS, PLATE_ELEMENTS, check_plate_size
 from ..params import REGISTRY
 from ..wing import RESERVED_NAMES
 
@@ -90,6 +92,7 @@ SCHEMA: dict[str, dict[str, str]] = {
         "source": STR, "count": INT, "natural_frequency_hz": LIST, "damping_ratio": NUMBERS,
         "quadrature_points": INT, "elements": INT, "chord_points": INT, "table": STR,
         "normalise": STR, "mass_proportional_damping": NUMBER, "torsion": STR,
+        "chord_elements": INT,
     },
     "kinematics": {
         "type": STR, "frequency_hz": NUMBER, "amplitude_deg": NUMBER, "heave_amplitude": NUMBER,
@@ -113,7 +116,7 @@ REQUIRED = {
     "aero": ("model",),
 }
 CHOICES = {
-    ("modes", "source"): ("cantilever", "beam", "table"),
+    ("modes", "source"): ("cantilever", "beam", "plate", "table"),
     ("modes", "normalise"): ("apply", "check", "none"),
     ("modes", "torsion"): ("st-venant", "plate"),
     ("gauges", "side"): ("top", "bottom"),
@@ -257,7 +260,7 @@ def _check_wing(w: dict) -> None:
 
 
 def _check_modes(m: dict) -> None:
-    for key in ("elements", "chord_points"):
+    for key in ("elements", "chord_points", "chord_elements"):
         if key in m and m[key] < 1:
             raise InputError(f"modes.{key} must be at least 1, got {m[key]!r}")
     if m["count"] < 1:
@@ -265,6 +268,9 @@ def _check_modes(m: dict) -> None:
     for key in ("count", "quadrature_points", "elements", "chord_points"):
         if key in m:  # sizes that scale memory and time: flapjax.limits
             limits.check(f"modes.{key}", m[key])
+    if m.get("source") == "plate":
+        check_plate_size(m.get("elements", PLATE_ELEMENTS), m.get("chord_elements",
+                                                                   PLATE_CHORD_ELEMENTS))
     zeta = m.get("damping_ratio", 0.0)
     REGISTRY["modes.damping_ratio"].check(zeta)
     if isinstance(zeta, list) and len(zeta) != m["count"]:

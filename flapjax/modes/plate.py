@@ -102,6 +102,7 @@ import jax.scipy.linalg as jsl
 import numpy as np
 from jaxtyping import Array
 
+from .. import limits
 from .._checks import concrete
 from ..errors import InputError
 from ..wing import Wing
@@ -113,6 +114,11 @@ NDOF = 6
 DOF_NAMES = ("u", "v", "w", "rx", "ry", "rz")
 SHEAR_CORRECTION = 5.0 / 6.0
 ROOTS = ("clamped", "free")
+#: default mesh: elements along the span, across the chord.
+PLATE_ELEMENTS, PLATE_CHORD_ELEMENTS = 20, 6
+#: most plate elements (dense K and M of 6 N DOFs: about 1 GB at this size); `limits.lifted`
+#: (`--allow-large`) lifts it.
+MAX_PLATE_ELEMENTS = 1500
 
 _XG2 = np.array([-1.0, 1.0]) / np.sqrt(3.0)
 _XI_NODE = np.array([-1.0, 1.0, 1.0, -1.0])
@@ -191,12 +197,23 @@ def _positive_int(key, value):
     return int(value)
 
 
-def mesh_lines(wing: Wing, elements: int = 20, chord_elements: int = 6):
+def check_plate_size(elements, chord_elements) -> None:
+    """One-line `InputError` for a mesh size that is not a positive integer or too large."""
+    elements = _positive_int("elements", elements)
+    chord_elements = _positive_int("chord_elements", chord_elements)
+    if elements * chord_elements > MAX_PLATE_ELEMENTS and not limits.is_lifted():
+        raise InputError(
+            f"modes.elements x modes.chord_elements = {elements} x {chord_elements} exceeds "
+            f"the limit of {MAX_PLATE_ELEMENTS} plate elements (dense matrices); "
+            "--allow-large lifts it")
+
+
+def mesh_lines(wing: Wing, elements: int = PLATE_ELEMENTS,
+               chord_elements: int = PLATE_CHORD_ELEMENTS):
     """Spanwise fractions of the node rows and chord fractions of the node columns (numpy):
     uniform, with lines at station breaks, layer ends, gauge grid ends and (chordwise) the edges
     of rect layers at their mid-extent (the values must be concrete)."""
-    elements = _positive_int("elements", elements)
-    chord_elements = _positive_int("chord_elements", chord_elements)
+    check_plate_size(elements, chord_elements)
     span = concrete(wing.span)
     extra = []
     if wing.stations is not None:
@@ -277,10 +294,14 @@ def _inv2(J):
     return inv, det
 
 
+_SELECT = np.zeros((NDOF, 4, 4 * NDOF))
+_SELECT[:, np.arange(4)[:, None], NDOF * np.arange(4)[:, None] + np.arange(NDOF)[None, :]] = \
+    np.eye(NDOF)[:, None, :]
+
+
 def _place(rows, dof):
     """(..., k, 4) nodal coefficients -> (..., k, 24) at component `dof` of every node."""
-    out = jnp.zeros(rows.shape[:-1] + (4, NDOF))
-    return out.at[..., dof].set(rows).reshape(rows.shape[:-1] + (4 * NDOF,))
+    return rows @ _SELECT[dof]
 
 
 def _strain_rows(X, xi, eta):
@@ -469,7 +490,8 @@ def _matrices(wing: Wing, s, eta, extra, root):
     return mesh, K, M, free, dict(Ke=Ke, Mc=Mc, R=R, idx=idx, extra_split=extra_split)
 
 
-def plate_matrices(wing: Wing, elements: int = 20, chord_elements: int = 6, *, extra=None,
+def plate_matrices(wing: Wing, elements: int = PLATE_ELEMENTS,
+                   chord_elements: int = PLATE_CHORD_ELEMENTS, *, extra=None,
                    root: str = "clamped"):
     """Stiffness and mass matrices of the plate model (module docstring).
 
@@ -513,8 +535,8 @@ def plate_modes(
     wing: Wing,
     count: int = 1,
     *,
-    elements: int = 20,
-    chord_elements: int = 6,
+    elements: int = PLATE_ELEMENTS,
+    chord_elements: int = PLATE_CHORD_ELEMENTS,
     natural_frequency_hz=None,
     damping_ratio=0.0,
     chord_points: int = 2,
