@@ -28,7 +28,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 import optax
-from scipy.stats import chi2 as chi2_dist
+from scipy.special import chdtr, chdtrc, chdtri  # chi^2 cdf, sf, isf (not scipy.stats: 0.5 s)
 
 from ._io import csv_rows, excerpt, read_text, sniff_delimiter
 from .errors import InputError, SolveError
@@ -642,8 +642,8 @@ def _diagnose(problem: _Problem, u, u0, r, J, cov, val, dof) -> dict:
     chi2 = float(np.sum(r * r))
     if problem.has_std and problem.custom_loss is None and dof > 0:
         tail = DIAGNOSTICS["chi2_tail"]
-        if chi2_dist.sf(chi2, dof) < tail or chi2_dist.cdf(chi2, dof) < tail:
-            lo, hi = chi2_dist.ppf(tail, dof) / dof, chi2_dist.isf(tail, dof) / dof
+        if chdtrc(dof, chi2) < tail or chdtr(dof, chi2) < tail:
+            lo, hi = chdtri(dof, 1 - tail) / dof, chdtri(dof, tail) / dof
             why = ("the std underestimates the scatter, or the model misses the data"
                    if chi2 / dof > hi else "the std overestimates the scatter")
             warnings.append(f"chi^2/dof = {chi2 / dof:.3g}, outside [{lo:.2f}, {hi:.2f}] "

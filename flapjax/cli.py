@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import argparse
 import csv
+import importlib
 import io
 import json
 import math
@@ -18,40 +19,48 @@ from pathlib import Path
 
 import numpy as np
 
-from . import limits, plot
+from . import limits
 from ._io import append_text, check_destination, check_folder, write_text
 from ._version import __version__
-from .calibration import calibrate, read_table
-from .config import (
-    DESCRIPTIONS,
-    apply_set,
-    build_model,
-    build_modes,
-    build_wing,
-    load_config,
-    solver_options,
-    to_toml,
-    validate,
-)
 from .data import Bridge, read_csv
-from .design import design_config, load_design, optimize
 from .errors import FlapjaxError, InputError, SolveError
-from .manifest import load_manifest
-from .manifest import run as run_calibration
-from .manifest import table_csv as calibration_table_csv
-from .outputs import OUTPUTS, evaluate, parse_list
-from .outputs import plan as plan_outputs
-from .posterior import posterior as sample_posterior
-from .posterior import require_blackjax
-from .presets import SCHWAB2019_PAPER
-from .ringdown import fit_decays
-from .signal import SCALING_UNITS, check_scaling, scale, sidebands, windowed_harmonics
-from .solve import RESULTS, steady_state, validity_warnings
-from .study import paper_study
-from .sweeps import DEFAULT_OUTPUTS, resolve, save, sweep
+
+
+class _Later:
+    """A module imported at its first attribute access.
+
+    A command imports only what it uses: `flapjax --help` needs no JAX, `flapjax fit` no xarray
+    or matplotlib (issue 14, fast start). The modules a command uses are named here, at the top,
+    as the imports they stand for; `main` never imports anything else."""
+
+    def __init__(self, name: str):
+        self._name = name
+
+    def __getattr__(self, attr):
+        return getattr(importlib.import_module(self._name), attr)
+
+
+_cache = _Later("flapjax._cache")
+calibration = _Later("flapjax.calibration")
+config = _Later("flapjax.config")
+design = _Later("flapjax.design")
+manifest = _Later("flapjax.manifest")
+outputs = _Later("flapjax.outputs")
+params = _Later("flapjax.params")
+plot = _Later("flapjax.plot")
+posterior = _Later("flapjax.posterior")
+presets = _Later("flapjax.presets")
+ringdown = _Later("flapjax.ringdown")
+signal = _Later("flapjax.signal")
+solve = _Later("flapjax.solve")
+study = _Later("flapjax.study")
+sweeps = _Later("flapjax.sweeps")
 
 EXIT_BAD_INPUT = 2
 EXIT_SOLVE_FAILED = 1
+#: the default of `flapjax sweep --outputs`, flapjax.sweeps.DEFAULT_OUTPUTS (written out so that
+#: --help needs no import of flapjax.sweeps; tests/test_cli_start.py checks the two agree).
+SWEEP_DEFAULT_OUTPUTS = "harmonics,floquet"
 
 
 def _number(text: str) -> float:
@@ -100,9 +109,9 @@ def _parser() -> argparse.ArgumentParser:
     w.add_argument("--set", action="append", default=[], metavar="PATH=VALUE")
     w.add_argument("--zip", action="store_true", help="vary the grids together (equal lengths)")
     w.add_argument("--orders", default="1,3", help="harmonic orders (default 1,3)")
-    w.add_argument("--outputs", default=",".join(DEFAULT_OUTPUTS), metavar="NAME,...",
+    w.add_argument("--outputs", default=None, metavar="NAME,...",
                    help="outputs of flapjax.outputs, each NAME or NAME(key=value, ...) "
-                        f"(default {','.join(DEFAULT_OUTPUTS)}), e.g. thrust,power,harmonics")
+                        f"(default {SWEEP_DEFAULT_OUTPUTS}), e.g. thrust,power,harmonics")
     w.add_argument("--chunk-size", type=int, default=None,
                    help="points per compiled batch (default 2048 with several workers, else 4096)")
     w.add_argument("--workers", type=int, default=None,
@@ -192,6 +201,9 @@ def _parser() -> argparse.ArgumentParser:
             command.add_argument("--allow-large", action="store_true",
                                  help="lift the size limits of flapjax.limits (steps, modes, "
                                       "elements, grid points, ...)")
+            command.add_argument("--no-cache", action="store_true",
+                                 help="do not keep compiled solves between runs (the "
+                                      "compilation cache; also FLAPJAX_NO_CACHE=1)")
         command.epilog = EXAMPLES[name]
         command.formatter_class = argparse.RawDescriptionHelpFormatter
     return p
@@ -281,6 +293,10 @@ def main(argv=None) -> int:
     """
 
     args = _parser().parse_args(argv)
+    if not getattr(args, "no_cache", True) and not _cache.disabled_by_env():
+        _, why = _cache.enable()
+        if why:
+            print(f"flapjax: warning: {why}; running without it", file=sys.stderr)
     commands = {"demo": _demo, "steady": _steady, "sweep": _sweep, "harmonics": _harmonics,
                 "ringdown": _ringdown, "fit": _fit, "modes": _modes, "optimize": _optimize,
                 "presets": _presets, "config": _config, "calibrate": _calibrate}
@@ -300,10 +316,10 @@ def main(argv=None) -> int:
 def _presets(args) -> int:
 
     if args.json:
-        print(json.dumps(DESCRIPTIONS))
+        print(json.dumps(config.DESCRIPTIONS))
         return 0
-    width = max(len(name) for name in DESCRIPTIONS)
-    for name, text in DESCRIPTIONS.items():
+    width = max(len(name) for name in config.DESCRIPTIONS)
+    for name, text in config.DESCRIPTIONS.items():
         print(f"{name:{width}s}  {text}")
     return 0
 
@@ -313,33 +329,34 @@ def _config(args) -> int:
     cfg = _load_config(args)
     head = f"flapjax {__version__}: config {args.config}" + "".join(f" --set {a}" for a in args.set)
     print("# " + " ".join(head.split()))  # one comment line, whatever the arguments hold
-    print(to_toml(cfg), end="")
+    print(config.to_toml(cfg), end="")
     return 0
 
 
 def _load_config(args) -> dict:
     """The config dict of CONFIG with the --set overrides, validated before and after."""
 
-    cfg = load_config(args.config)
-    validate(cfg)
+    cfg = config.load_config(args.config)
+    config.validate(cfg)
     for assignment in args.set:
-        cfg = apply_set(cfg, assignment)
-    return validate(cfg)
+        cfg = config.apply_set(cfg, assignment)
+    return config.validate(cfg)
 
 
 def _load_model(args):
     """(config dict, model) from CONFIG and the --set overrides."""
 
     cfg = _load_config(args)
-    return cfg, build_model(cfg)
+    return cfg, config.build_model(cfg)
 
 
 def _steady(args) -> int:
 
     cfg, model = _load_model(args)
-    wing = build_wing(cfg)
-    specs = plan_outputs(parse_list(args.outputs), model, wing)  # bad output: before the solve
-    sol = steady_state(model, throw=False, **solver_options(cfg))
+    wing = config.build_wing(cfg)
+    # a bad output name: one-line error before the solve
+    specs = outputs.plan(outputs.parse_list(args.outputs), model, wing)
+    sol = solve.steady_state(model, throw=False, **config.solver_options(cfg))
     k = cfg["kinematics"]
     f_flap = float(k["frequency_hz"])
     # flapping cycles per response period (> 1 with a body rotation: period 1/gcd(f_f, f_r))
@@ -353,10 +370,10 @@ def _steady(args) -> int:
             lines = np.asarray(sol.harmonics(name, tuple(range(1, 3 * cycles + 1))))
             spectrum[name] = {f"{j / float(model.period):g}": float(v)
                               for j, v in enumerate(lines, start=1) if v > 1e-6 * lines.max()}
-    outcome = RESULTS(int(sol.status))
+    outcome = solve.RESULTS(int(sol.status))
     status = outcome.name
     tip_pp = np.ptp(np.asarray(sol.output("tip")))
-    warnings = validity_warnings(model, tip_pp) if status == "ok" else []
+    warnings = solve.validity_warnings(model, tip_pp) if status == "ok" else []
     result = {
         "frequency_hz": f_flap,
         "amplitude_deg": float(k["amplitude_deg"]),
@@ -371,11 +388,11 @@ def _steady(args) -> int:
     }
     if spectrum:
         result["spectrum_hz"] = spectrum
-    values = evaluate(specs, sol, wing)
+    values = outputs.evaluate(specs, sol, wing)
     if specs:
         result["outputs"] = {
-            name: {"value": np.asarray(values[OUTPUTS[name].var]).tolist(),
-                   "units": OUTPUTS[name].units, "options": dict(opts)}
+            name: {"value": np.asarray(values[outputs.OUTPUTS[name].var]).tolist(),
+                   "units": outputs.OUTPUTS[name].units, "options": dict(opts)}
             for name, opts in specs}
     if args.json:
         _print_json(result)
@@ -410,15 +427,15 @@ def _optimize(args) -> int:
     if args.write_config:
         check_destination(args.write_config)
     cfg = _load_config(args)
-    problem, objective, constraints, kwargs = load_design(args.design, cfg)
-    res = optimize(problem, objective, constraints, progress=not args.quiet, **kwargs)
+    problem, objective, constraints, kwargs = design.load_design(args.design, cfg)
+    res = design.optimize(problem, objective, constraints, progress=not args.quiet, **kwargs)
     if args.plot and res.feasible:  # an exit 1 (infeasible design) writes nothing
         plot.save(plot.design(res, title=f"{args.config}: {res.objective_label}"), args.plot)
     if (args.plot or args.write_config) and not res.feasible:
         print("flapjax: note: the design is infeasible (exit 1): --plot and --write-config "
               "are not written", file=sys.stderr)
     if args.write_config and res.feasible:
-        write_text(args.write_config, to_toml(design_config(res)))
+        write_text(args.write_config, config.to_toml(design.design_config(res)))
         if len(problem.operating_points) > 1:
             print(f"flapjax: note: {args.write_config} has the first of "
                   f"{len(problem.operating_points)} operating points", file=sys.stderr)
@@ -457,8 +474,8 @@ def _modes(args) -> int:
     if args.plot:
         plot.check_writable(args.plot, image=True)
     cfg = _load_config(args)
-    wing = build_wing(cfg)
-    modes = build_modes(cfg, wing)
+    wing = config.build_wing(cfg)
+    modes = config.build_modes(cfg, wing)
     f = np.asarray(modes.natural_frequency) / (2 * np.pi)
     strain = {name: [float(v) for v in np.asarray(modes.gauge_strain[i])]
               for i, name in enumerate(modes.gauge_names)}
@@ -475,7 +492,7 @@ def _modes(args) -> int:
         # the measured values replace the model's; report the model's beside them.
         raw = {**cfg, "modes": {k: v for k, v in cfg["modes"].items()
                                 if k != "natural_frequency_hz"}}
-        own = np.asarray(build_modes(raw).natural_frequency) / (2 * np.pi)
+        own = np.asarray(config.build_modes(raw).natural_frequency) / (2 * np.pi)
         result["model_natural_frequency_hz"] = [float(v) for v in own]
     if args.plot:
         plot.save(plot.mode_shapes(modes, wing, title=f"{args.config}: mode shapes"), args.plot)
@@ -615,22 +632,22 @@ def _sweep(args) -> int:
             raise InputError(f"--grid {path} is given twice")
         grid[path] = values
     for name in grid:
-        resolve(model, name)  # unknown path: one-line error before any work
-    outputs = parse_list(args.outputs)
-    if not outputs:
+        params.resolve(model, name)  # unknown path: one-line error before any work
+    requested = outputs.parse_list(SWEEP_DEFAULT_OUTPUTS if args.outputs is None else args.outputs)
+    if not requested:
         raise InputError("--outputs needs at least one output name")
-    if args.plot and "harmonics" not in [name for name, _ in outputs]:
+    if args.plot and "harmonics" not in [name for name, _ in requested]:
         raise InputError("--plot draws the strain harmonics: add harmonics to --outputs")
-    wing = build_wing(cfg)
-    plan_outputs(outputs, model, wing, kind="sweep output")  # one-line errors before work
+    wing = config.build_wing(cfg)
+    outputs.plan(requested, model, wing, kind="sweep output")  # one-line errors before work
     t0 = time.perf_counter()
-    ds = sweep(model, grid, outputs=outputs, orders=orders, mode="zip" if args.zip else "product",
-               chunk_size=args.chunk_size, workers=args.workers,
-               progress=False if args.quiet else None,
-               config=cfg, wing=wing, **solver_options(cfg))
+    ds = sweeps.sweep(model, grid, outputs=requested, orders=orders,
+                      mode="zip" if args.zip else "product", chunk_size=args.chunk_size,
+                      workers=args.workers, progress=False if args.quiet else None,
+                      config=cfg, wing=wing, **config.solver_options(cfg))
     elapsed = time.perf_counter() - t0
-    if np.all(ds["status"].values == RESULTS.failed):  # nothing to keep: no file is written
-        raise SolveError(f"every point of the sweep failed: {RESULTS.failed.message}")
+    if np.all(ds["status"].values == solve.RESULTS.failed):  # nothing to keep: no file is written
+        raise SolveError(f"every point of the sweep failed: {solve.RESULTS.failed.message}")
     fig = None
     if args.plot:
         dims = list(ds["status"].dims)
@@ -641,10 +658,10 @@ def _sweep(args) -> int:
             fig = plot.sweep_map(sub, dims[0], dims[1], order=orders[-1], log=True,
                                  title=f"log10 {orders[-1]}w strain p-p (hatched: unstable)")
     if args.out:
-        save(ds, args.out)
+        sweeps.save(ds, args.out)
     if fig is not None:
         plot.save(fig, args.plot)
-    counts = {r.name: int(np.sum(ds["status"].values == r)) for r in RESULTS}
+    counts = {r.name: int(np.sum(ds["status"].values == r)) for r in solve.RESULTS}
     summary = {"points": int(ds["status"].size), "dims": dict(ds["status"].sizes),
                "status": counts, "elapsed_s": elapsed, "out": args.out, "plot": args.plot,
                "variables": {k: ds[k].attrs.get("units", "") for k in ds.data_vars}}
@@ -660,10 +677,10 @@ def _sweep(args) -> int:
             print(f"wrote {args.plot}")
     if counts["nonlinear"]:
         print(f"flapjax: warning: {counts['nonlinear']} points beyond the linear model's "
-              f"validity (status nonlinear): {RESULTS.nonlinear.message}", file=sys.stderr)
+              f"validity (status nonlinear): {solve.RESULTS.nonlinear.message}", file=sys.stderr)
     if counts["failed"]:  # some, not all (see above): kept, and marked by their status
         print(f"flapjax: warning: {counts['failed']} of {summary['points']} points failed "
-              f"(status failed; their outputs are NaN): {RESULTS.failed.message}",
+              f"(status failed; their outputs are NaN): {solve.RESULTS.failed.message}",
               file=sys.stderr)
     return 0
 
@@ -681,7 +698,7 @@ def _harmonics(args) -> int:
     if args.window <= 0:
         raise InputError(f"--window must be positive, got {args.window!r}")
     try:
-        check_scaling(args.scaling)
+        signal.check_scaling(args.scaling)
     except InputError:
         raise InputError(f"--scaling must be pp, amplitude or dft, got {args.scaling!r}")\
             from None
@@ -691,29 +708,29 @@ def _harmonics(args) -> int:
         check_destination(args.windows_csv)
     rec, micro = _read_microstrain(args)
     try:
-        table = windowed_harmonics(rec.t, micro, orders=orders, window_s=args.window,
-                                   start_s=args.start, stop_s=args.stop,
-                                   nominal_hz=args.nominal_hz, all_windows=args.all_windows,
-                                   scaling=args.scaling)
+        table = signal.windowed_harmonics(rec.t, micro, orders=orders, window_s=args.window,
+                                          start_s=args.start, stop_s=args.stop,
+                                          nominal_hz=args.nominal_hz,
+                                          all_windows=args.all_windows, scaling=args.scaling)
         sb = None
         if args.sidebands is not None:
-            sb = sidebands(rec.t, micro, table.mean_frequency, args.sidebands,
-                           window_s=args.window, start_s=args.start, stop_s=args.stop)
+            sb = signal.sidebands(rec.t, micro, table.mean_frequency, args.sidebands,
+                                  window_s=args.window, start_s=args.start, stop_s=args.stop)
     except ValueError as e:
         raise InputError(str(e)) from None
     dt = np.diff(rec.t)
     gaps = rec.gaps(5 * float(np.median(dt)))
     result = table.as_dict()
     result.update({"channel": args.channel,
-                   "units": f"microstrain {SCALING_UNITS[args.scaling]}",
+                   "units": f"microstrain {signal.SCALING_UNITS[args.scaling]}",
                    "samples": int(rec.t.size), "median_rate_hz": float(1 / np.median(dt)),
                    "gaps": len(gaps), "longest_gap_s": max((g[1] for g in gaps), default=0.0),
                    "notes": rec.notes})
     if sb is not None:
         result["sidebands"] = {
             "frequencies_hz": sb["frequencies"].tolist(),
-            args.scaling: scale(2 * sb["amplitude_mean"], args.scaling).tolist(),
-            "std": scale(2 * sb["amplitude_std"], args.scaling).tolist(),
+            args.scaling: signal.scale(2 * sb["amplitude_mean"], args.scaling).tolist(),
+            "std": signal.scale(2 * sb["amplitude_std"], args.scaling).tolist(),
         }
     if args.append:
         path = Path(args.append)
@@ -736,8 +753,9 @@ def _harmonics(args) -> int:
         for k, m, sd in zip(orders, table.mean_value, table.std_value, strict=True):
             print(f"  {k}w: {m:10.3f} +- {sd:.3f} microstrain {label}")
         if sb is not None:
-            for f, p, sd in zip(sb["frequencies"], scale(2 * sb["amplitude_mean"], args.scaling),
-                                scale(2 * sb["amplitude_std"], args.scaling), strict=True):
+            for f, p, sd in zip(sb["frequencies"],
+                                signal.scale(2 * sb["amplitude_mean"], args.scaling),
+                                signal.scale(2 * sb["amplitude_std"], args.scaling), strict=True):
                 print(f"  {f:7.3f} Hz: {p:10.3f} +- {sd:.3f} microstrain {label}")
         for w in table.rejected:
             print(f"  window [{w['start_s']:.2f}, {w['stop_s']:.2f}] s left out: {w['reason']}")
@@ -764,7 +782,7 @@ def _check_posterior_flags(args) -> None:
     limits.check("posterior draws", args.posterior * args.chains, where="--posterior x --chains")
     limits.check("posterior draws", args.warmup * args.chains, where="--warmup x --chains")
     if args.posterior:
-        require_blackjax()  # refuse now, not after the fit, when blackjax is missing
+        posterior.require_blackjax()  # refuse now, not after the fit, when blackjax is missing
 
 
 def _fit_report(res, args, out: dict, n_rows: int) -> int:
@@ -772,8 +790,8 @@ def _fit_report(res, args, out: dict, n_rows: int) -> int:
     the exit status (1 if the fit did not converge)."""
     post = None
     if args.posterior and res.converged:
-        post = sample_posterior(res, args.posterior, warmup=args.warmup,
-                                chains=args.chains, seed=args.seed)
+        post = posterior.posterior(res, args.posterior, warmup=args.warmup,
+                                   chains=args.chains, seed=args.seed)
         out["posterior"] = post.as_dict()
     elif args.posterior:
         res.warnings.append("no posterior: the fit did not converge")
@@ -812,9 +830,9 @@ def _fit(args) -> int:
     cfg, model = _load_model(args)
     names, bounds = parse_params(args.params)
     for n in names:
-        resolve(model, n)
-    data = read_table(args.data)
-    res = calibrate(model, data, names, bounds=bounds, steps=args.steps)
+        params.resolve(model, n)
+    data = calibration.read_table(args.data)
+    res = calibration.calibrate(model, data, names, bounds=bounds, steps=args.steps)
     out = res.as_dict()
     if args.plot and not res.converged:
         print("flapjax: note: the fit did not converge (exit 1): --plot is not written",
@@ -842,7 +860,7 @@ CALIBRATE_FILES = ("harmonics.csv", "fit.json", "fit.png")
 
 def _calibrate(args) -> int:
     _check_posterior_flags(args)
-    man = load_manifest(args.manifest)
+    man = manifest.load_manifest(args.manifest)
     out = Path(args.out) if args.out else (man.out or man.path.with_name(
         man.path.stem + "-calibration"))
     check_folder(out)
@@ -857,7 +875,7 @@ def _calibrate(args) -> int:
             print(f"flapjax calibrate: {line} ({time.perf_counter() - t0:.0f} s)",
                   file=sys.stderr, flush=True)
 
-    cal = run_calibration(man, progress=say)
+    cal = manifest.run(man, progress=say)
     res = cal.fit
     res.warnings[:0] = cal.warnings
     out_d = res.as_dict()
@@ -871,7 +889,7 @@ def _calibrate(args) -> int:
         (out / "figures").mkdir(parents=True, exist_ok=True)
     except OSError as e:
         raise InputError(f"--out {str(out)!r}: cannot make the folder: {e.strerror}") from None
-    write_text(out / "harmonics.csv", calibration_table_csv(cal.rows))
+    write_text(out / "harmonics.csv", manifest.table_csv(cal.rows))
     say("figures")
     figures = _calibration_figures(cal, out / "figures")
     plot.save(_calibration_overview(cal), out / "fit.png")
@@ -971,8 +989,9 @@ def _ringdown(args) -> int:
         raw = rec.channel(args.channel)
         clipped = (raw <= 0) | (raw >= 2**args.adc_bits - 1)
     window = args.start is not None or args.stop is not None
-    an = fit_decays(rec.t, micro, start=args.start, stop=args.stop, quadratic=args.quadratic,
-                    nominal_hz=args.nominal_hz, clipped=clipped, min_cycles=args.min_cycles)
+    an = ringdown.fit_decays(rec.t, micro, start=args.start, stop=args.stop,
+                             quadratic=args.quadratic, nominal_hz=args.nominal_hz,
+                             clipped=clipped, min_cycles=args.min_cycles)
     if window and not an.decays[0].accepted:
         d = an.decays[0]
         raise SolveError(f"the fit of [{d.start:.3f}, {d.stop:.3f}] s is not a result: "
@@ -1056,7 +1075,7 @@ def _demo(args) -> int:
 
     print("flapjax demo: paper wing of Schwab, Reid & Jankauski (2019), A = 45 deg, "
           "frequency 5-15 Hz", flush=True)
-    res = paper_study()
+    res = study.paper_study()
     f = res["freq_hz"]
     H = res["harmonics"]
     for name, status in res["status"].items():
@@ -1074,7 +1093,7 @@ def _demo(args) -> int:
                                            for c in cases))
     print("\nTable 3 comparison (air, 10 Hz, 45 deg), microstrain p-p:")
     print("                     1w      3w    3w/1w")
-    paper = SCHWAB2019_PAPER
+    paper = presets.SCHWAB2019_PAPER
     for coupling in ("one-way", "two-way"):
         h = res["table3"][coupling]
         print(f"  flapjax {coupling:8s} {h[0]:7.1f} {h[1]:7.1f}  {h[1] / h[0]:6.3f}")

@@ -14,6 +14,9 @@ ROOT = Path(__file__).resolve().parents[1]
 SHARED = ROOT.parent / "shared"
 sys.path.insert(0, str(Path(__file__).parent))
 os.environ.setdefault("MPLBACKEND", "Agg")
+# the CLI's compilation cache (flapjax._cache) stays off in tests: nothing is written to the
+# user's cache folder, in this process (run_cli) or in a subprocess (inherits the variable)
+os.environ.setdefault("FLAPJAX_NO_CACHE", "1")
 
 # hypothesis profiles (tests/test_fuzz.py): the default pass of the default suite, and a deep one,
 # `python -m pytest tests/test_fuzz.py --hypothesis-profile=long`.
