@@ -8,6 +8,8 @@ mode tables (`flapjax.modes.table`).
 
 from __future__ import annotations
 
+import dataclasses
+
 import equinox as eqx
 import jax.numpy as jnp
 import numpy as np
@@ -128,6 +130,23 @@ class Modes(eqx.Module):
                 f"unknown sensor {name!r}; gauges are {list(self.gauge_names)}"
             ) from None
 
+    def select(self, keep) -> Modes:
+        """A copy with only the modes `keep` (0-based indices in the order of the modes,
+        increasing, unique), e.g. the first bending and torsion modes and the first in-plane
+        mode of a plate (`[modes] select`). Every per-mode field is sliced alike."""
+        idx = _check_select(keep, self.count)
+        ix = jnp.asarray(idx)
+        per_mode = ("natural_frequency", "damping_ratio", "shape", "mass_moment_0",
+                    "mass_moment_x", "mass_moment_y", "tip_shape", "tip_twist", "shape_dx",
+                    "inplane_shape", "inplane_moment", "chord_line")
+        changes = {k: getattr(self, k)[ix] for k in per_mode if getattr(self, k) is not None}
+        changes["gauge_strain"] = self.gauge_strain[:, ix]
+        if self.mass_coupling is not None:
+            changes["mass_coupling"] = self.mass_coupling[ix][:, ix]
+        if self.character:
+            changes["character"] = tuple(self.character[i] for i in idx)
+        return dataclasses.replace(self, **changes)
+
     def with_measured(self, natural_frequency_hz=None, damping_ratio=None) -> Modes:
         """A copy with measured natural frequencies [Hz] and/or damping ratios substituted."""
         out = self
@@ -154,6 +173,18 @@ def _damping(damping_ratio, count: int) -> Array:
     zeta = jnp.broadcast_to(jnp.asarray(damping_ratio, dtype=jnp.float64), (count,))
     check_leaf("modes.damping_ratio", zeta)
     return zeta
+
+
+def _check_select(keep, count: int) -> tuple[int, ...]:
+    try:
+        idx = tuple(int(i) for i in keep)
+        ok = all(float(i) == int(i) and not isinstance(i, bool) for i in keep)
+    except (TypeError, ValueError):
+        ok, idx = False, ()
+    if not ok or not idx or list(idx) != sorted(set(idx)) or idx[0] < 0 or idx[-1] >= count:
+        raise InputError(f"modes.select must list increasing, unique mode indices in "
+                         f"0..{count - 1} (modes.count = {count}), got {keep!r}")
+    return idx
 
 
 def check_count(count) -> int:
