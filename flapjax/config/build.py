@@ -61,7 +61,14 @@ def build_modes(cfg: dict, wing=None):
     table)."""
     wing = build_wing(cfg) if wing is None else wing
     m = cfg["modes"]
-    modes = _build_modes(m, wing)
+    keep = m.get("select")
+    if keep is None:
+        modes = _build_modes(m, wing)
+    else:  # measured values and damping lists are per kept mode: applied after the selection
+        plain = {k: v for k, v in m.items() if k not in ("natural_frequency_hz", "damping_ratio")}
+        modes = _build_modes(plain, wing).select(keep)
+        modes = modes.with_measured(natural_frequency_hz=m.get("natural_frequency_hz"),
+                                    damping_ratio=m.get("damping_ratio", 0.0))
     eta = m.get("mass_proportional_damping")
     if eta is not None:
         # mass-proportional damping C = eta M (004_...txt eq. 3.53): zeta_k = eta / (2 w_k).

@@ -15,7 +15,9 @@ Schema (SI units unless the key names another unit)::
                   quadrature_points, elements (beam, plate: spanwise), chord_elements (plate),
                   chord_points, table (CSV path, relative to the config
                   file), normalise = "apply" | "check" | "none" (table),
-                  torsion = "st-venant" | "plate" (beam), mass_proportional_damping
+                  torsion = "st-venant" | "plate" (beam), mass_proportional_damping,
+                  select (0-based indices of the modes kept of the `count` lowest; the
+                  measured frequencies and damping lists then have one value per kept mode)
     [kinematics]  type = "sinusoidal" | "stroke-deviation-pitch" | "flapping-rotor",
                   frequency_hz; sinusoidal: amplitude_deg, heave_amplitude (root heave [m],
                   003_...txt eq. 2); stroke-deviation-pitch: amplitude_deg (stroke),
@@ -55,6 +57,7 @@ import math
 
 from .. import limits
 from ..errors import InputError
+from ..modes.base import check_select
 from ..modes.plate import PLATE_CHORD_ELEMENTS, PLATE_ELEMENTS, check_plate_size
 from ..params import REGISTRY
 from ..wing import RESERVED_NAMES
@@ -92,7 +95,7 @@ SCHEMA: dict[str, dict[str, str]] = {
         "source": STR, "count": INT, "natural_frequency_hz": LIST, "damping_ratio": NUMBERS,
         "quadrature_points": INT, "elements": INT, "chord_points": INT, "table": STR,
         "normalise": STR, "mass_proportional_damping": NUMBER, "torsion": STR,
-        "chord_elements": INT,
+        "chord_elements": INT, "select": LIST,
     },
     "kinematics": {
         "type": STR, "frequency_hz": NUMBER, "amplitude_deg": NUMBER, "heave_amplitude": NUMBER,
@@ -271,18 +274,18 @@ def _check_modes(m: dict) -> None:
     if m.get("source") == "plate":
         check_plate_size(m.get("elements", PLATE_ELEMENTS), m.get("chord_elements",
                                                                    PLATE_CHORD_ELEMENTS))
+    kept, what = m["count"], f"modes.count = {m['count']}"
+    if "select" in m:
+        check_select(m["select"], m["count"])
+        kept, what = len(m["select"]), f"the {len(m['select'])} modes of modes.select"
     zeta = m.get("damping_ratio", 0.0)
     REGISTRY["modes.damping_ratio"].check(zeta)
-    if isinstance(zeta, list) and len(zeta) != m["count"]:
-        raise InputError(
-            f"modes.damping_ratio has {len(zeta)} values for modes.count = {m['count']}"
-        )
+    if isinstance(zeta, list) and len(zeta) != kept:
+        raise InputError(f"modes.damping_ratio has {len(zeta)} values for {what}")
     fn = m.get("natural_frequency_hz")
     if fn is not None:
-        if len(fn) != m["count"]:
-            raise InputError(
-                f"modes.natural_frequency_hz has {len(fn)} values for modes.count = {m['count']}"
-            )
+        if len(fn) != kept:
+            raise InputError(f"modes.natural_frequency_hz has {len(fn)} values for {what}")
         REGISTRY["modes.natural_frequency_hz"].check(fn)
     qp = m.get("quadrature_points")
     if qp is not None and qp < 2:
