@@ -134,7 +134,7 @@ class Modes(eqx.Module):
         """A copy with only the modes `keep` (0-based indices in the order of the modes,
         increasing, unique), e.g. the first bending and torsion modes and the first in-plane
         mode of a plate (`[modes] select`). Every per-mode field is sliced alike."""
-        idx = _check_select(keep, self.count)
+        idx = check_select(keep, self.count)
         ix = jnp.asarray(idx)
         per_mode = ("natural_frequency", "damping_ratio", "shape", "mass_moment_0",
                     "mass_moment_x", "mass_moment_y", "tip_shape", "tip_twist", "shape_dx",
@@ -175,7 +175,7 @@ def _damping(damping_ratio, count: int) -> Array:
     return zeta
 
 
-def _check_select(keep, count: int) -> tuple[int, ...]:
+def check_select(keep, count: int) -> tuple[int, ...]:
     try:
         idx = tuple(int(i) for i in keep)
         ok = all(float(i) == int(i) and not isinstance(i, bool) for i in keep)
