@@ -145,7 +145,9 @@ def test_offset_layer_equals_a_thicker_plate():
     """A top layer of the plate's own material over the whole planform is a plate of thickness
     t + h whose mid-plane is offset by h/2 from the reference plane: with the membrane-bending
     coupling B and the mass offset m_1 the frequencies equal those of the thick plate (without
-    B the offset layer would be too stiff by the parallel-axis term)."""
+    B the offset layer would be too stiff by the parallel-axis term. The rotary inertia enters
+    the Guyan-condensed rotations to first order only, differently for the two reference planes:
+    1e-6 apart in the 6th mode.)"""
     t, h = 1e-3, 0.5e-3
     layer = Layer(name="skin", thickness=h, youngs_modulus=70e9, density=2700.0,
                   poisson_ratio=0.3, side="top")
@@ -153,7 +155,7 @@ def test_offset_layer_equals_a_thicker_plate():
     thick = _plate(0.1, 0.04, t + h)
     f1 = np.asarray(plate_modes(thin, 6, elements=8, chord_elements=3).natural_frequency)
     f2 = np.asarray(plate_modes(thick, 6, elements=8, chord_elements=3).natural_frequency)
-    np.testing.assert_allclose(f1, f2, rtol=1e-6)
+    np.testing.assert_allclose(f1, f2, rtol=1e-5)
 
 
 def _station_wing(th):
@@ -175,11 +177,12 @@ def test_gradients_match_central_differences_and_vmap_equals_a_loop():
     fd = np.stack([(np.asarray(_f1_and_strain(th.at[i].add(h[i])))
                     - np.asarray(_f1_and_strain(th.at[i].add(-h[i])))) / (2 * h[i])
                    for i in range(3)], -1)
-    np.testing.assert_allclose(J, fd, rtol=1e-5, atol=1e-5 * np.abs(fd).max(1, keepdims=True))
+    for row_ad, row_fd in zip(J, fd, strict=True):  # f1, then the gauge's modal strain
+        np.testing.assert_allclose(row_ad, row_fd, rtol=1e-5, atol=1e-5 * np.abs(row_fd).max())
     batch = th[None] * jnp.array([[1.0], [1.2], [0.9]])
     v = np.asarray(jax.vmap(_f1_and_strain)(batch))
     loop = np.stack([np.asarray(_f1_and_strain(b)) for b in batch])
-    np.testing.assert_allclose(v, loop, rtol=1e-12)
+    np.testing.assert_allclose(v, loop, rtol=1e-9)  # batched LAPACK: 2e-10 apart
 
 
 @pytest.mark.slow
