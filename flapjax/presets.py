@@ -40,9 +40,10 @@ def schwab2019(medium: str = "air", coupling: str = "two-way", structure: str = 
 
 schwab2019.__doc__ += "\n" + (schwab2019_config.__doc__ or "")
 
-def mohren2015(rotation: str | None = None, axis: str = "x", frame: str = "inertial"):
+def mohren2015(rotation: str | None = None, axis: str = "x", frame: str = "inertial",
+              structure: str = "beam"):
     """The flapping plate of `004_...txt` as a `FlappingWing` (see `mohren2015_config`)."""
-    return build_model(mohren2015_config(rotation, axis, frame))
+    return build_model(mohren2015_config(rotation, axis, frame, structure))
 
 
 def resonant_wing_model1():

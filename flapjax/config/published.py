@@ -117,8 +117,17 @@ def schwab2019_config(medium: str = "air", coupling: str = "two-way",
 MOHREN2015_AXES = {"x": [0.0, 0.0, 1.0], "y": [0.0, 1.0, 0.0]}
 
 
+#: `004_...txt` ch. 4.3 (release test): measured first bending and first twisting frequencies [Hz].
+MOHREN2015_MEASURED_HZ = (22.5, 122.5)
+#: the plate modes kept by `mohren2015_config(structure="plate")`: first bending, first torsion,
+#: second bending and the first in-plane (chordwise in-plane bending) mode of the 24 lowest of
+#: the 20 x 8 plate mesh, and the FE frequencies [Hz] of the last two (tested against the FE).
+MOHREN2015_PLATE_SELECT = (0, 1, 2, 20)
+MOHREN2015_PLATE_FE_HZ = (84.5, 1855.9)
+
+
 def mohren2015_config(rotation: str | None = None, axis: str = "x",
-                      frame: str = "inertial") -> dict:
+                      frame: str = "inertial", structure: str = "beam") -> dict:
     """Config dict of the flapping acrylic plate of Mohren (2015), `004_d85614fd45cd03be.txt`.
 
     Sources and assumptions:
@@ -146,7 +155,28 @@ def mohren2015_config(rotation: str | None = None, axis: str = "x",
       and 68.5 Hz.
     - Damping: mass-proportional, eta = 0.66 1/s (eq. 3.53), i.e. zeta_k = eta / (2 w_k).
     - Aerodynamics: none, as the Euler-Lagrange model of ch. 3.1 (Q_i = 0, eq. 3.54).
+    - `structure="plate"`: flat-shell plate modes (`flapjax.modes.plate`, 20 x 8 elements,
+      clamped root edge), of which four are kept (`MOHREN2015_PLATE_SELECT`): first bending,
+      first torsion, second bending, and the first in-plane mode (chordwise bending in the
+      plate's plane, 1856 Hz), which carries the Coriolis force of the flapping velocity (it
+      lies in the wing's plane; see `tests/test_mohren_axes.py` for what each axis does). The
+      plate FE gives 13.5 and 69.1 Hz for the first bending and twisting modes, where the
+      release test (ch. 4.3) measured 22.5 and 122.5 Hz: as for the paper wing of `000_...txt`,
+      the measured values replace them for the dynamics (the FE shapes are kept); at the FE's
+      13.5 Hz the 10 Hz flapping drives the lightly damped plate to a tip amplitude of 58 % of
+      the span, outside the linear model. The other two keep their FE frequencies
+      (`MOHREN2015_PLATE_FE_HZ`). The gauges read membrane plus bending strain.
     """
+    if structure not in ("beam", "plate"):
+        raise InputError(f"structure must be 'beam' or 'plate', got {structure!r}")
+    if structure == "plate":
+        cfg = mohren2015_config(rotation, axis, frame)
+        cfg["modes"] = {"source": "plate", "count": 24, "elements": 20, "chord_elements": 8,
+                        "select": list(MOHREN2015_PLATE_SELECT),
+                        "natural_frequency_hz": [*MOHREN2015_MEASURED_HZ,
+                                                 *MOHREN2015_PLATE_FE_HZ],
+                        "mass_proportional_damping": 0.66}
+        return cfg
     return {
         "wing": {"span": 0.05, "chord": 0.02, "thickness": 0.127e-3, "youngs_modulus": 3.0e9,
                  "density": 1180.0, "poisson_ratio": 0.35, "root_offset": 0.01},
@@ -284,6 +314,15 @@ CONFIGS = {
     "mohren2015-periodic-x": lambda: mohren2015_config("periodic", "x"),
     "mohren2015-periodic-y": lambda: mohren2015_config("periodic", "y"),
     "mohren2015-constant-x-thesis": lambda: mohren2015_config("constant", "x", "wing"),
+    "mohren2015-plate": lambda: mohren2015_config(structure="plate"),
+    "mohren2015-plate-constant-x": lambda: mohren2015_config("constant", "x",
+                                                             structure="plate"),
+    "mohren2015-plate-constant-y": lambda: mohren2015_config("constant", "y",
+                                                             structure="plate"),
+    "mohren2015-plate-periodic-x": lambda: mohren2015_config("periodic", "x",
+                                                             structure="plate"),
+    "mohren2015-plate-periodic-y": lambda: mohren2015_config("periodic", "y",
+                                                             structure="plate"),
     "resonant_wing_model1": lambda: resonant_wing_config(1),
     "resonant_wing_model2": lambda: resonant_wing_config(2),
     "pan2024_dw_a": pan2024_config,
@@ -303,6 +342,11 @@ DESCRIPTIONS = {
     "mohren2015-periodic-y": "004_...txt plate under periodic body rotation about thesis Y",
     "mohren2015-constant-x-thesis": "constant X rotation, body rate fixed in wing axes "
                                     "(thesis eq. 3.20)",
+    "mohren2015-plate": "004_...txt plate with plate modes (in-plane mode kept), no rotation",
+    "mohren2015-plate-constant-x": "plate modes, constant body rotation about thesis X",
+    "mohren2015-plate-constant-y": "plate modes, constant body rotation about thesis Y",
+    "mohren2015-plate-periodic-x": "plate modes, periodic body rotation about thesis X",
+    "mohren2015-plate-periodic-y": "plate modes, periodic body rotation about thesis Y",
     "resonant_wing_model1": "resonant CFRP-rod/EPP wing of 003_...txt, model 1, quasi-steady air",
     "resonant_wing_model2": "resonant CFRP-rod/EPP wing of 003_...txt, model 2, quasi-steady air",
     "pan2024_dw_a": "flapping-wing rotor wing DW-A of 002_...txt, quasi-steady air",
