@@ -348,6 +348,21 @@ def _strain_rows(X, xi, eta):
     return Bm, Bb, Bs, Bi, det, N
 
 
+def _spd_solve(A, B):
+    """A^-1 B for a batch of small SPD matrices A (..., n, n) by Gauss-Jordan elimination
+    without pivoting (unrolled elementwise operations: far cheaper to compile than a batched
+    LU, and exact in exact arithmetic for SPD A)."""
+    n = A.shape[-1]
+    for i in range(n):
+        onehot = np.arange(n) == i
+        piv = A[..., i, i][..., None]
+        ra, rb = A[..., i, :] / piv, B[..., i, :] / piv
+        f = A[..., :, i] * (1.0 - onehot)
+        A = jnp.where(onehot[:, None], ra[..., None, :], A - f[..., None] * ra[..., None, :])
+        B = jnp.where(onehot[:, None], rb[..., None, :], B - f[..., None] * rb[..., None, :])
+    return B
+
+
 def _iso_q(E, nu, G):
     z = jnp.zeros_like(E)
     f = E / (1 - nu**2)
@@ -421,26 +436,31 @@ def _elements(wing: Wing, mesh: PlateMesh):
            + jnp.einsum("ep,epai,epab,epbj->eij", wd, Bs, S, Bs))
     Kda = jnp.einsum("ep,epai,epab,epbj->eij", wd, Bmb, C, Bia)
     Kaa = jnp.einsum("ep,epai,epab,epbj->eij", wd, Bia, C, Bia)
-    R = -jnp.linalg.solve(Kaa, jnp.swapaxes(Kda, -1, -2))  # (E, 4, 24)
+    R = -_spd_solve(Kaa, jnp.swapaxes(Kda, -1, -2))  # (E, 4, 24)
     Ke = Kdd + Kda @ R
     Ke = 0.5 * (Ke + jnp.swapaxes(Ke, -1, -2))
-    # 3-D displacement rows: Phi0 (u, v, w), Phi1 (the z coefficient: r_y, -r_x, 0).
-    Nj = jnp.asarray(N)
-    z4 = jnp.zeros_like(Nj)
-    Phi0 = _place(jnp.stack([Nj, z4, z4], -2), 0) + _place(jnp.stack([z4, Nj, z4], -2), 1) \
-        + _place(jnp.stack([z4, z4, Nj], -2), 2)
-    Phi1 = _place(jnp.stack([Nj, z4, z4], -2), 4) - _place(jnp.stack([z4, Nj, z4], -2), 3)
-    Mc = (jnp.einsum("ep,epia,eplb->eilab", wd * m0, Phi0, Phi0)
-          + jnp.einsum("ep,epia,eplb->eilab", wd * m1, Phi0, Phi1)
-          + jnp.einsum("ep,epia,eplb->eilab", wd * m1, Phi1, Phi0)
-          + jnp.einsum("ep,epia,eplb->eilab", wd * m2, Phi1, Phi1))
+    Me = (jnp.einsum("ep,pia,pib->eab", wd * m0, _PHI0, _PHI0)
+          + jnp.einsum("ep,pia,pib->eab", wd * m1, _PHI0, _PHI1)
+          + jnp.einsum("ep,pia,pib->eab", wd * m1, _PHI1, _PHI0)
+          + jnp.einsum("ep,pia,pib->eab", wd * m2, _PHI1, _PHI1))
     idx = (NDOF * mesh.quads[:, :, None] + np.arange(NDOF)[None, None, :]).reshape(ne, -1)
-    return Ke, Mc, R, idx
+    X_gp = jnp.einsum("pa,eac->epc", _N_GP, X)
+    return Ke, Me, R, idx, dict(wd=wd, m0=m0, m1=m1, m2=m2, xy=X_gp)
 
 
-def _diag(Mc):
-    """The component-diagonal blocks M_ii of a split mass (..., 3, 3, a, b) -> (..., 3, a, b)."""
-    return Mc[..., np.arange(3), np.arange(3), :, :]
+def _displacement_rows():
+    """3-D displacement rows at the 2 x 2 Gauss points: Phi0 (u, v, w) and Phi1 (their z
+    coefficients r_y, -r_x, 0), each (4 points, 3, 24), and N (4 points, 4 nodes) (numpy)."""
+    gx, gy = np.meshgrid(_XG2, _XG2, indexing="ij")
+    N, _ = _shape(gx.ravel(), gy.ravel())
+    phi0, phi1 = np.zeros((4, 3, 4, NDOF)), np.zeros((4, 3, 4, NDOF))
+    for i in range(3):
+        phi0[:, i, :, i] = N
+    phi1[:, 0, :, 4], phi1[:, 1, :, 3] = N, -N
+    return phi0.reshape(4, 3, -1), phi1.reshape(4, 3, -1), N
+
+
+_PHI0, _PHI1, _N_GP = _displacement_rows()
 
 
 def _assemble(values, idx, n):
@@ -449,10 +469,10 @@ def _assemble(values, idx, n):
 
 def _matrices(wing: Wing, s, eta, extra, root):
     mesh = plate_mesh(wing, s, eta)
-    Ke, Mc, R, idx = _elements(wing, mesh)
+    Ke, Me, R, idx, gp = _elements(wing, mesh)
     n = NDOF * mesh.plate_nodes
     K = _assemble(Ke, idx, n)
-    M = _assemble(jnp.sum(_diag(Mc), axis=1), idx, n)
+    M = _assemble(Me, idx, n)
     active = np.ones(n, bool)
     active[NDOF - 1::NDOF] = False  # no drilling stiffness in the plate
     clamp = np.zeros(n, bool)
@@ -478,16 +498,9 @@ def _matrices(wing: Wing, s, eta, extra, root):
         if ex.clamp is not None:
             clamp = clamp | np.asarray(ex.clamp, bool)
         mesh = ex.mesh
-        if ex.M_split is not None:
-            extra_split = ex.M_split
-        else:
-            t = np.zeros((3, n2), bool)
-            for i in range(3):
-                t[i, i::NDOF] = True
-            extra_split = jnp.stack([jnp.stack([ex.M * (t[i][:, None] & t[j][None, :])
-                                                for j in range(3)]) for i in range(3)])
+        extra_split = ex.M if ex.M_split is None else ex.M_split
     free = active & ~clamp
-    return mesh, K, M, free, dict(Ke=Ke, Mc=Mc, R=R, idx=idx, extra_split=extra_split)
+    return mesh, K, M, free, dict(R=R, idx=idx, gp=gp, extra_split=extra_split)
 
 
 def plate_matrices(wing: Wing, elements: int = PLATE_ELEMENTS,
@@ -518,15 +531,18 @@ def _solve(K, M, free, count):
     t = np.flatnonzero(free & (dof < 3))
     r = np.flatnonzero(free & (dof >= 3))
     Ktt, Ktr, Krr = K[np.ix_(t, t)], K[np.ix_(t, r)], K[np.ix_(r, r)]
-    X = -jnp.linalg.solve(Krr, Ktr.T)  # (r, t)
+    # two triangular inverses (each a TriangularSolve, the costly op to compile) do the work
+    Lr = jnp.linalg.cholesky(0.5 * (Krr + Krr.T))
+    Lri = jsl.solve_triangular(Lr, jnp.eye(len(r)), lower=True)
+    X = -(Lri.T @ (Lri @ Ktr.T))  # -K_rr^-1 K_rt, (r, t)
     Kr = Ktt + Ktr @ X
     Mtt, Mtr, Mrr = M[np.ix_(t, t)], M[np.ix_(t, r)], M[np.ix_(r, r)]
     Mr = Mtt + Mtr @ X + X.T @ Mtr.T + X.T @ Mrr @ X
     Kr, Mr = 0.5 * (Kr + Kr.T), 0.5 * (Mr + Mr.T)
-    Lc = jnp.linalg.cholesky(Mr)
-    A = jsl.solve_triangular(Lc, jsl.solve_triangular(Lc, Kr, lower=True).T, lower=True)
+    Li = jsl.solve_triangular(jnp.linalg.cholesky(Mr), jnp.eye(len(t)), lower=True)
+    A = Li @ Kr @ Li.T
     lam, U = safe_eigh(0.5 * (A + A.T))
-    Vt = jsl.solve_triangular(Lc.T, U[:, :count], lower=False)
+    Vt = Li.T @ U[:, :count]
     V = jnp.zeros((len(free), count)).at[t].set(Vt).at[r].set(X @ Vt)
     return lam[:count], V
 
@@ -665,21 +681,21 @@ def _plate_core(wing, count, s, eta, chord_points, span_points, root, extra, gau
     per_pt_n = lambda a: jnp.broadcast_to(  # noqa: E731
         a[:, :, None, None, :], bshape + (count,)).reshape(m, count).T
 
-    # mass integrals from the component-split element mass matrices
-    Mc, idx = el["Mc"], el["idx"]
+    # mass integrals from the 3-D displacement field at the Gauss points of the mass matrix
+    idx, gp = el["idx"], el["gp"]
     de = V[idx]  # (E, 24, n) (plate elements)
-    B = jnp.einsum("ean,eilab,ebm->nmil", de, Mc, de)
-    xy = mesh.nodes
-    fields = jnp.stack([jnp.ones(xy.shape[0]), xy[:, 0], xy[:, 1]], -1)  # (N', 3)
-    gl = jnp.zeros((xy.shape[0], NDOF, 3, 3)).at[:, jnp.arange(3), jnp.arange(3), :].set(
-        fields[:, None, :])  # (nodes, dof, component i, field f)
-    ge_ = gl.reshape(-1, 3, 3)[idx]  # (E, 24, 3, 3)
-    moments = jnp.einsum("ean,eiab,ebif->nif", de, _diag(Mc), ge_)  # (n, 3 comp, 3 field)
+    phi0 = jnp.einsum("pia,ean->epin", _PHI0, de)
+    phi1 = jnp.einsum("pia,ean->epin", _PHI1, de)
+    wd, m0, m1, m2 = gp["wd"], gp["m0"], gp["m1"], gp["m2"]
+    B = (jnp.einsum("ep,epin,eplm->nmil", wd * m0, phi0, phi0)
+         + jnp.einsum("ep,epin,eplm->nmil", wd * m1, phi0, phi1)
+         + jnp.einsum("ep,epin,eplm->nmil", wd * m1, phi1, phi0)
+         + jnp.einsum("ep,epin,eplm->nmil", wd * m2, phi1, phi1))
+    f_gp = jnp.concatenate([jnp.ones(wd.shape + (1,)), gp["xy"]], -1)  # (E, P, 3): 1, x, y
+    moments = jnp.einsum("ep,epin,epf->nif", wd, m0[..., None, None] * phi0
+                         + m1[..., None, None] * phi1, f_gp)  # (n, 3 components, 3 fields)
     if el["extra_split"] is not None:
-        Ms = el["extra_split"]
-        B = B + jnp.einsum("an,ilab,bm->nmil", V, Ms, V)
-        g_full = gl.reshape(-1, 3, 3)
-        moments = moments + jnp.einsum("an,iab,bif->nif", V, _diag(Ms), g_full)
+        B, moments = _extra_mass(el["extra_split"], V, mesh.nodes, B, moments)
 
     # tip: W at x = 0 on the tip row, and the tip chord line's slope
     xt, wt = X[-1, :, 0], Vp[-1, :, 2]  # x decreasing with j
@@ -699,6 +715,24 @@ def _plate_core(wing, count, s, eta, chord_points, span_points, root, extra, gau
         leading_edge=per_pt(le_s), inplane_shape=inplane, inplane_moment=moments[:, :2],
         mass_coupling=B, chord_line=per_pt_n(line0), gauge_names=wing.gauge_names,
     )
+
+
+def _extra_mass(Ms, V, nodes, B, moments):
+    """Add an extra contribution's mass to the couplings and moments: from its component split
+    (3, 3, 6N', 6N'), or from the translational blocks of its M (6N', 6N')."""
+    f = jnp.stack([jnp.ones(nodes.shape[0]), nodes[:, 0], nodes[:, 1]], -1)  # (N', 3)
+    Vn = V.reshape(nodes.shape[0], NDOF, -1)
+    if Ms.ndim == 2:
+        nn = nodes.shape[0]
+        Mt = Ms.reshape(nn, NDOF, nn, NDOF)[:, :3, :, :3]  # (a, i, b, l)
+        B = B + jnp.einsum("ain,aibl,blm->nmil", Vn[:, :3], Mt, Vn[:, :3])
+        Mi = Mt[:, np.arange(3), :, np.arange(3)]  # (i, a, b)
+        return B, moments + jnp.einsum("ain,iab,bf->nif", Vn[:, :3], Mi, f)
+    B = B + jnp.einsum("an,ilab,bm->nmil", V, Ms, V)
+    g = jnp.zeros((nodes.shape[0], NDOF, 3, 3)).at[:, np.arange(3), np.arange(3), :].set(
+        f[:, None, :]).reshape(-1, 3, 3)  # (DOF, component, field)
+    Mi = Ms[np.arange(3), np.arange(3)]
+    return B, moments + jnp.einsum("an,iab,bif->nif", V, Mi, g)
 
 
 def _gauge_strain(wing, mesh, el, V, gauges, count):
