@@ -60,6 +60,14 @@ def schwab2019_config(medium: str = "air", coupling: str = "two-way",
       overstates its stiffening of the 20 mm plate by a 6.35 mm patch. The patch moves the
       neutral axis up by
       9 um and stiffens the section by 60 %, which lowers the modal strain at the gauge.
+    - `structure="plate"`: flat-shell plate modes (`flapjax.modes.plate`, 24 x 8 elements,
+      mesh lines on the patch's edges, clamped root edge) with the gauge patch as a laminate
+      region of the elements it covers (its own A, B, D: the neutral surface moves under the
+      patch only), the card and patch as for the beam. The plate FE gives f1 = 34.1 Hz (the
+      paper's ABAQUS model 31.5 Hz, the plain plate 31.6 Hz): with the patch at the clamp
+      (assumed above) its stiffening of the root raises f1 by 8 %. The gauge reads the
+      plate's membrane plus bending strain averaged over the grid. The measured Table 2 value
+      replaces f1 for the dynamics, as for the beam.
     - Aerodynamics: C = 3.0, rho_f = 1.22 kg/m^3 in air and 0 in vacuum (section "Model-Theory
       Comparison"; the chamber at 500 mTorr has 0.05 % of ambient density, neglected).
     """
@@ -67,8 +75,9 @@ def schwab2019_config(medium: str = "air", coupling: str = "two-way",
         raise InputError(f"medium must be 'air' or 'vacuum', got {medium!r}")
     if coupling not in ("two-way", "one-way"):
         raise InputError(f"coupling must be 'two-way' or 'one-way', got {coupling!r}")
-    if structure not in ("cantilever", "beam"):
-        raise InputError(f"structure must be 'cantilever' or 'beam', got {structure!r}")
+    if structure not in ("cantilever", "beam", "plate"):
+        raise InputError(
+            f"structure must be 'cantilever', 'beam' or 'plate', got {structure!r}")
     air = medium == "air"
     cfg = {
         "wing": {
@@ -95,7 +104,7 @@ def schwab2019_config(medium: str = "air", coupling: str = "two-way",
             "linearised": True,
         },
     }
-    if structure == "beam":
+    if structure in ("beam", "plate"):
         g = SCHWAB2019_GAUGE
         patch_mass = POLYIMIDE_DENSITY * g["length"] * g["width"] * g["thickness"]
         w = cfg["wing"]
@@ -108,6 +117,8 @@ def schwab2019_config(medium: str = "air", coupling: str = "two-way",
         }]
         cfg["modes"]["source"] = "beam"
         cfg["modes"]["elements"] = 40
+    if structure == "plate":
+        cfg["modes"].update(source="plate", elements=24, chord_elements=8)
     return copy.deepcopy(cfg)
 
 
@@ -308,6 +319,9 @@ CONFIGS = {
     "schwab2019-vacuum": lambda: schwab2019_config("vacuum", "two-way"),
     "schwab2019-air-beam": lambda: schwab2019_config("air", "two-way", "beam"),
     "schwab2019-vacuum-beam": lambda: schwab2019_config("vacuum", "two-way", "beam"),
+    "schwab2019-air-plate": lambda: schwab2019_config("air", "two-way", "plate"),
+    "schwab2019-air-one-way-plate": lambda: schwab2019_config("air", "one-way", "plate"),
+    "schwab2019-vacuum-plate": lambda: schwab2019_config("vacuum", "two-way", "plate"),
     "mohren2015": mohren2015_config,
     "mohren2015-constant-x": lambda: mohren2015_config("constant", "x"),
     "mohren2015-constant-y": lambda: mohren2015_config("constant", "y"),
@@ -335,6 +349,9 @@ DESCRIPTIONS = {
     "schwab2019-vacuum": "paper wing of 000_...txt in vacuum",
     "schwab2019-air-beam": "paper wing in air, beam FE modes with the gauge patch",
     "schwab2019-vacuum-beam": "paper wing in vacuum, beam FE modes with the gauge patch",
+    "schwab2019-air-plate": "paper wing in air, plate FE modes with the gauge patch laminate",
+    "schwab2019-air-one-way-plate": "paper wing in air, one-way drag, plate FE modes",
+    "schwab2019-vacuum-plate": "paper wing in vacuum, plate FE modes with the gauge patch",
     "mohren2015": "flapping acrylic plate of 004_...txt, two strain probes, no body rotation",
     "mohren2015-constant-x": "004_...txt plate under constant body rotation about thesis X",
     "mohren2015-constant-y": "004_...txt plate under constant body rotation about thesis Y",
