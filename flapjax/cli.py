@@ -45,6 +45,7 @@ calibration = _Later("flapjax.calibration")
 config = _Later("flapjax.config")
 design = _Later("flapjax.design")
 manifest = _Later("flapjax.manifest")
+mode_tables = _Later("flapjax.modes.table")
 outputs = _Later("flapjax.outputs")
 params = _Later("flapjax.params")
 plot = _Later("flapjax.plot")
@@ -164,7 +165,11 @@ def _parser() -> argparse.ArgumentParser:
     mo.add_argument("--set", action="append", default=[], metavar="PATH=VALUE",
                     help="override a config key, e.g. wing.thickness=0.2e-3 (repeatable)")
     mo.add_argument("--json", action="store_true", help="machine-readable output")
-    mo.add_argument("--plot", metavar="FILE.png", help="draw the mode shapes")
+    mo.add_argument("--plot", metavar="FILE.png",
+                    help="draw the mode shapes (plate modes: contours over the planform)")
+    mo.add_argument("--table", metavar="FILE.csv",
+                    help="write the modes as a mode table ([modes] source = beam or plate; read "
+                         "back with source = table, flapjax.modes.table)")
     op = sub.add_parser("optimize", help="gradient-based design of the wing's stiffness")
     op.add_argument("config", help="TOML file or preset name ([modes] source = beam)")
     op.add_argument("--design", required=True, metavar="DESIGN.toml",
@@ -473,7 +478,12 @@ def _modes(args) -> int:
 
     if args.plot:
         plot.check_writable(args.plot, image=True)
+    if args.table:
+        check_destination(args.table)
     cfg = _load_config(args)
+    source = cfg["modes"].get("source", "cantilever")
+    if args.table and source not in ("beam", "plate"):
+        raise InputError(f"--table writes beam or plate modes; modes.source is {source!r}")
     wing = config.build_wing(cfg)
     modes = config.build_modes(cfg, wing)
     f = np.asarray(modes.natural_frequency) / (2 * np.pi)
@@ -496,6 +506,9 @@ def _modes(args) -> int:
         result["model_natural_frequency_hz"] = [float(v) for v in own]
     if args.plot:
         plot.save(plot.mode_shapes(modes, wing, title=f"{args.config}: mode shapes"), args.plot)
+    if args.table:
+        mode_tables.write_mode_table(config.build_mode_table(cfg, wing), args.table)
+        result["table"] = str(args.table)
     if args.json:
         _print_json(result)
         return 0

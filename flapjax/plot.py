@@ -90,8 +90,11 @@ def mode_shapes(modes, wing=None, *, title: str | None = None):
 
     At each spanwise station the chordwise samples are fitted by a polynomial (degree up to 2;
     exact for the beam shapes, linear along the chord) and drawn across the chord of `wing`
-    (default: the span of the samples)."""
+    (default: the span of the samples). Modes that also move in the plane (plate modes, plate
+    tables) are drawn by `plate_mode_shapes`."""
 
+    if getattr(modes, "inplane_shape", None) is not None:
+        return plate_mode_shapes(modes, wing, title=title)
     n = min(modes.count, 6)
     cols = min(n, 3)
     rows = (n + cols - 1) // cols
@@ -131,6 +134,100 @@ def mode_shapes(modes, wing=None, *, title: str | None = None):
         ax.set_ylabel("y (from flapping axis) [mm]")
         ax.set_aspect("equal")
     fig.colorbar(mesh, ax=axes.ravel().tolist(), shrink=0.8, label="W / max|W| (0: black)")
+    if title:
+        fig.suptitle(title)
+    return fig
+
+
+#: most panels `plate_mode_shapes` draws (the lowest modes).
+PLATE_PANELS = 12
+
+
+def _strip_grid(x, y, values):
+    """Points of strips (points sharing a y) as (ny, nx) grids sorted in y and x, or None when
+    the strips do not all hold the same number of points."""
+    keys = np.round(y / (np.max(np.abs(y)) or 1.0), 10)
+    ys, inv, counts = np.unique(keys, return_inverse=True, return_counts=True)
+    if np.any(counts != counts[0]) or counts[0] < 2 or ys.size < 2:
+        return None
+    order = np.lexsort((x, inv))
+    shape = (ys.size, int(counts[0]))
+    return [np.asarray(v)[..., order].reshape(np.shape(v)[:-1] + shape) for v in
+            (x, y, *values)]
+
+
+def _outline(modes, wing):
+    """The planform's outline (x, y) [m] from the strips' leading edges and chords, extended
+    linearly to the root and the tip of `wing` (numpy only: no new section evaluation), or
+    None where the modes carry no chord."""
+    if wing is None or modes.leading_edge is None or modes.chord is None:
+        return None
+    y = np.asarray(modes.y, dtype=float)
+    ys, first = np.unique(np.round(y, 12), return_index=True)
+    le, c = np.asarray(modes.leading_edge)[first], np.asarray(modes.chord)[first]
+    ends = [float(wing.root_offset), float(wing.root_offset) + float(wing.span)]
+    if ys.size >= 2:
+        le, c = (np.interp(np.r_[ends[0], ys, ends[1]], ys, v, left=np.nan, right=np.nan)
+                 for v in (le, c))
+        for v, src in ((le, np.asarray(modes.leading_edge)[first]),
+                       (c, np.asarray(modes.chord)[first])):
+            v[0] = src[0] - (src[1] - src[0]) * (ys[0] - ends[0]) / (ys[1] - ys[0])
+            v[-1] = src[-1] + (src[-1] - src[-2]) * (ends[1] - ys[-1]) / (ys[-1] - ys[-2])
+        ys = np.r_[ends[0], ys, ends[1]]
+    return (np.concatenate([le, (le - c)[::-1], le[:1]]),
+            np.concatenate([ys, ys[::-1], ys[:1]]))
+
+
+def plate_mode_shapes(modes, wing=None, *, title: str | None = None):
+    """Plate mode shapes as filled contours over the planform (x chordwise, y spanwise), one
+    panel per mode (the lowest `PLATE_PANELS`), titled with the natural frequency [Hz] and the
+    character of each mode (`flapjax.modes.mode_character`).
+
+    Each panel draws the displacement component that carries most of the mode's
+    area integral of its square: W for transverse modes (bending, torsion, chordwise bending), U
+    (chordwise) or V (spanwise) for in-plane modes, named in the title, scaled by its largest
+    magnitude, with contour lines every 0.2 and the nodal line (0) in black. The outline is the
+    planform of `wing` (leading and trailing edges, root and tip), where given."""
+
+    plt = _plt()
+    n = min(modes.count, PLATE_PANELS)
+    cols = min(n, 3)
+    rows = (n + cols - 1) // cols
+    fig, axes = plt.subplots(rows, cols, figsize=(3.2 * cols, 3.4 * rows),
+                             layout="constrained", squeeze=False)
+    x, y, a = (np.asarray(v, dtype=float) for v in (modes.x, modes.y, modes.area))
+    W, UV = np.asarray(modes.shape, dtype=float), np.asarray(modes.inplane_shape, dtype=float)
+    comps = np.concatenate([UV, W[:, None, :]], axis=1)  # (n, 3, m): U, V, W
+    grid = _strip_grid(x, y, [comps])
+    f = np.asarray(modes.natural_frequency) / (2 * np.pi)
+    levels = np.linspace(-1.0, 1.0, 11)
+    filled = None
+    outline = _outline(modes, wing)
+    for k, ax in enumerate(axes.ravel()):
+        if k >= n:
+            ax.set_visible(False)
+            continue
+        energy = (a * comps[k] ** 2).sum(axis=1)
+        c = 2 if energy[2] >= 0.5 * energy.sum() else int(np.argmax(energy[:2]))
+        field = comps[k, c] / (np.max(np.abs(comps[k, c])) or 1.0)
+        if grid is not None:
+            X, Y, G = grid[0], grid[1], grid[2][k, c] / (np.max(np.abs(comps[k, c])) or 1.0)
+            filled = ax.contourf(X * 1e3, Y * 1e3, G, levels=levels, cmap="RdBu_r",
+                                 extend="neither")
+            ax.contour(X * 1e3, Y * 1e3, G, levels=levels[levels != 0], colors="0.3",
+                       linewidths=0.4)
+            ax.contour(X * 1e3, Y * 1e3, G, levels=[0.0], colors="k", linewidths=0.8)
+        else:
+            filled = ax.tricontourf(x * 1e3, y * 1e3, field, levels=levels, cmap="RdBu_r")
+        if outline is not None:
+            ax.plot(outline[0] * 1e3, outline[1] * 1e3, color="k", linewidth=0.8)
+        ch = f", {modes.character[k]}" if modes.character else ""
+        ax.set_title(f"mode {k + 1}: {f[k]:.1f} Hz{ch} ({'UVW'[c]})", fontsize=9)
+        ax.set_xlabel("x (chordwise) [mm]")
+        ax.set_ylabel("y (span) [mm]")
+        ax.set_aspect("equal")
+    fig.colorbar(filled, ax=axes.ravel().tolist(), shrink=0.8,
+                 label="displacement / max (0: black)")
     if title:
         fig.suptitle(title)
     return fig

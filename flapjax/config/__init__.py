@@ -12,6 +12,7 @@ the value.
 from .build import (
     build_aero,
     build_kinematics,
+    build_mode_table,
     build_model,
     build_modes,
     build_wing,
@@ -29,6 +30,7 @@ __all__ = [
     "apply_set",
     "build_aero",
     "build_kinematics",
+    "build_mode_table",
     "build_model",
     "build_modes",
     "build_wing",

@@ -23,7 +23,14 @@ from ..aero import (
 )
 from ..errors import InputError
 from ..model import FlappingWing
-from ..modes import beam_modes, cantilever_modes, plate_modes, table_modes
+from ..modes import (
+    beam_mode_table,
+    beam_modes,
+    cantilever_modes,
+    plate_mode_table,
+    plate_modes,
+    table_modes,
+)
 from ..modes.plate import PLATE_CHORD_ELEMENTS, PLATE_ELEMENTS
 from ..params import REGISTRY
 from ..wing import Layer, StrainGauge, Wing
@@ -100,6 +107,23 @@ def _build_modes(m, wing):
                        damping_ratio=m.get("damping_ratio"),
                        quadrature_points=m.get("quadrature_points", 48),
                        chord_points=m.get("chord_points", 3), **common)
+
+
+def build_mode_table(cfg: dict, wing=None):
+    """The `ModeTable` of a validated config's beam or plate modes (`beam_mode_table`,
+    `plate_mode_table`; the mesh of [modes], all `count` modes, the model's frequencies), e.g.
+    to read back with [modes] source = "table". Keep the mesh keys in step with `_build_modes`."""
+    wing = build_wing(cfg) if wing is None else wing
+    m = cfg["modes"]
+    source = m.get("source", "cantilever")
+    if source == "beam":
+        return beam_mode_table(wing, m["count"], elements=m.get("elements", 40),
+                               torsion=m.get("torsion", "st-venant"))
+    if source == "plate":
+        return plate_mode_table(wing, m["count"], elements=m.get("elements", PLATE_ELEMENTS),
+                                chord_elements=m.get("chord_elements", PLATE_CHORD_ELEMENTS))
+    raise InputError(f"a mode table is written of beam or plate modes; modes.source is "
+                     f"{source!r}")
 
 
 def build_kinematics(k: dict):

@@ -27,11 +27,36 @@ Mass integrals use, at each spanwise Gauss point, two chordwise points $x_{cg} \
 $r^2 = \int x^2 dm/\mu - x_{cg}^2$ and half the mass each: exact for shapes linear along the
 chord at each station. A gauge without a strain row gets
 $-(z_g - z_{na})[W_{,y}(y_2) - W_{,y}(y_1)]/(y_2 - y_1)$ from the interpolated shape.
+
+**Plate tables** (modes that also move in the wing's plane, e.g. `plate_mode_table`, or a shell
+export): besides the `shape` rows of W, rows of kind `shape_u` and `shape_v` give the in-plane
+displacements U (along x, chordwise) and V (along y, spanwise) of the mid-plane at the same
+points, same scale::
+
+    shape_u,,0.010,0.005,2.1e-5,0.93
+    shape_v,,0.010,0.005,-4.0e-6,0.12
+
+Either no point or every `shape` point has both (each at the x, y of a `shape` row, in any
+order). A table without them reads as before (transverse modes). U and V are interpolated as W
+is and give the in-plane fields of `Modes` (`inplane_shape`, `inplane_moment`, `mass_coupling`,
+`chord_line`), so the modal equation of a plate table is the in-plane one of `flapjax.model`:
+
+- normalisation: $\int (U_k^2 + V_k^2 + W_k^2)\,dm = 1$ (with `"apply"`; `"check"` checks it);
+- mass integrals $\int (U_k, V_k)(1, x, y)\,dm$ and
+  $B_{kj,il} = \int\phi_{k,i}\phi_{j,l}\,dm$ ($\phi = (U, V, W)$) with the two-point mass
+  quadrature above: exact for fields linear along the chord; for chordwise-bending modes the
+  quadrature error is that of a two-point rule on a quadratic (a few per cent on
+  $\int W^2 dm$). The laminate's mass offset and rotary inertia, which the plate FE keeps, are
+  left out (the table has the mid-plane only). A table written by `plate_mode_table` is
+  mass-normalised by the FE itself: read it with `normalise = "none"` to keep the FE's scale;
+- each spanwise strip's deformed chord line is the line through W at the leading and the trailing
+  edge (`shape_dx` its slope, `chord_line` its value at x = 0), as the plate modes have it.
 """
 
 from __future__ import annotations
 
 import csv
+import dataclasses
 import io
 import math
 from dataclasses import dataclass, field
@@ -55,7 +80,8 @@ NORMALISE = ("apply", "check", "none")
 @dataclass(frozen=True)
 class ModeTable:
     """A mode table in memory (numpy): `frequency_hz` (n,), `x`, `y` (P,) [m], `shape` (P, n),
-    optional `damping_ratio` (n,) and `strain` {gauge: (n,)}."""
+    optional `damping_ratio` (n,), `strain` {gauge: (n,)} and `inplane` (P, 2, n), the in-plane
+    displacements (U, V) at the points of a plate table (module docstring)."""
 
     frequency_hz: np.ndarray
     x: np.ndarray
@@ -63,6 +89,7 @@ class ModeTable:
     shape: np.ndarray
     damping_ratio: np.ndarray | None = None
     strain: dict = field(default_factory=dict)
+    inplane: np.ndarray | None = None
 
     @property
     def count(self) -> int:
@@ -96,6 +123,7 @@ def read_mode_table(path) -> ModeTable:
     n = len(header) - 4
     freq = damping = None
     xs, ys, shapes, strain = [], [], [], {}
+    uv = {"shape_u": {}, "shape_v": {}}  # (x, y) -> (line, values)
     for line, r in rows[1:]:
         r = [c.strip() for c in r]
         where = f"{path}:{line}"
@@ -113,19 +141,48 @@ def read_mode_table(path) -> ModeTable:
             xs.append(_num(r[2], where))
             ys.append(_num(r[3], where))
             shapes.append(vals)
+        elif kind in uv:
+            key = (_num(r[2], where), _num(r[3], where))
+            if key in uv[kind]:
+                raise InputError(f"{where}: repeated {kind} point")
+            uv[kind][key] = vals
         elif kind == "strain":
             if not r[1]:
                 raise InputError(f"{where}: a strain row needs the gauge name")
             strain[r[1]] = vals
         else:
             raise InputError(f"{where}: unknown row kind in column 1 "
-                              "(frequency_hz, damping_ratio, shape, strain)")
+                              "(frequency_hz, damping_ratio, shape, shape_u, shape_v, strain)")
     if freq is None:
         raise InputError(f"{path}: no frequency_hz row")
     if len(shapes) < 4:
         raise InputError(f"{path}: {len(shapes)} shape rows; at least 4 points are needed")
     return ModeTable(frequency_hz=freq, x=np.array(xs), y=np.array(ys), shape=np.array(shapes),
-                     damping_ratio=damping, strain=strain)
+                     damping_ratio=damping, strain=strain,
+                     inplane=_inplane_rows(uv, xs, ys, path))
+
+
+def _inplane_rows(uv: dict, xs, ys, path):
+    """(P, 2, n) U, V at the shape points from the `shape_u`/`shape_v` rows, or None."""
+    if not uv["shape_u"] and not uv["shape_v"]:
+        return None
+    points = list(zip(xs, ys, strict=True))
+    if len(set(points)) != len(points):
+        raise InputError(f"{path}: repeated shape points")
+    out = []
+    for kind in ("shape_u", "shape_v"):
+        rows = uv[kind]
+        missing = [p for p in points if p not in rows]
+        if missing:
+            raise InputError(f"{path}: no {kind} row at the shape point (x={missing[0][0]:g}, "
+                             f"y={missing[0][1]:g}) m; a plate table gives shape_u and shape_v "
+                             "at every shape point")
+        if len(rows) != len(points):
+            extra = next(p for p in rows if p not in set(points))
+            raise InputError(f"{path}: {kind} row at (x={extra[0]:g}, y={extra[1]:g}) m, "
+                             "where there is no shape row")
+        out.append(np.stack([rows[p] for p in points]))
+    return np.stack(out, axis=1)
 
 
 def write_mode_table(table: ModeTable, path) -> None:
@@ -141,6 +198,11 @@ def write_mode_table(table: ModeTable, path) -> None:
         w.writerow(["damping_ratio", "", "", ""] + [repr(float(v)) for v in table.damping_ratio])
     for x, y, row in zip(table.x, table.y, table.shape, strict=True):
         w.writerow(["shape", "", repr(float(x)), repr(float(y))] + [repr(float(v)) for v in row])
+    if table.inplane is not None:
+        for c, kind in enumerate(("shape_u", "shape_v")):
+            for x, y, row in zip(table.x, table.y, table.inplane[:, c], strict=True):
+                w.writerow([kind, "", repr(float(x)), repr(float(y))]
+                           + [repr(float(v)) for v in row])
     for name, row in table.strain.items():
         w.writerow(["strain", name, "", ""] + [repr(float(v)) for v in row])
     write_text(path, out.getvalue())
@@ -190,10 +252,10 @@ class _Interpolant:
             outside = (s < self.lo[0] - 1e-9) | (s > self.hi[0] + 1e-9)
         elif self.kind == "grid":
             cols = self.cs(s)  # (P, nxi, n)
-            out = np.empty((s.size, self.values.shape[1]))
-            for p in range(s.size):
-                out[p] = CubicSpline(self.uxi, cols[p], axis=0)(xi[p]) \
-                    if self.uxi.size > 1 else cols[p, 0]
+            # the chordwise spline is linear in its data: its cardinal functions at each xi
+            # (one spline of the identity) weight the columns, as a spline per point would
+            basis = CubicSpline(self.uxi, np.eye(self.uxi.size), axis=0)(xi)  # (P, nxi)
+            out = np.einsum("pj,pjn->pn", basis, cols)
             outside = ((s < self.lo[0] - 1e-9) | (s > self.hi[0] + 1e-9)
                        | (xi < self.lo[1] - 1e-9) | (xi > self.hi[1] + 1e-9))
         else:
@@ -234,10 +296,21 @@ def table_modes(
     L = float(L)
     interp = _interpolant_on_wing(wing, table, count, L, where)
     area = _area_quadrature(wing, interp, L, quadrature_points, chord_points, where)
-    mass = _mass_quadrature(wing, interp, L, area["sq"], area["wq"])
-    scale = _normalisation(mass, count, normalise, where)
-    return _assemble_modes(wing, table, interp, count, L, area, mass, scale, chord_points,
-                           natural_frequency_hz, damping_ratio)
+    inplane = None
+    if table.inplane is None:
+        mass = _mass_quadrature(wing, interp, L, area["sq"], area["wq"])
+    else:
+        mass = _mass_quadrature_plate(wing, interp, L, area["sq"], area["wq"], where)
+    if table.inplane is not None:  # a plate table: U, V interpolated as W is
+        uv = _interpolant_on_wing(wing, table, count, L, where,
+                                  values=table.inplane[:, :, :count].reshape(-1, 2 * count))
+        inplane = {"area": uv(area["S"].ravel(), area["XI"].ravel())[0],
+                   "mass": uv(mass["sm"], mass["xim"])[0]}
+    scale = _normalisation(mass, count, normalise, where, inplane)
+    modes = _assemble_modes(wing, table, interp, count, L, area, mass, scale, chord_points,
+                            natural_frequency_hz, damping_ratio)
+    return modes if inplane is None else _with_inplane(modes, interp, count, area, mass,
+                                                       inplane, scale, chord_points)
 
 
 def _check_table(table: ModeTable, count, normalise: str, where: str) -> int:
@@ -254,12 +327,21 @@ def _check_table(table: ModeTable, count, normalise: str, where: str) -> int:
                          "frequencies")
     if not np.all(np.isfinite(table.shape)):
         raise InputError(f"{where}: shape values must be finite (NaN or inf found)")
+    if table.inplane is not None:
+        if np.shape(table.inplane) != (table.shape.shape[0], 2, n_table):
+            raise InputError(f"{where}: inplane must be (points, 2, modes) = "
+                             f"{(table.shape.shape[0], 2, n_table)}, got "
+                             f"{np.shape(table.inplane)}")
+        if not np.all(np.isfinite(table.inplane)):
+            raise InputError(f"{where}: shape_u/shape_v values must be finite "
+                             "(NaN or inf found)")
     return count
 
 
-def _interpolant_on_wing(wing: Wing, table: ModeTable, count: int, L: float, where: str):
+def _interpolant_on_wing(wing: Wing, table: ModeTable, count: int, L: float, where: str,
+                         values=None):
     """The shape interpolant in (span fraction, chord fraction), with every table point on
-    the wing."""
+    the wing (of the first `count` W columns, or of `values` (P, k) at the table's points)."""
     y, x = table.y, table.x
     s = y / L
     sec_pts = wing.section(jnp.asarray(np.clip(s, 0, 1)))
@@ -271,7 +353,7 @@ def _interpolant_on_wing(wing: Wing, table: ModeTable, count: int, L: float, whe
         i = int(np.argmax(off))
         raise InputError(f"{where}: shape point (x={x[i]:g}, y={y[i]:g}) m lies off the wing "
                          f"(span {L:g} m, chord [{le[i] - c[i]:g}, {le[i]:g}] m there)")
-    return _Interpolant(s, xi, table.shape[:, :count], where)
+    return _Interpolant(s, xi, table.shape[:, :count] if values is None else values, where)
 
 
 def _area_quadrature(wing: Wing, interp, L: float, quadrature_points: int,
@@ -298,8 +380,8 @@ def _area_quadrature(wing: Wing, interp, L: float, quadrature_points: int,
     span_xi = np.clip(XI.ravel() + dxi, 0, 1) - np.clip(XI.ravel() - dxi, 0, 1)
     W_dx = (Wp - Wn) / (span_xi * np.repeat(cq, chord_points))[:, None]
     aq = wq[:, None] * cq[:, None] * 0.5 * wgc[None, :]
-    return {"sq": sq, "wq": wq, "cq": cq, "leq": leq, "S": S, "xq": xq, "aq": aq, "W": W,
-            "W_dx": W_dx, "sec": sec}
+    return {"sq": sq, "wq": wq, "cq": cq, "leq": leq, "S": S, "XI": XI, "xq": xq, "aq": aq,
+            "W": W, "W_dx": W_dx, "sec": sec}
 
 
 def _mass_quadrature(wing: Wing, interp, L: float, sq, wq) -> dict:
@@ -313,13 +395,53 @@ def _mass_quadrature(wing: Wing, interp, L: float, sq, wq) -> dict:
     Wm, _ = interp(np.repeat(sq, 2), xim.ravel())
     dm = np.repeat(wq * mu / 2, 2)
     ym = np.repeat(float(concrete(wing.root_offset)) + L * sq, 2)
-    return {"Wm": Wm, "dm": dm, "xm": xm.ravel(), "ym": ym}
+    return {"Wm": Wm, "dm": dm, "xm": xm.ravel(), "ym": ym, "xim": xim.ravel()}
 
 
-def _normalisation(mass: dict, count: int, normalise: str, where: str) -> np.ndarray:
-    """Per-mode scale factors that make the shapes mass-normalised (or ones)."""
+#: chordwise mass points of a plate table (Gauss-Legendre; products of shapes quadratic along
+#: the chord are integrated exactly, module docstring).
+PLATE_MASS_POINTS = 4
+
+
+def _mass_quadrature_plate(wing: Wing, interp, L: float, sq, wq, where: str) -> dict:
+    """`PLATE_MASS_POINTS` chordwise mass points per station (a plate table): Gauss-Legendre
+    points across the chord weighted by the quadratic chordwise mass density that matches the
+    section's mass moments 0, 1, 2."""
+    sec = wing.section(jnp.asarray(sq))
+    cq, leq = np.asarray(sec.chord), np.asarray(sec.leading_edge)
+    mu, xcg, x2 = (np.asarray(v) for v in (sec.mass_per_length, sec.x_cg, sec.x2_moment))
+    g, gw = np.polynomial.legendre.leggauss(PLATE_MASS_POINTS)
+    xi, gw = 0.5 * (g + 1), 0.5 * gw  # on [0, 1], sum 1
+    te = leq - cq
+    x = te[:, None] + cq[:, None] * xi[None, :]  # (stations, points)
+    # weights gw_i (a + b xi_i + c xi_i^2): solve sum_i w_i x_i^p = (mu, mu x_cg, x2), p = 0..2
+    A = np.einsum("i,iq,spi->spq", gw, xi[:, None] ** np.arange(3)[None, :],
+                  x[:, None, :] ** np.arange(3)[None, :, None])
+    coef = np.linalg.solve(A, np.stack([mu, mu * xcg, x2], axis=1)[..., None])[..., 0]
+    dens = coef @ (xi[None, :] ** np.arange(3)[:, None])  # (stations, points)
+    if np.any(dens <= 0):
+        i = int(np.argmax(np.any(dens <= 0, axis=1)))
+        raise InputError(f"{where}: the section's mass moments at s={sq[i]:.3g} need a chordwise "
+                         "mass density that is negative somewhere (a concentrated mass, e.g. a "
+                         "rod at an edge); a plate table cannot be mass-integrated there")
+    dm = (wq[:, None] * gw[None, :] * dens).ravel()
+    sm = np.repeat(sq, PLATE_MASS_POINTS)
+    Wm, _ = interp(sm, np.tile(xi, sq.size))
+    ym = float(concrete(wing.root_offset)) + L * sm
+    return {"Wm": Wm, "dm": dm, "xm": x.ravel(), "ym": ym, "xim": np.tile(xi, sq.size),
+            "sm": sm}
+
+
+def _normalisation(mass: dict, count: int, normalise: str, where: str,
+                   inplane=None) -> np.ndarray:
+    """Per-mode scale factors that make the shapes mass-normalised (or ones); with `inplane`
+    (a plate table) the norm is that of (U, V, W)."""
     Wm, dm = mass["Wm"], mass["dm"]
     Mgen = (Wm * dm[:, None]).T @ Wm
+    if inplane is not None:
+        UVm = inplane["mass"]
+        UVm = UVm.reshape(dm.size, 2, count)  # columns U_1..U_n, V_1..V_n
+        Mgen = Mgen + np.einsum("p,pck,pcj->kj", dm, UVm, UVm)
     if normalise == "apply":
         return 1.0 / np.sqrt(np.diag(Mgen))
     if normalise == "check":
@@ -394,3 +516,30 @@ def _assemble_modes(wing, table, interp, count, L, area, mass, scale, chord_poin
         character=mode_character(xq.ravel(), S.ravel(), aq.ravel(), Wq),
     )
     return modes.with_measured(natural_frequency_hz, damping_ratio)
+
+
+def _with_inplane(modes: Modes, interp, count, area, mass, inplane, scale,
+                  chord_points) -> Modes:
+    """The in-plane fields of a plate table's `Modes` (module docstring): U, V at the points,
+    their mass moments, the couplings B and each strip's chord line."""
+    m = area["aq"].size
+    # columns U_1..U_n, V_1..V_n (the interpolant's order)
+    UVq = inplane["area"].reshape(m, 2, count).transpose(2, 1, 0) * scale[:, None, None]
+    UVm = inplane["mass"].reshape(-1, 2, count).transpose(0, 2, 1) * scale[None, :, None]
+    Wm, dm = mass["Wm"] * scale, mass["dm"]
+    phi = np.concatenate([UVm, Wm[:, :, None]], axis=2)  # (M, n, 3): U, V, W
+    fields = np.stack([np.ones_like(dm), mass["xm"], mass["ym"]], axis=1)  # (M, 3)
+    moment = np.einsum("p,pnc,pf->ncf", dm, UVm, fields)
+    coupling = np.einsum("p,pki,pjl->kjil", dm, phi, phi)
+    sq, cq, leq = area["sq"], area["cq"], area["leq"]
+    ends, _ = interp(np.repeat(sq, 2), np.tile([1.0, 0.0], sq.size))  # leading, trailing edge
+    ends = ends.reshape(sq.size, 2, count) * scale
+    slope = (ends[:, 0] - ends[:, 1]) / cq[:, None]  # (stations, n)
+    line0 = ends[:, 0] - leq[:, None] * slope
+    per_pt = lambda a: jnp.asarray(np.repeat(a, chord_points, axis=0).T)  # noqa: E731
+    character = mode_character(np.asarray(modes.x), np.asarray(modes.y),
+                               np.asarray(modes.area), np.asarray(modes.shape), inplane=UVq)
+    return dataclasses.replace(
+        modes, inplane_shape=jnp.asarray(UVq), inplane_moment=jnp.asarray(moment),
+        mass_coupling=jnp.asarray(coupling), shape_dx=per_pt(slope), chord_line=per_pt(line0),
+        character=character)
