@@ -14,10 +14,11 @@ as a constrained optimisation over a few spanwise design variables and solved wi
   $v = l + (u - l)\,\sigma(\xi)$ of an unconstrained $\xi$ (the optimiser works on $\xi$).
   The mass follows from geometry and density (a wing given by its `mass` is converted to the
   equivalent density once), so stiffer costs mass.
-- A `DesignProblem` rebuilds the modes (beam finite elements, `[modes] source = "beam"`) and the
-  `FlappingWing` at each design, for one or several *operating points* (flapping frequency
-  and amplitude); the periodic responses come from `steady_state` (its Newton fixed point is
-  differentiated through the final linearised pass, exact at convergence).
+- A `DesignProblem` rebuilds the modes (beam or plate finite elements, `[modes] source =
+  "beam"` or `"plate"`) and the `FlappingWing` at each design, for one or several
+  *operating points* (flapping frequency and amplitude); the periodic responses come from
+  `steady_state` (its Newton fixed point is differentiated through the final linearised
+  pass, exact at convergence).
 - *Outputs* (`OUTPUTS`) are pure functions of an `Evaluation` (wing, modes, models and their
   steady states): mass, natural frequency, frequency ratio, strain harmonic, peak strain, tip
   deflection, mean force, power, lift per power, peak root torque, feathering amplitude and

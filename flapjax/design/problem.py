@@ -49,7 +49,8 @@ class Evaluation:
 class DesignProblem:
     """The wing of a config and how to rebuild its model at a design.
 
-    **Arguments:** `cfg` (a validated config dict with `[modes] source = "beam"`; measured
+    **Arguments:** `cfg` (a validated config dict with `[modes] source = "beam"` or `"plate"`
+    (finite elements, differentiable in every station value); measured
     natural frequencies in `[modes]` are dropped, as they would hide the design's effect),
     `parametrisation` (a `Spanwise`, or a `ModelLeaf`: then any modes source),
     `operating_points` (a list of dicts with `frequency_hz` and/or `amplitude_deg` overriding
@@ -63,9 +64,10 @@ class DesignProblem:
         cfg = copy.deepcopy(cfg)
         cfg.get("modes", {}).pop("natural_frequency_hz", None)
         validate(cfg)
-        if parametrisation.rebuilds_wing and cfg["modes"].get("source", "cantilever") != "beam":
-            raise InputError("design needs [modes] source = \"beam\" (the modes must follow the "
-                              "section properties)")
+        source = cfg["modes"].get("source", "cantilever")
+        if parametrisation.rebuilds_wing and source not in ("beam", "plate"):
+            raise InputError("design needs [modes] source = \"beam\" or \"plate\" (the modes "
+                              "must follow the section properties)")
         self.cfg = cfg
         self.parametrisation = parametrisation
         wing = build_wing(cfg)

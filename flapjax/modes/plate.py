@@ -97,6 +97,7 @@ import dataclasses
 from typing import NamedTuple
 
 import equinox as eqx
+import jax
 import jax.numpy as jnp
 import jax.scipy.linalg as jsl
 import numpy as np
@@ -236,10 +237,13 @@ def mesh_lines(wing: Wing, elements: int = PLATE_ELEMENTS,
         if la.shape != "rect" or la.width is None:
             continue
         sm = np.atleast_1d(0.5 * (float(concrete(la.start)) + float(concrete(la.end))))
-        sec = wing.section(jnp.asarray(sm))
-        c, le = concrete(sec.chord), concrete(sec.leading_edge)
-        w = concrete(wing._interp(la.width, jnp.asarray(sm)))
-        xc = le - c / 2 if la.x is None else concrete(wing._interp(la.x, jnp.asarray(sm)))
+        # eager on concrete geometry even inside a trace (a design's traced thickness)
+        with jax.ensure_compile_time_eval():
+            sec = wing.section(jnp.asarray(sm))
+            c, le = concrete(sec.chord), concrete(sec.leading_edge)
+            w = concrete(wing._interp(la.width, jnp.asarray(sm)))
+            xc = (le - c / 2 if la.x is None
+                  else concrete(wing._interp(la.x, jnp.asarray(sm))))
         if any(v is None for v in (c, le, w, xc)):
             continue
         cuts += [float((le[0] - (xc[0] + w[0] / 2)) / c[0]),
@@ -248,10 +252,17 @@ def mesh_lines(wing: Wing, elements: int = PLATE_ELEMENTS,
     return s, eta
 
 
+def _planform(wing: Wing, s):
+    """Chord and leading edge at spanwise fractions s, as `Wing.section` has them."""
+    c = _at(wing, wing.chord, s)
+    le = c / 2 if wing.leading_edge is None else _at(wing, wing.leading_edge, s)
+    return c, le
+
+
 def plate_mesh(wing: Wing, s: np.ndarray, eta: np.ndarray) -> PlateMesh:
     """The `PlateMesh` on node rows `s` and columns `eta` (see `mesh_lines`)."""
-    sec = wing.section(jnp.asarray(s))
-    x = sec.leading_edge[:, None] - sec.chord[:, None] * jnp.asarray(eta)[None, :]
+    c, le = _planform(wing, jnp.asarray(s))
+    x = le[:, None] - c[:, None] * jnp.asarray(eta)[None, :]
     y = jnp.broadcast_to((wing.root_offset + wing.span * jnp.asarray(s))[:, None], x.shape)
     nr, nc = len(s) - 1, len(eta) - 1
     i, j = np.meshgrid(np.arange(nr), np.arange(nc), indexing="ij")
@@ -294,58 +305,65 @@ def _inv2(J):
     return inv, det
 
 
-_SELECT = np.zeros((NDOF, 4, 4 * NDOF))
-_SELECT[:, np.arange(4)[:, None], NDOF * np.arange(4)[:, None] + np.arange(NDOF)[None, :]] = \
-    np.eye(NDOF)[:, None, :]
+def _strain_tables():
+    """Constant tables of the strain rows (numpy): T_mb (2 d/dx d/dy, 6 rows, 4 nodes, 24 DOFs)
+    for membrane strains (rows 0-2) and curvatures (3-5); the MITC4 covariant shear rows at the
+    tying points, cov = C_w + x_,r C_x + y_,r C_y (each (4, 24)); T_i (2, 3, 2 modes, 4)."""
+    T = np.zeros((2, 6, 4, NDOF))
+    # eps_xx = u,x; eps_yy = v,y; gamma_xy = u,y + v,x
+    T[0, 0, :, 0] = T[1, 1, :, 1] = T[1, 2, :, 0] = T[0, 2, :, 1] = 1.0
+    # beta_x = r_y, beta_y = -r_x: k_xx = ry,x; k_yy = -rx,y; k_xy = ry,y - rx,x
+    T[0, 3, :, 4] = T[1, 5, :, 4] = 1.0
+    T[1, 4, :, 3] = T[0, 5, :, 3] = -1.0
+    T_mb = np.zeros((2, 6, 4, 4 * NDOF))
+    for a in range(4):
+        T_mb[:, :, a, NDOF * a:NDOF * (a + 1)] = T[:, :, a, :]
+    # MITC4: gamma_xi z tied at A (0, 1), C (0, -1); gamma_eta z at D (1, 0), B (-1, 0);
+    # gamma_r = w,r + beta_x x,r + beta_y y,r
+    tie = np.array([[0.0, 1.0], [0.0, -1.0], [1.0, 0.0], [-1.0, 0.0]])
+    Nt, dNt = _shape(tie[:, 0], tie[:, 1])
+    r_of = np.array([0, 0, 1, 1])
+    Cw, Cx, Cy = (np.zeros((4, 4, NDOF)) for _ in range(3))
+    Cw[:, :, 2] = dNt[np.arange(4), r_of]
+    Cx[:, :, 4] = Nt
+    Cy[:, :, 3] = -Nt
+    T_i = np.zeros((2, 3, 2, 4))  # alpha = (u1, u2, v1, v2)
+    for k in range(2):
+        T_i[0, 0, k, k] = T_i[1, 2, k, k] = 1.0  # eps_xx = P,x a_u; gamma_xy += P,y a_u
+        T_i[1, 1, k, 2 + k] = T_i[0, 2, k, 2 + k] = 1.0  # eps_yy = P,y a_v; gamma += P,x a_v
+    return T_mb, Cw.reshape(4, -1), Cx.reshape(4, -1), Cy.reshape(4, -1), r_of, dNt, T_i
 
 
-def _place(rows, dof):
-    """(..., k, 4) nodal coefficients -> (..., k, 24) at component `dof` of every node."""
-    return rows @ _SELECT[dof]
+_T_MB, _C_W, _C_X, _C_Y, _R_OF, _DN_TIE, _T_I = _strain_tables()
+_DN_CENTRE = _shape(0.0, 0.0)[1]
 
 
 def _strain_rows(X, xi, eta):
     """Strain-displacement rows at natural points (xi, eta) (each (E, P)) of elements X (E,4,2).
 
-    Returns Bm (E, P, 3, 24) membrane, Bb (E, P, 3, 24) curvature, Bs (E, P, 2, 24) MITC4
-    transverse shear, Bi (E, P, 3, 4) incompatible membrane modes, det J (E, P)."""
+    Returns Bmb (E, P, 6, 24) membrane strains and curvatures, Bs (E, P, 2, 24) MITC4
+    transverse shear, Bi (E, P, 3, 4) incompatible membrane modes, det J (E, P), N (E, P, 4)."""
     N, dN = _shape_j(xi, eta)  # (E,P,4), (E,P,2,4)
     J = _jac(dN, X[:, None])
     Jinv, det = _inv2(J)
     dNx = jnp.einsum("...cr,...ra->...ca", Jinv, dN)  # (E,P,2,4) d/dx, d/dy
-    nx, ny = dNx[..., 0, :], dNx[..., 1, :]
-    z4 = jnp.zeros_like(nx)
-    # membrane: eps_xx = u,x; eps_yy = v,y; gamma_xy = u,y + v,x
-    Bm = _place(jnp.stack([nx, z4, ny], -2), 0) + _place(jnp.stack([z4, ny, nx], -2), 1)
-    # curvature with beta_x = r_y, beta_y = -r_x: k_xx = ry,x; k_yy = -rx,y; k_xy = ry,y - rx,x
-    Bb = _place(jnp.stack([nx, z4, ny], -2), 4) - _place(jnp.stack([z4, ny, nx], -2), 3)
-    # MITC4 shear: covariant gamma_xi z tied at A (0, 1), C (0, -1); gamma_eta z at D (1, 0),
-    # B (-1, 0); gamma_r = w,r + beta_x x,r + beta_y y,r.
-    tie = np.array([[0.0, 1.0], [0.0, -1.0], [1.0, 0.0], [-1.0, 0.0]])
-    Nt, dNt = _shape(tie[:, 0], tie[:, 1])  # (4,4), (4,2,4)
-    Jt = _jac(jnp.asarray(dNt)[None], X[:, None])  # (E,4,2,2)
-    r_of = np.array([0, 0, 1, 1])  # the covariant component tied at each point
-    dw = jnp.broadcast_to(jnp.asarray(dNt[np.arange(4), r_of])[None], (X.shape[0], 4, 4))
-    xr = Jt[:, np.arange(4), r_of, 0]  # (E, 4): x,r at each tying point
-    yr = Jt[:, np.arange(4), r_of, 1]
-    Ntj = jnp.asarray(Nt)[None]
-    cov = (_place(dw[..., None, :], 2) + _place((Ntj * xr[..., None])[..., None, :], 4)
-           - _place((Ntj * yr[..., None])[..., None, :], 3))[..., 0, :]  # (E, 4, 24)
+    Bmb = jnp.einsum("epca,ckaj->epkj", dNx, _T_MB)
+    Jt = _jac(_DN_TIE[None], X[:, None])  # (E, 4 tying points, 2, 2)
+    xr = Jt[:, np.arange(4), _R_OF, 0]  # x,r at each tying point (E, 4)
+    yr = Jt[:, np.arange(4), _R_OF, 1]
+    cov = _C_W[None] + xr[..., None] * _C_X[None] + yr[..., None] * _C_Y[None]  # (E, 4, 24)
     e1, x1 = eta[..., None], xi[..., None]
     g_xi = 0.5 * (1 + e1) * cov[:, None, 0] + 0.5 * (1 - e1) * cov[:, None, 1]
     g_eta = 0.5 * (1 + x1) * cov[:, None, 2] + 0.5 * (1 - x1) * cov[:, None, 3]
     Bs = jnp.einsum("epcr,eprk->epck", Jinv, jnp.stack([g_xi, g_eta], -2))
     # QM6 incompatible modes P = (1 - xi^2, 1 - eta^2): derivatives with the centre Jacobian,
     # scaled by det J0 / det J (Taylor et al. 1976).
-    _, dN0 = _shape(0.0, 0.0)
-    J0inv, det0 = _inv2(_jac(jnp.asarray(dN0)[None], X))  # (E,2,2), (E,)
+    J0inv, det0 = _inv2(_jac(_DN_CENTRE[None], X))  # (E,2,2), (E,)
     dP = jnp.stack([jnp.stack([-2 * xi, jnp.zeros_like(xi)], -1),
                     jnp.stack([jnp.zeros_like(eta), -2 * eta], -1)], -2)  # (E,P,2 r,2 modes)
     dPx = jnp.einsum("ecr,eprk->epck", J0inv, dP) * (det0[:, None] / det)[..., None, None]
-    px, py = dPx[..., 0, :], dPx[..., 1, :]
-    z2 = jnp.zeros_like(px)
-    Bi = jnp.concatenate([jnp.stack([px, z2, py], -2), jnp.stack([z2, py, px], -2)], -1)
-    return Bm, Bb, Bs, Bi, det, N
+    Bi = jnp.einsum("epck,cjkm->epjm", dPx, _T_I)
+    return Bmb, Bs, Bi, det, N
 
 
 def _spd_solve(A, B):
@@ -379,8 +397,7 @@ def _at(wing: Wing, value, s):
 def _laminate(wing: Wing, s, xc, sc):
     """ABD (…, 6, 6), transverse shear (…, 2, 2), mass per area (m0, m1, m2) at spanwise
     fractions s (E, P); layers cover an element when its centroid (xc, sc) (E,) lies inside."""
-    sec = wing.section(s)
-    t = sec.thickness
+    t = _at(wing, wing.thickness, s)
     E = _at(wing, wing.youngs_modulus, s)
     rho = _at(wing, wing.plate_density(), s)
     nu = wing.poisson_ratio
@@ -390,12 +407,12 @@ def _laminate(wing: Wing, s, xc, sc):
     A, Bc, D = Q * t[..., None, None], jnp.zeros_like(Q), Q * (t**3 / 12)[..., None, None]
     Gs = G * t
     m0, m1, m2 = rho * t, jnp.zeros_like(t), rho * t**3 / 12
-    csec = wing.section(sc)
+    c_c, le_c = _planform(wing, sc)
     for la in wing.layers:
         if la.shape != "rect":
             continue  # rods are beams: flapjax.modes.stiffener adds them through `extra`
-        w = csec.chord if la.width is None else _at(wing, la.width, sc)
-        x0 = csec.leading_edge - csec.chord / 2 if la.x is None else _at(wing, la.x, sc)
+        w = c_c if la.width is None else _at(wing, la.width, sc)
+        x0 = le_c - c_c / 2 if la.x is None else _at(wing, la.x, sc)
         cover = ((sc >= la.start - 1e-12) & (sc <= la.end + 1e-12)
                  & (jnp.abs(xc - x0) <= w / 2 + 1e-12))
         a = cover.astype(jnp.float64)[:, None]  # (E, 1)
@@ -422,7 +439,7 @@ def _elements(wing: Wing, mesh: PlateMesh):
     gx, gy = np.meshgrid(_XG2, _XG2, indexing="ij")
     xi = jnp.broadcast_to(jnp.asarray(gx.ravel()), (ne, 4))
     eta = jnp.broadcast_to(jnp.asarray(gy.ravel()), (ne, 4))
-    Bm, Bb, Bs, Bi, det, N = _strain_rows(X, xi, eta)
+    Bmb, Bs, Bi, det, _ = _strain_rows(X, xi, eta)
     rows = np.repeat(np.arange(mesh.rows), mesh.cols)
     s0, s1 = mesh.s[rows], mesh.s[rows + 1]
     s = jnp.asarray(s0[:, None] + 0.5 * (1 + gy.ravel()[None, :]) * (s1 - s0)[:, None])
@@ -430,22 +447,24 @@ def _elements(wing: Wing, mesh: PlateMesh):
     xc = jnp.mean(X[..., 0], axis=1)
     C, S, (m0, m1, m2), _ = _laminate(wing, s, xc, sc)
     wd = det  # Gauss weights are 1 for the 2 x 2 rule
-    Bmb = jnp.concatenate([Bm, Bb], -2)  # (E, P, 6, 24)
-    Bia = jnp.concatenate([Bi, jnp.zeros_like(Bi)], -2)  # (E, P, 6, 4)
-    Kdd = (jnp.einsum("ep,epai,epab,epbj->eij", wd, Bmb, C, Bmb)
-           + jnp.einsum("ep,epai,epab,epbj->eij", wd, Bs, S, Bs))
-    Kda = jnp.einsum("ep,epai,epab,epbj->eij", wd, Bmb, C, Bia)
-    Kaa = jnp.einsum("ep,epai,epab,epbj->eij", wd, Bia, C, Bia)
+    # one contraction for the 24 nodal DOFs and the 4 incompatible modes (membrane rows only)
+    Bfull = jnp.concatenate([Bmb, jnp.concatenate([Bi, jnp.zeros_like(Bi)], -2)], -1)
+    Kfull = (jnp.einsum("ep,epai,epab,epbj->eij", wd, Bfull, C, Bfull))
+    Kdd = Kfull[:, :24, :24] + jnp.einsum("ep,epai,epab,epbj->eij", wd, Bs, S, Bs)
+    Kda, Kaa = Kfull[:, :24, 24:], Kfull[:, 24:, 24:]
     R = -_spd_solve(Kaa, jnp.swapaxes(Kda, -1, -2))  # (E, 4, 24)
     Ke = Kdd + Kda @ R
     Ke = 0.5 * (Ke + jnp.swapaxes(Ke, -1, -2))
-    Me = (jnp.einsum("ep,pia,pib->eab", wd * m0, _PHI0, _PHI0)
-          + jnp.einsum("ep,pia,pib->eab", wd * m1, _PHI0, _PHI1)
-          + jnp.einsum("ep,pia,pib->eab", wd * m1, _PHI1, _PHI0)
-          + jnp.einsum("ep,pia,pib->eab", wd * m2, _PHI1, _PHI1))
+    mq = _mass_matrix(m0, m1, m2)
+    Me = jnp.einsum("ep,epst,spia,tpib->eab", wd, mq, _PHI, _PHI)
     idx = (NDOF * mesh.quads[:, :, None] + np.arange(NDOF)[None, None, :]).reshape(ne, -1)
     X_gp = jnp.einsum("pa,eac->epc", _N_GP, X)
-    return Ke, Me, R, idx, dict(wd=wd, m0=m0, m1=m1, m2=m2, xy=X_gp)
+    return Ke, Me, R, idx, dict(wd=wd, mq=mq, xy=X_gp)
+
+
+def _mass_matrix(m0, m1, m2):
+    """[[m0, m1], [m1, m2]] per point (..., 2, 2): the through-thickness moments of the mass."""
+    return jnp.stack([jnp.stack([m0, m1], -1), jnp.stack([m1, m2], -1)], -2)
 
 
 def _displacement_rows():
@@ -461,6 +480,7 @@ def _displacement_rows():
 
 
 _PHI0, _PHI1, _N_GP = _displacement_rows()
+_PHI = np.stack([_PHI0, _PHI1])
 
 
 def _assemble(values, idx, n):
@@ -603,8 +623,9 @@ def _gauge_cells(wing: Wing, s, eta):
     if not wing.gauges:
         return ()
     span = float(concrete(wing.span))
-    sec = wing.section(jnp.asarray(s))
-    le, c = concrete(sec.leading_edge), concrete(sec.chord)
+    with jax.ensure_compile_time_eval():  # eager on concrete geometry inside a trace
+        sec = wing.section(jnp.asarray(s))
+        le, c = concrete(sec.leading_edge), concrete(sec.chord)
     if le is None or c is None:
         raise InputError("plate modes with gauges need a concrete planform")
     g3, _ = np.polynomial.legendre.leggauss(3)
@@ -684,25 +705,22 @@ def _plate_core(wing, count, s, eta, chord_points, span_points, root, extra, gau
     # mass integrals from the 3-D displacement field at the Gauss points of the mass matrix
     idx, gp = el["idx"], el["gp"]
     de = V[idx]  # (E, 24, n) (plate elements)
-    phi0 = jnp.einsum("pia,ean->epin", _PHI0, de)
-    phi1 = jnp.einsum("pia,ean->epin", _PHI1, de)
-    wd, m0, m1, m2 = gp["wd"], gp["m0"], gp["m1"], gp["m2"]
-    B = (jnp.einsum("ep,epin,eplm->nmil", wd * m0, phi0, phi0)
-         + jnp.einsum("ep,epin,eplm->nmil", wd * m1, phi0, phi1)
-         + jnp.einsum("ep,epin,eplm->nmil", wd * m1, phi1, phi0)
-         + jnp.einsum("ep,epin,eplm->nmil", wd * m2, phi1, phi1))
+    phi = jnp.einsum("spia,ean->sepin", _PHI, de)  # (0th, 1st order in z, E, P, 3, n)
+    wd, mq = gp["wd"], gp["mq"]
+    B = jnp.einsum("ep,epst,sepin,teplm->nmil", wd, mq, phi, phi)
     f_gp = jnp.concatenate([jnp.ones(wd.shape + (1,)), gp["xy"]], -1)  # (E, P, 3): 1, x, y
-    moments = jnp.einsum("ep,epin,epf->nif", wd, m0[..., None, None] * phi0
-                         + m1[..., None, None] * phi1, f_gp)  # (n, 3 components, 3 fields)
+    # (n, 3 components, 3 fields); f carries no z: only m0 and m1 enter
+    moments = jnp.einsum("ep,eps,sepin,epf->nif", wd, mq[..., 0], phi, f_gp)
     if el["extra_split"] is not None:
         B, moments = _extra_mass(el["extra_split"], V, mesh.nodes, B, moments)
 
     # tip: W at x = 0 on the tip row, and the tip chord line's slope
     xt, wt = X[-1, :, 0], Vp[-1, :, 2]  # x decreasing with j
     x0 = jnp.clip(0.0, xt[-1], xt[0])
-    k = jnp.clip(jnp.searchsorted(-xt, -x0) - 1, 0, nc - 1)
-    ft = (xt[k] - x0) / (xt[k] - xt[k + 1])
-    tip_shape = wt[k] + ft * (wt[k + 1] - wt[k])
+    ft = (xt[:-1] - x0) / (xt[:-1] - xt[1:])  # position in each tip segment
+    inside = ((ft >= 0) & ((ft < 1) | (np.arange(nc) == nc - 1))).astype(jnp.float64)
+    first = inside * (jnp.cumsum(inside) == 1).astype(jnp.float64)  # the segment of x = 0
+    tip_shape = jnp.einsum("k,kn->n", first, wt[:-1] + ft[:, None] * (wt[1:] - wt[:-1]))
     tip_twist = (wt[0] - wt[-1]) / (xt[0] - xt[-1])
 
     gauge_strain = _gauge_strain(wing, mesh, el, V, gauges, count)
@@ -752,12 +770,13 @@ def _gauge_strain(wing, mesh, el, V, gauges, count):
         xa = fa * Xe[:, 0, 0] + fb * Xe[:, 3, 0]
         xb = fa * Xe[:, 1, 0] + fb * Xe[:, 2, 0]
         xi = jnp.clip(2 * (g.x - xa) / (xb - xa) - 1, -1.0, 1.0)
-        Bm, Bb, _, Bi, _, _ = _strain_rows(Xe, xi[:, None], etas[:, None])
+        Bmb, _, Bi, _, _ = _strain_rows(Xe, xi[:, None], etas[:, None])
+        Bm, Bb = Bmb[:, :, :3], Bmb[:, :, 3:]
         de = V[idx[eids]]  # (P, 24, n)
         alpha = jnp.einsum("pkd,pdn->pkn", R[eids], de)
         e0 = jnp.einsum("pkd,pdn->pkn", Bm[:, 0], de) + jnp.einsum("pkd,pdn->pkn", Bi[:, 0], alpha)
         kap = jnp.einsum("pkd,pdn->pkn", Bb[:, 0], de)
-        t = wing.section(jnp.atleast_1d(g.y / wing.span)).thickness[0]
+        t = _at(wing, wing.thickness, g.y / wing.span)
         zg = (t / 2 + g.grid_height) * (1.0 if g.side == "top" else -1.0)
         eps = e0 + zg * kap  # (P, 3, n)
         c, sn = jnp.cos(g.angle), jnp.sin(g.angle)
