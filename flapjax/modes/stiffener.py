@@ -1,9 +1,21 @@
 r"""Beam stiffeners and rod-stub supports for the plate finite elements (pure JAX).
 
-A stiffener is a layer of the `Wing` (a CFRP rod, a leading-edge strip) that the plate mesh
-carries as 3-D beam elements along one of its spanwise mesh lines, sharing the plate's nodes.
-`stiffen` returns their stiffness and mass matrices on the plate's degrees of freedom, the nodes
-of a rod stub where the rod is clamped outside the plate, and the clamp.
+A stiffener is a layer of the `Wing` (a CFRP rod) that the plate mesh carries as 3-D beam
+elements along one of its spanwise mesh lines, sharing the plate's nodes. Entry points:
+
+- `stiffeners(wing, support=..., stub_length=...)`: the `extra` of
+  `flapjax.modes.plate.plate_modes` (a `Stiffeners`, called with the plate's `PlateMesh`
+  inside its trace; returns a `plate.Extra`: the nodes of a rod stub appended, K, M, the mass
+  split, the clamp and the DOFs made active).
+- `split_stub(wing, s0)`: the plate part of a wing whose first s0 of the span is the bare rod
+  (`resonant_wing_config` models the stub as a 1 mm strip for the beam model), and the stub's
+  length.
+- `stiffen(nodes, wing, ...)`: the same matrices on any mesh given as nodes in rows of equal y.
+
+By default the stiffeners are the `"round"` layers: `flapjax.modes.plate` takes every `"rect"`
+layer (a leading-edge strip such as the rotor wing's, a membrane, a gauge patch) as a laminate
+region of its elements, so a rect layer is a beam here only when asked for (`layers=`) on a
+mesh whose plate leaves it out.
 
 **Degrees of freedom.** Six per node, in the order $[u, v, w, r_x, r_y, r_z]$: displacements
 along the wing's x (chordwise), y (span), z (normal) and right-handed rotations about them
@@ -35,6 +47,30 @@ $\rho I_p$, $I_p = I_2 + I_3$. Sections (`Layer.shape`):
 E, G (`Layer.shear`) and $\rho$ are the layer's; the section is averaged over two Gauss points of
 the element (a tapered layer).
 
+**Mass split.** The plate's modal couplings need $S_{il} = \int\Phi_i^T\Phi_l\,dm$ for the
+global displacement components i, l of the material points (`Extra.M_split`). In local axes a
+section point at $(0, a_2, a_3)$ from the axis moves by $u + \theta\times(0, a_2, a_3)$; with
+$\int a_2^2\,dA = I_3$, $\int a_3^2\,dA = I_2$, $\int a_2 a_3\,dA = 0$ the local split is
+$\rho A\int H_a^T H_b$ plus the rotary blocks
+$S_{11} \mathrel{+}= \rho\int(I_2 G_2^TG_2 + I_3 G_3^TG_3)$,
+$S_{22} \mathrel{+}= \rho I_2\int G_1^TG_1$, $S_{33} \mathrel{+}= \rho I_3\int G_1^TG_1$,
+$S_{12} \mathrel{+}= -\rho I_2\int G_2^TG_1$, $S_{13} \mathrel{+}= -\rho I_3\int G_3^TG_1$
+(H, G the interpolation rows of the axis
+translation and of the section rotation; 4-point Gauss, exact), rotated by $\Lambda$ and
+carried to the nodes by $\Lambda T$; $\sum_i S_{ii} = M$ (tested). The plate's mass moments
+$\int\phi_i\,(x, y)\,dm$ take x, y at the nodes, i.e. the rod's mass on its mesh line: an
+error of the line offset (d/2 = 0.6 mm on the resonant wing's 43 mm chord) times the rod's
+mass.
+
+**Unsymmetric bending.** A rod on top of the leading edge puts the section's principal axes
+at an angle: the product $EI_{xz} = \sum EA\,(x - x_n)(z - z_n)$ between the rod and the plate
+makes the vertical stiffness $EI_{xx} - EI_{xz}^2/EI_{zz}$. The plate with offset beams has
+this (the plate bends in its plane as the rod bends out of it); the beam FE
+(`flapjax.modes.beam`, symmetric bending about its neutral axis) does not. On a 100 x 10 mm
+plate (E = 111 MPa, 1 mm) with a 1 mm CFRP rod on top the beam FE's f1 is 6.4 % above the
+plate's, which is within 1.5 % of the unsymmetric formula (`tests/test_stiffener.py`); with the
+rod in the mid-plane the two agree to 0.04 %.
+
 **Offset.** The beam's axis lies at $r = (x_{layer} - x_{node},\,0,\,e)$ from its node:
 $e = (t + h)/2$ for a layer on the top, $-(t + h)/2$ on the bottom, 0 at the mid-plane (t the
 plate thickness, h the layer's thickness, both at the node's station), and the chordwise part is
@@ -54,14 +90,23 @@ stations). In each row the stiffener takes the node nearest to the layer's x at 
 consecutive rows give the elements. An element is kept where its mid-station lies in the layer's
 [start, end]. Only spanwise stiffeners are built (chordwise sub-beams are not).
 
-**Supports.** `support="root"`: the plate's root row is clamped by the plate; `stiffen` adds the
-six DOFs of each stiffener's root node to the clamp (the beam's $r_z$ included).
-`support="rod"`: the plate root is free; the rod (the first stiffener) continues from the plate's
-root row down to the clamp at y = `wing.root_offset` through beam-only nodes on the same line
-(the resonant wing, `003_216a003558f2dc3b.txt` sect. 2.1: the rod is clamped 10 mm from the
-plate). The stub's nodes carry the same offset link (the rod axis stays straight) and its first
-node is clamped in all six DOFs, which through the link clamps the rod's axis. The thin EPP strip
-of the beam model's stub (`resonant_wing_config`) is left out here (under 0.1 % of the rod).
+**Supports.** `support="root"` (with the plate's `root="clamped"`): the six DOFs of each
+stiffener's node on the root row are clamped too (the beam's $r_z$ included).
+`support="rod"` (with `root="free"`): the plate root is free; the rod (the first stiffener)
+runs on from the plate's root row to the clamp through beam-only nodes on the same line (the
+resonant wing, `003_216a003558f2dc3b.txt` sect. 2.1: the rod is clamped 10 mm from the plate):
+for `stiffeners`, `stub_length` inboard of the plate root (y = `root_offset - stub_length`);
+for `stiffen`, from the mesh's first row in to y = `wing.root_offset`. The stub's nodes carry
+the same offset link (the rod axis stays straight) and its first node is clamped in all six
+DOFs, which through the link clamps the rod's axis. The stub's section is the rod's at the
+plate root; the thin EPP strip of the beam model's stub (`resonant_wing_config`) is left out
+(under 0.1 % of the rod's stiffness and mass).
+
+**Derivatives.** Topology (lines, stub nodes, kept elements) comes from concrete values; every
+layer value (thickness, width, E, G, density) and the plate thickness enter as arrays. For a
+gradient through `plate_modes`, build the `Stiffeners` from the same wing inside the
+differentiated function (its planform stays concrete, only the leaves differentiated are
+traced), or let the plate call it as `extra(mesh, wing)`.
 """
 
 from __future__ import annotations
