@@ -198,8 +198,8 @@ def test_plate_modes_round_trip_through_a_table(tmp_path):
     back = build_modes(load_config(str(_config(
         tmp_path, 'source = "table"\ncount = 3\ntable = "t.csv"\nnormalise = "none"',
         name="back.toml"))))
-    np.testing.assert_array_equal(np.asarray(back.natural_frequency),
-                                  np.asarray(fe.natural_frequency))
+    np.testing.assert_allclose(np.asarray(back.natural_frequency),
+                               np.asarray(fe.natural_frequency), rtol=1e-15)  # repr, Hz round trip
     assert back.character == fe.character
     # shapes at the table's quadrature: the reader's cubic splines against the FE's bilinear
     # field differ by the linear interpolant's error, |e| <= (h_s^2 max|W_ss| + h_x^2 max|W_xx|)/8

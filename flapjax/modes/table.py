@@ -42,13 +42,21 @@ is and give the in-plane fields of `Modes` (`inplane_shape`, `inplane_moment`, `
 `chord_line`), so the modal equation of a plate table is the in-plane one of `flapjax.model`:
 
 - normalisation: $\int (U_k^2 + V_k^2 + W_k^2)\,dm = 1$ (with `"apply"`; `"check"` checks it);
-- mass integrals $\int (U_k, V_k)(1, x, y)\,dm$ and
-  $B_{kj,il} = \int\phi_{k,i}\phi_{j,l}\,dm$ ($\phi = (U, V, W)$) with the two-point mass
-  quadrature above: exact for fields linear along the chord; for chordwise-bending modes the
-  quadrature error is that of a two-point rule on a quadratic (a few per cent on
-  $\int W^2 dm$). The laminate's mass offset and rotary inertia, which the plate FE keeps, are
-  left out (the table has the mid-plane only). A table written by `plate_mode_table` is
-  mass-normalised by the FE itself: read it with `normalise = "none"` to keep the FE's scale;
+- mass integrals (normalisation, `mass_moment_*`, $\int (U_k, V_k)(1, x, y)\,dm$ and
+  $B_{kj,il} = \int\phi_{k,i}\phi_{j,l}\,dm$, $\phi = (U, V, W)$) with `PLATE_MASS_POINTS`
+  = 4 Gauss-Legendre points across the chord instead of the two points above (which cannot
+  see a chordwise-bending mode: $W \propto (x - x_{cg})^2 - r^2$ vanishes at $x_{cg} \pm r$),
+  weighted by the quadratic chordwise mass density $\rho(\xi)$ that matches the section's
+  mass moments 0, 1, 2 (uniform for a plain plate): exact for $\rho\,\phi\phi$ of degree
+  <= 7 in $\xi$, so for shapes up to quadratic along the chord. Where that density would be
+  negative (a concentrated mass: a rod or strip at an edge), the largest uniform share of the
+  mass that the moments allow goes to the Gauss points and the rest is a point mass at its
+  centre (its variance is then zero): exact for a uniform plate with one rod. The laminate's
+  mass offset and rotary inertia, which the plate FE keeps, are left out (the table has the
+  mid-plane only). A
+  table written by `plate_mode_table` is mass-normalised by the FE itself: read it with
+  `normalise = "none"` to keep the FE's scale (`"apply"` rescales by the interpolated shapes'
+  norm, within interpolation accuracy of 1);
 - each spanwise strip's deformed chord line is the line through W at the leading and the trailing
   edge (`shape_dx` its slope, `chord_line` its value at x = 0), as the plate modes have it.
 """
@@ -398,38 +406,56 @@ def _mass_quadrature(wing: Wing, interp, L: float, sq, wq) -> dict:
     return {"Wm": Wm, "dm": dm, "xm": xm.ravel(), "ym": ym, "xim": xim.ravel()}
 
 
-#: chordwise mass points of a plate table (Gauss-Legendre; products of shapes quadratic along
-#: the chord are integrated exactly, module docstring).
+#: chordwise Gauss-Legendre mass points of a plate table (module docstring).
 PLATE_MASS_POINTS = 4
 
 
-def _mass_quadrature_plate(wing: Wing, interp, L: float, sq, wq, where: str) -> dict:
-    """`PLATE_MASS_POINTS` chordwise mass points per station (a plate table): Gauss-Legendre
-    points across the chord weighted by the quadratic chordwise mass density that matches the
-    section's mass moments 0, 1, 2."""
-    sec = wing.section(jnp.asarray(sq))
-    cq, leq = np.asarray(sec.chord), np.asarray(sec.leading_edge)
-    mu, xcg, x2 = (np.asarray(v) for v in (sec.mass_per_length, sec.x_cg, sec.x2_moment))
+def _chord_mass_rule(te, c, mu, xcg, x2):
+    """Per station (arrays (S,)): positions x (S, P + 2) [m] and masses per unit span (S, P + 2)
+    [kg/m] of a positive chordwise mass rule matching the section's moments 0, 1, 2: the
+    quadratic chordwise density that matches them at `PLATE_MASS_POINTS` Gauss points where it
+    is positive; else the largest uniform share alpha mu the moments allow at the Gauss
+    points plus the rest as a point mass at its centre (exact for a uniform plate with a rod or
+    strip; module docstring). The last two points carry the point mass (zero in the first
+    case)."""
     g, gw = np.polynomial.legendre.leggauss(PLATE_MASS_POINTS)
     xi, gw = 0.5 * (g + 1), 0.5 * gw  # on [0, 1], sum 1
-    te = leq - cq
-    x = te[:, None] + cq[:, None] * xi[None, :]  # (stations, points)
-    # weights gw_i (a + b xi_i + c xi_i^2): solve sum_i w_i x_i^p = (mu, mu x_cg, x2), p = 0..2
+    x = te[:, None] + c[:, None] * xi[None, :]  # (S, P)
+    # quadratic density: weights gw_i (a + b xi_i + c xi_i^2) with sum_i w_i x_i^p = M_p
     A = np.einsum("i,iq,spi->spq", gw, xi[:, None] ** np.arange(3)[None, :],
                   x[:, None, :] ** np.arange(3)[None, :, None])
     coef = np.linalg.solve(A, np.stack([mu, mu * xcg, x2], axis=1)[..., None])[..., 0]
-    dens = coef @ (xi[None, :] ** np.arange(3)[:, None])  # (stations, points)
-    if np.any(dens <= 0):
-        i = int(np.argmax(np.any(dens <= 0, axis=1)))
-        raise InputError(f"{where}: the section's mass moments at s={sq[i]:.3g} need a chordwise "
-                         "mass density that is negative somewhere (a concentrated mass, e.g. a "
-                         "rod at an edge); a plate table cannot be mass-integrated there")
-    dm = (wq[:, None] * gw[None, :] * dens).ravel()
-    sm = np.repeat(sq, PLATE_MASS_POINTS)
-    Wm, _ = interp(sm, np.tile(xi, sq.size))
+    quad = coef @ (xi[None, :] ** np.arange(3)[:, None]) * gw[None, :]  # (S, P)
+    # uniform share alpha: the rest's variance (a - alpha b)(1 - alpha) - (x_cg - alpha xm)^2
+    # (per mu^2) is zero at the smallest root of A2 alpha^2 - B1 alpha + C0
+    xm = te + c / 2
+    a, b = x2 / mu, xm**2 + c**2 / 12
+    A2, B1, C0 = c**2 / 12, a + b - 2 * xcg * xm, np.maximum(a - xcg**2, 0.0)
+    alpha = np.clip((B1 - np.sqrt(np.maximum(B1**2 - 4 * A2 * C0, 0.0))) / (2 * A2), 0.0, 1.0)
+    rest = (1 - alpha) * mu
+    safe = np.where(rest > 1e-12 * mu, rest, 1.0)
+    xr = np.where(rest > 1e-12 * mu, (mu * xcg - alpha * mu * xm) / safe, xcg)
+    rr = np.sqrt(np.maximum((x2 - alpha * mu * b) / safe - xr**2, 0.0))
+    rr = np.where(rest > 1e-12 * mu, rr, 0.0)
+    positive = np.all(quad > 0, axis=1)
+    w = np.where(positive[:, None], quad, alpha[:, None] * mu[:, None] * gw[None, :])
+    wr = np.where(positive, 0.0, rest / 2)
+    xs = np.concatenate([x, (xr - rr)[:, None], (xr + rr)[:, None]], axis=1)
+    return xs, np.concatenate([w, wr[:, None], wr[:, None]], axis=1)
+
+
+def _mass_quadrature_plate(wing: Wing, interp, L: float, sq, wq, where: str) -> dict:
+    """`_chord_mass_rule` points at every spanwise station (a plate table)."""
+    sec = wing.section(jnp.asarray(sq))
+    cq, leq = np.asarray(sec.chord), np.asarray(sec.leading_edge)
+    mu, xcg, x2 = (np.asarray(v) for v in (sec.mass_per_length, sec.x_cg, sec.x2_moment))
+    xs, w = _chord_mass_rule(leq - cq, cq, mu, xcg, x2)
+    xim = np.clip((xs - (leq - cq)[:, None]) / cq[:, None], 0.0, 1.0).ravel()
+    sm = np.repeat(sq, xs.shape[1])
+    Wm, _ = interp(sm, xim)
+    dm = (wq[:, None] * w).ravel()
     ym = float(concrete(wing.root_offset)) + L * sm
-    return {"Wm": Wm, "dm": dm, "xm": x.ravel(), "ym": ym, "xim": np.tile(xi, sq.size),
-            "sm": sm}
+    return {"Wm": Wm, "dm": dm, "xm": xs.ravel(), "ym": ym, "xim": xim, "sm": sm}
 
 
 def _normalisation(mass: dict, count: int, normalise: str, where: str,
