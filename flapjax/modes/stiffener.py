@@ -123,7 +123,7 @@ from jaxtyping import Array, Bool, Float
 from .._checks import concrete
 from ..errors import InputError
 from ..wing import Layer, Wing, _torsion_constant_rect
-from .plate import Extra, PlateMesh
+from .plate import PLATE_ELEMENTS, Extra, PlateMesh
 
 SUPPORTS = ("root", "rod")
 _GX = 0.5 * (1.0 + np.array([-1.0, 1.0]) / np.sqrt(3.0))  # 2-point Gauss on [0, 1]
@@ -561,7 +561,7 @@ def stiffeners(
     support: str = "root",
     stub_length=None,
     stub_elements: int | None = None,
-    rows: int = 20,
+    rows: int = PLATE_ELEMENTS,
 ) -> Stiffeners:
     """The `extra` of `plate_modes` for the wing's beam stiffeners and support.
 
