@@ -33,7 +33,9 @@ def _fields(s, xi):
 
 
 def _synthetic_table(inplane=True):
-    S, XI = np.meshgrid(np.linspace(0, 1, 9), np.linspace(0, 1, 5), indexing="ij")
+    # 12 x 4 = 48 points: the count of the reader's spanwise quadrature, so that the eager
+    # section evaluations of both share their compilations
+    S, XI = np.meshgrid(np.linspace(0, 1, 12), np.linspace(0, 1, 4), indexing="ij")
     s, xi = S.ravel(), XI.ravel()
     U, V, W = _fields(s, xi)
     return ModeTable(frequency_hz=FREQ, x=-C / 2 + C * xi, y=L * s, shape=W.T,
@@ -61,7 +63,7 @@ def test_plate_table_file_round_trip_and_exact_fields(tmp_path):
     assert np.array_equal(np.asarray(m.natural_frequency) / (2 * np.pi), FREQ)
     s, xi = np.asarray(m.y) / L, (np.asarray(m.x) + C / 2) / C
     U, V, W = _fields(s, xi)
-    # interpolation is exact for these polynomials (cubic splines, 9 x 5 points): round-off
+    # interpolation is exact for these polynomials (cubic splines, 12 x 4 points): round-off
     np.testing.assert_allclose(np.asarray(m.shape), W, atol=1e-12)
     np.testing.assert_allclose(np.asarray(m.inplane_shape), np.stack([U, V], 1), atol=1e-12)
     moment, coupling = _reference_integrals()
@@ -220,3 +222,27 @@ def test_plate_modes_round_trip_through_a_table(tmp_path):
     # generalised masses of the read-back modes: the FE's 1 to the interpolation accuracy
     norm = np.einsum("kkii->k", np.asarray(back.mass_coupling))
     np.testing.assert_allclose(norm, 1.0, atol=0.05)
+
+
+def test_chord_mass_rule_of_a_plate_with_a_rod():
+    """The chordwise mass rule of a plate table: for a uniform plate (mu_p over chord c) plus a
+    rod (point mass m_r at x_r) it puts mu_p on the Gauss points and m_r at x_r, so it
+    integrates a cubic f(x) as mu_p/c int f dx + m_r f(x_r), written here by hand."""
+    from flapjax.modes.table import _chord_mass_rule
+
+    c, te, mu_p = np.array([0.03, 0.02]), np.array([-0.015, -0.012]), np.array([0.05, 0.03])
+    m_r, x_r = np.array([0.02, 0.01]), te + c - 0.5e-3  # the rod 0.5 mm behind the LE
+    xm = te + c / 2
+    mu = mu_p + m_r
+    xcg = (mu_p * xm + m_r * x_r) / mu
+    x2 = mu_p * (xm**2 + c**2 / 12) + m_r * x_r**2
+    xs, w = _chord_mass_rule(te, c, mu, xcg, x2)
+    assert np.all(w >= 0)
+    f = lambda x: 1 + 30 * x - 2e3 * x**2 + 4e5 * x**3  # noqa: E731
+    F = lambda x: x + 15 * x**2 - 2e3 / 3 * x**3 + 1e5 * x**4  # noqa: E731
+    exact = mu_p / c * (F(te + c) - F(te)) + m_r * f(x_r)
+    np.testing.assert_allclose((w * f(xs)).sum(1), exact, rtol=1e-12)
+    # a plain plate: the quadratic (uniform) density, no point mass
+    xs, w = _chord_mass_rule(te, c, mu_p, xm, mu_p * (xm**2 + c**2 / 12))
+    np.testing.assert_allclose(w[:, -2:], 0.0, atol=1e-15)
+    np.testing.assert_allclose((w * f(xs)).sum(1), mu_p / c * (F(te + c) - F(te)), rtol=1e-12)

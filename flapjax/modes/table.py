@@ -45,13 +45,12 @@ is and give the in-plane fields of `Modes` (`inplane_shape`, `inplane_moment`, `
 - mass integrals (normalisation, `mass_moment_*`, $\int (U_k, V_k)(1, x, y)\,dm$ and
   $B_{kj,il} = \int\phi_{k,i}\phi_{j,l}\,dm$, $\phi = (U, V, W)$) with `PLATE_MASS_POINTS`
   = 4 Gauss-Legendre points across the chord instead of the two points above (which cannot
-  see a chordwise-bending mode: $W \propto (x - x_{cg})^2 - r^2$ vanishes at $x_{cg} \pm r$),
-  weighted by the quadratic chordwise mass density $\rho(\xi)$ that matches the section's
-  mass moments 0, 1, 2 (uniform for a plain plate): exact for $\rho\,\phi\phi$ of degree
-  <= 7 in $\xi$, so for shapes up to quadratic along the chord. Where that density would be
-  negative (a concentrated mass: a rod or strip at an edge), the largest uniform share of the
-  mass that the moments allow goes to the Gauss points and the rest is a point mass at its
-  centre (its variance is then zero): exact for a uniform plate with one rod. The laminate's
+  see a chordwise-bending mode: $W \propto (x - x_{cg})^2 - r^2$ vanishes at $x_{cg} \pm r$).
+  A plate's chordwise mass is the uniform plate plus its layers (rods, strips, patches), so
+  the rule puts the largest uniform share of the section's mass that its moments 0, 1, 2 allow
+  on the Gauss points and the rest as a point mass at its centre (whose variance is then
+  zero): exact for a uniform plate (for shapes up to cubic along the chord) and for a uniform
+  plate with one rod; for a strip or a patch the rest is lumped at its centre. The laminate's
   mass offset and rotary inertia, which the plate FE keeps, are left out (the table has the
   mid-plane only). A
   table written by `plate_mode_table` is mass-normalised by the FE itself: read it with
@@ -241,8 +240,11 @@ class _Interpolant:
             if not np.all(np.isfinite(grid)):
                 raise InputError(f"{where}: repeated shape points")
             self.kind = "grid"
-            self.us, self.uxi, self.grid = us, uxi, grid
-            self.cs = CubicSpline(us, grid, axis=0)
+            # knots at the points' own coordinates (the rounding above only groups them)
+            ks, kxi = np.zeros(us.size), np.zeros(uxi.size)
+            ks[i], kxi[j] = s, xi
+            self.us, self.uxi, self.grid = ks, kxi, grid
+            self.cs = CubicSpline(ks, grid, axis=0)
         else:
             try:
                 self.f = CloughTocher2DInterpolator(np.column_stack([s, xi]), values)
@@ -413,33 +415,25 @@ PLATE_MASS_POINTS = 4
 def _chord_mass_rule(te, c, mu, xcg, x2):
     """Per station (arrays (S,)): positions x (S, P + 2) [m] and masses per unit span (S, P + 2)
     [kg/m] of a positive chordwise mass rule matching the section's moments 0, 1, 2: the
-    quadratic chordwise density that matches them at `PLATE_MASS_POINTS` Gauss points where it
-    is positive; else the largest uniform share alpha mu the moments allow at the Gauss
-    points plus the rest as a point mass at its centre (exact for a uniform plate with a rod or
-    strip; module docstring). The last two points carry the point mass (zero in the first
-    case)."""
+    largest uniform share alpha mu that the moments allow, on `PLATE_MASS_POINTS` Gauss points
+    across the chord, and the rest as a point mass at its centre (the last two points, half
+    each; zero for a plain plate). Exact for a uniform plate with a rod (module docstring)."""
     g, gw = np.polynomial.legendre.leggauss(PLATE_MASS_POINTS)
     xi, gw = 0.5 * (g + 1), 0.5 * gw  # on [0, 1], sum 1
     x = te[:, None] + c[:, None] * xi[None, :]  # (S, P)
-    # quadratic density: weights gw_i (a + b xi_i + c xi_i^2) with sum_i w_i x_i^p = M_p
-    A = np.einsum("i,iq,spi->spq", gw, xi[:, None] ** np.arange(3)[None, :],
-                  x[:, None, :] ** np.arange(3)[None, :, None])
-    coef = np.linalg.solve(A, np.stack([mu, mu * xcg, x2], axis=1)[..., None])[..., 0]
-    quad = coef @ (xi[None, :] ** np.arange(3)[:, None]) * gw[None, :]  # (S, P)
-    # uniform share alpha: the rest's variance (a - alpha b)(1 - alpha) - (x_cg - alpha xm)^2
-    # (per mu^2) is zero at the smallest root of A2 alpha^2 - B1 alpha + C0
+    # the rest's variance times its mass^2 / mu^2, (a - alpha b)(1 - alpha) - (x_cg - alpha xm)^2,
+    # is a - x_cg^2 >= 0 at alpha = 0 and <= 0 at 1: alpha is its smallest root in [0, 1]
     xm = te + c / 2
     a, b = x2 / mu, xm**2 + c**2 / 12
     A2, B1, C0 = c**2 / 12, a + b - 2 * xcg * xm, np.maximum(a - xcg**2, 0.0)
     alpha = np.clip((B1 - np.sqrt(np.maximum(B1**2 - 4 * A2 * C0, 0.0))) / (2 * A2), 0.0, 1.0)
     rest = (1 - alpha) * mu
-    safe = np.where(rest > 1e-12 * mu, rest, 1.0)
-    xr = np.where(rest > 1e-12 * mu, (mu * xcg - alpha * mu * xm) / safe, xcg)
-    rr = np.sqrt(np.maximum((x2 - alpha * mu * b) / safe - xr**2, 0.0))
-    rr = np.where(rest > 1e-12 * mu, rr, 0.0)
-    positive = np.all(quad > 0, axis=1)
-    w = np.where(positive[:, None], quad, alpha[:, None] * mu[:, None] * gw[None, :])
-    wr = np.where(positive, 0.0, rest / 2)
+    has = rest > 1e-12 * mu
+    safe = np.where(has, rest, 1.0)
+    xr = np.where(has, (mu * xcg - alpha * mu * xm) / safe, xcg)
+    rr = np.where(has, np.sqrt(np.maximum((x2 - alpha * mu * b) / safe - xr**2, 0.0)), 0.0)
+    w = alpha[:, None] * mu[:, None] * gw[None, :]
+    wr = np.where(has, rest / 2, 0.0)
     xs = np.concatenate([x, (xr - rr)[:, None], (xr + rr)[:, None]], axis=1)
     return xs, np.concatenate([w, wr[:, None], wr[:, None]], axis=1)
 
