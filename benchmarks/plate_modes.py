@@ -1,9 +1,12 @@
 """Cost of the plate finite-element modes (issue 12).
 
-The wing of `resonant_wing_config(2)` (`003_216a003558f2dc3b.txt`), plate only (the CFRP rod is
-a `shape="round"` layer, a beam that `flapjax.modes.stiffener` adds; without it the 10 mm bare
-segment is the 1.2 mm-wide EPP strip of the beam preset), its thickness given per station so
-that the gradient has one entry per station; 4 modes on the default mesh (20 x 6 elements).
+The wing of `resonant_wing_config(2)` (`003_216a003558f2dc3b.txt`): by default (`--variant rod`)
+the plate with the CFRP rod as a beam stiffener and its 10 mm bare stub clamped off the plate
+(`flapjax.modes.stiffener`: `split_stub`, `stiffeners(support="rod")`, `root="free"`);
+`--variant plate` is the plate alone (the rod is a `shape="round"` layer, which the plate
+leaves out; the stub is then the beam preset's 1.2 mm-wide EPP strip). The thickness is given
+per station so that the gradient has one entry per station; 4 modes on the default mesh
+(20 x 6 elements).
 
 1. Cold: assembly + eigen-solve of `plate_modes`, first call (compilation included) in a fresh
    Python process (imports excluded).
@@ -13,29 +16,48 @@ that the gradient has one entry per station; 4 modes on the default mesh (20 x 6
 4. Baseline in the same run: `scipy.linalg.eigh(K, M)` of the same free-DOF matrices (the full
    5-DOF-per-node system), and the same with `subset_by_index` (4 modes).
 
-    python benchmarks/plate_modes.py [--repeats 5] [--elements 20] [--chord-elements 6] [--json]
+Wall times depend on the machine's load (reported: the 1-minute load average and the CPU
+count); `cold_cpu_s` is the CPU time of the cold call (all threads), less load-dependent.
+
+    python benchmarks/plate_modes.py [--variant rod|plate] [--repeats 5] [--elements 20]
+        [--chord-elements 6] [--json]
 """
 
 import argparse
 import json
+import os
 import subprocess
 import sys
 import time
 
-COLD = """
+SETUP = """
 import time, jax
 jax.config.update("jax_enable_x64", True)
-import jax.numpy as jnp, equinox as eqx
+import equinox as eqx, jax.numpy as jnp
 from flapjax.config import build_wing
 from flapjax.config.published import resonant_wing_config
 from flapjax.modes import plate_modes
-cfg = resonant_wing_config(2)
-cfg["wing"]["thickness"] = [cfg["wing"]["thickness"]] * len(cfg["wing"]["stations"])
-wing = build_wing(cfg)
-t0 = time.perf_counter()
-m = plate_modes(wing, 4, elements={e}, chord_elements={c})
+from flapjax.modes.stiffener import split_stub, stiffeners
+
+def case(variant, elements, chord_elements):
+    cfg = resonant_wing_config(2)
+    s0 = cfg["wing"]["stations"][2]
+    wing = build_wing(cfg)
+    kw = dict(elements=elements, chord_elements=chord_elements)
+    if variant == "rod":
+        wing, length = split_stub(wing, s0)
+        kw.update(root="free", extra=stiffeners(wing, support="rod", stub_length=length,
+                                                 rows=elements))
+    k = 1 if wing.stations is None else len(wing.stations)
+    wing = eqx.tree_at(lambda w: w.thickness, wing, jnp.full(k, float(wing.thickness)))
+    return wing, kw
+"""
+COLD = SETUP + """
+wing, kw = case("{variant}", {e}, {c})
+t0, c0 = time.perf_counter(), time.process_time()
+m = plate_modes(wing, 4, **kw)
 jax.block_until_ready(m.natural_frequency)
-print(time.perf_counter() - t0)
+print(time.perf_counter() - t0, time.process_time() - c0)
 """
 
 
@@ -45,32 +67,30 @@ def main():
     p.add_argument("--elements", type=int, default=20)
     p.add_argument("--chord-elements", type=int, default=6)
     p.add_argument("--json", action="store_true")
+    p.add_argument("--variant", choices=("plate", "rod"), default="rod",
+                   help="plate only, or with the CFRP rod and its 10 mm stub (stiffener.py)")
     a = p.parse_args()
-    cold = float(subprocess.run(
-        [sys.executable, "-c", COLD.format(e=a.elements, c=a.chord_elements)],
-        capture_output=True, text=True, check=True).stdout.split()[-1])
+    cold_wall, cold_cpu = (float(v) for v in subprocess.run(
+        [sys.executable, "-c", COLD.format(variant=a.variant, e=a.elements, c=a.chord_elements)],
+        capture_output=True, text=True, check=True).stdout.split()[-2:])
 
-    import equinox as eqx
     import jax
 
     jax.config.update("jax_enable_x64", True)
-    import jax.numpy as jnp
+    import equinox as eqx
     import numpy as np
     import scipy.linalg as sl
 
-    from flapjax.config import build_wing
-    from flapjax.config.published import resonant_wing_config
     from flapjax.modes import plate_matrices, plate_modes
 
-    cfg = resonant_wing_config(2)
-    k = len(cfg["wing"]["stations"])
-    cfg["wing"]["thickness"] = [cfg["wing"]["thickness"]] * k
-    wing = build_wing(cfg)
-    kw = dict(elements=a.elements, chord_elements=a.chord_elements)
+    ns = {}
+    exec(SETUP, ns)
+    wing, kw = ns["case"](a.variant, a.elements, a.chord_elements)
+    cnt = 4
 
     def f1(th):
         w = eqx.tree_at(lambda w: w.thickness, wing, th)
-        return plate_modes(w, 4, **kw).natural_frequency[0]
+        return plate_modes(w, cnt, **kw).natural_frequency[0]
 
     th0 = wing.thickness
     solve = jax.jit(f1)
@@ -87,7 +107,8 @@ def main():
         return min(ts)
 
     def modes_call(x):
-        return plate_modes(eqx.tree_at(lambda w: w.thickness, wing, x), 4, **kw).natural_frequency
+        w = eqx.tree_at(lambda w: w.thickness, wing, x)
+        return plate_modes(w, cnt, **kw).natural_frequency
 
     warm_modes = best(modes_call, th0)
     warm_solve = best(solve, th0)
@@ -105,7 +126,7 @@ def main():
     scipy_subset = (time.perf_counter() - t0) / a.repeats
     f_plate = np.asarray(modes_call(th0)) / (2 * np.pi)
     out = {
-        "wing": "resonant_wing_config(2), plate only",
+        "wing": f"resonant_wing_config(2), {a.variant}",
         "mesh": [a.elements, a.chord_elements],
         "nodes": int(mesh.nodes.shape[0]),
         "dofs_free": int(free.sum()),
@@ -113,7 +134,10 @@ def main():
         "frequencies_hz": [round(float(v), 3) for v in f_plate],
         "scipy_full_frequencies_hz": [round(float(v), 3)
                                       for v in np.sqrt(np.abs(lam_sp[:4])) / (2 * np.pi)],
-        "cold_s": round(cold, 3),
+        "cold_s": round(cold_wall, 3),
+        "cold_cpu_s": round(cold_cpu, 3),
+        "load_average_1min": round(os.getloadavg()[0], 2),
+        "cpus": os.cpu_count(),
         "warm_plate_modes_s": round(warm_modes, 4),
         "warm_jit_f1_s": round(warm_solve, 4),
         "warm_grad_f1_s": round(warm_grad, 4),
@@ -123,7 +147,6 @@ def main():
         "targets": {"cold_s": 3.0, "warm_s": 0.3, "grad_over_solve": 3.0},
         "device": str(jax.devices()[0]),
     }
-    del jnp
     if a.json:
         print(json.dumps(out, indent=1))
     else:
