@@ -222,3 +222,19 @@ def test_plate_modes_input_errors():
         plate_modes(wing, 1, elements=2, chord_elements=0)
     with pytest.raises(InputError, match="modes.root"):
         plate_modes(wing, 1, elements=2, chord_elements=2, root="pinned")
+
+
+@pytest.mark.slow
+def test_narrow_plate_outputs_match_the_beam():
+    """Off-centre chord (x in [-7, 13] mm), nu = 0: tip W at x = 0, tip twist and the three
+    mass moments of the first bending and first torsion modes within 0.5 % of the beam FE
+    (same mass normalisation and sign convention: W of the tip's leading edge > 0)."""
+    w = Wing(span=0.2, chord=0.02, thickness=1e-4, youngs_modulus=3e9, density=1200.0,
+             poisson_ratio=0.0, leading_edge=0.013)
+    p = plate_modes(w, 4, elements=40, chord_elements=4)
+    b = beam_modes(w, 4, elements=60, torsion="plate")
+    assert p.character == b.character == ("bending", "bending", "bending", "torsion")
+    for key in ("tip_shape", "mass_moment_0", "mass_moment_x", "mass_moment_y"):
+        assert float(getattr(p, key)[0]) == pytest.approx(float(getattr(b, key)[0]), rel=5e-3)
+    for key in ("tip_shape", "tip_twist", "mass_moment_x"):
+        assert float(getattr(p, key)[3]) == pytest.approx(float(getattr(b, key)[3]), rel=5e-3)
