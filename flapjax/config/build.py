@@ -32,6 +32,7 @@ from ..modes import (
     table_modes,
 )
 from ..modes.plate import PLATE_CHORD_ELEMENTS, PLATE_ELEMENTS
+from ..modes.stiffener import split_stub, stiffener_layers, stiffeners
 from ..params import REGISTRY
 from ..wing import Layer, StrainGauge, Wing
 from .schema import QS_TERMS, validate
@@ -99,10 +100,7 @@ def _build_modes(m, wing):
                           torsion=m.get("torsion", "st-venant"),
                           damping_ratio=m.get("damping_ratio", 0.0), **common)
     if source == "plate":
-        return plate_modes(wing, m["count"], elements=m.get("elements", PLATE_ELEMENTS),
-                           chord_elements=m.get("chord_elements", PLATE_CHORD_ELEMENTS),
-                           chord_points=m.get("chord_points", 2),
-                           damping_ratio=m.get("damping_ratio", 0.0), **common)
+        return _plate(m, wing, common)
     return table_modes(wing, m["table"], m["count"], normalise=m.get("normalise", "apply"),
                        damping_ratio=m.get("damping_ratio"),
                        quadrature_points=m.get("quadrature_points", 48),
@@ -124,6 +122,32 @@ def build_mode_table(cfg: dict, wing=None):
                                 chord_elements=m.get("chord_elements", PLATE_CHORD_ELEMENTS))
     raise InputError(f"a mode table is written of beam or plate modes; modes.source is "
                      f"{source!r}")
+
+
+def _plate(m, wing, common):
+    """Plate modes with the wing's rods as beam stiffeners (`flapjax.modes.stiffener`) and
+    the support of `[modes] support`: `"root"` (the root edge clamped) or `"rod"` (the first
+    `stub_length` [m] of the span is a bare rod clamped at the root, the plate free at its own
+    root: the resonant wing of `003_...txt`)."""
+    elements = m.get("elements", PLATE_ELEMENTS)
+    kw = dict(elements=elements, chord_elements=m.get("chord_elements", PLATE_CHORD_ELEMENTS),
+              chord_points=m.get("chord_points", 2), damping_ratio=m.get("damping_ratio", 0.0),
+              **common)
+    if m.get("support", "root") == "rod":
+        if "stub_length" not in m:
+            raise InputError("modes.support = \"rod\" needs modes.stub_length [m]")
+        span = float(wing.span)
+        if not 0.0 < m["stub_length"] < span:
+            raise InputError(f"modes.stub_length must lie in (0, wing.span = {span:g} m), got "
+                             f"{m['stub_length']!r}")
+        plate, stub = split_stub(wing, m["stub_length"] / span)
+        if not stiffener_layers(plate):
+            raise InputError("modes.support = \"rod\" needs a round layer (the rod) in "
+                             "wing.layers")
+        return plate_modes(plate, m["count"], root="free", **kw, extra=stiffeners(
+            plate, support="rod", stub_length=stub, rows=elements))
+    extra = stiffeners(wing, rows=elements) if stiffener_layers(wing) else None
+    return plate_modes(wing, m["count"], extra=extra, **kw)
 
 
 def build_kinematics(k: dict):

@@ -220,7 +220,7 @@ RESONANT_WING = {1: {"rod": 1.0e-3, "plate": 1.5e-3, "chord_scale": 1.0},
                  2: {"rod": 1.2e-3, "plate": 2.0e-3, "chord_scale": 1.2}}
 
 
-def resonant_wing_config(model: int = 2) -> dict:
+def resonant_wing_config(model: int = 2, structure: str = "beam") -> dict:
     """Config dict of the resonant-type elastic flapping wing, `003_216a003558f2dc3b.txt`.
 
     Sources and assumptions:
@@ -245,9 +245,26 @@ def resonant_wing_config(model: int = 2) -> dict:
       50 Hz (model 1) / 60 Hz (model 2), the frequencies of the thrust peaks (sect. 3.2).
     - Damping 2 % per mode (not given); aerodynamics quasi-steady strip theory in air (the
       paper uses CFD), with its added mass (the natural frequencies are the vacuum FE ones).
+    - `structure="plate"` (sect. 2.2: "Beam elements and plate elements were used to model the
+      CFRP rod and EPP plate"): flat-shell plate modes of the 100 mm plate (20 x 6 elements)
+      with the rod as a beam stiffener on its leading edge (on the top surface, offset by
+      rigid links) that runs on as a bare 10 mm stub to the clamp (`[modes] support = "rod"`);
+      the plate's own root edge is free. Four out-of-plane modes, as the paper's four
+      (`select`: the in-plane mode, the rod bending in the wing's plane, between the second
+      and third, is left out; the paper's laser meter measured out-of-plane motion only).
+      Model 2: 42.5, 73.1, 102.1 and 158.1 Hz in vacuum (measured, in air: 31.5, 84, 137,
+      268 Hz), 33.5 and 61.3 Hz for the first two with the air's added mass.
     """
     if model not in RESONANT_WING:
         raise InputError(f"resonant wing model must be 1 or 2, got {model!r}")
+    if structure not in ("beam", "plate"):
+        raise InputError(f"structure must be 'beam' or 'plate', got {structure!r}")
+    if structure == "plate":
+        cfg = resonant_wing_config(model)
+        cfg["modes"] = {"source": "plate", "count": 5, "elements": 20, "chord_elements": 6,
+                        "support": "rod", "stub_length": 0.010, "select": [0, 1, 3, 4],
+                        "damping_ratio": 0.02}
+        return cfg
     p = RESONANT_WING[model]
     d, t, k = p["rod"], p["plate"], p["chord_scale"]
     s0 = 0.010 / 0.110

@@ -16,6 +16,8 @@ Schema (SI units unless the key names another unit)::
                   chord_points, table (CSV path, relative to the config
                   file), normalise = "apply" | "check" | "none" (table),
                   torsion = "st-venant" | "plate" (beam), mass_proportional_damping,
+                  support = "root" | "rod" and stub_length [m] (plate: a bare rod stub
+                  clamped at the root, the plate free at its own root),
                   select (0-based indices of the modes kept of the `count` lowest; the
                   measured frequencies and damping lists then have one value per kept mode)
     [kinematics]  type = "sinusoidal" | "stroke-deviation-pitch" | "flapping-rotor",
@@ -95,7 +97,7 @@ SCHEMA: dict[str, dict[str, str]] = {
         "source": STR, "count": INT, "natural_frequency_hz": LIST, "damping_ratio": NUMBERS,
         "quadrature_points": INT, "elements": INT, "chord_points": INT, "table": STR,
         "normalise": STR, "mass_proportional_damping": NUMBER, "torsion": STR,
-        "chord_elements": INT, "select": LIST,
+        "chord_elements": INT, "select": LIST, "support": STR, "stub_length": NUMBER,
     },
     "kinematics": {
         "type": STR, "frequency_hz": NUMBER, "amplitude_deg": NUMBER, "heave_amplitude": NUMBER,
@@ -120,6 +122,7 @@ REQUIRED = {
 }
 CHOICES = {
     ("modes", "source"): ("cantilever", "beam", "plate", "table"),
+    ("modes", "support"): ("root", "rod"),
     ("modes", "normalise"): ("apply", "check", "none"),
     ("modes", "torsion"): ("st-venant", "plate"),
     ("gauges", "side"): ("top", "bottom"),
