@@ -486,6 +486,8 @@ def _modes(args) -> int:
         raise InputError(f"--table writes beam or plate modes; modes.source is {source!r}")
     wing = config.build_wing(cfg)
     modes = config.build_modes(cfg, wing)
+    # built before anything is written: a table that cannot be built leaves no plot behind
+    table = config.build_mode_table(cfg, wing) if args.table else None
     f = np.asarray(modes.natural_frequency) / (2 * np.pi)
     strain = {name: [float(v) for v in np.asarray(modes.gauge_strain[i])]
               for i, name in enumerate(modes.gauge_names)}
@@ -506,8 +508,8 @@ def _modes(args) -> int:
         result["model_natural_frequency_hz"] = [float(v) for v in own]
     if args.plot:
         plot.save(plot.mode_shapes(modes, wing, title=f"{args.config}: mode shapes"), args.plot)
-    if args.table:
-        mode_tables.write_mode_table(config.build_mode_table(cfg, wing), args.table)
+    if table is not None:
+        mode_tables.write_mode_table(table, args.table)
         result["table"] = str(args.table)
     if args.json:
         _print_json(result)

@@ -178,6 +178,33 @@ def _outline(modes, wing):
             np.concatenate([ys, ys[::-1], ys[:1]]))
 
 
+def _to_edges(X, Y, F, le, c, wing):
+    """Strip grids (ny, nx) with x ascending, and fields F (..., ny, nx), extended linearly from
+    the outermost quadrature points to each strip's trailing and leading edge (`le`, `c` per
+    point) and to the root and the tip of `wing`, so that the contours fill the planform."""
+
+    def lin(a0, a1, t0, t1, t):
+        return a0 + (a1 - a0) * (t - t0) / (t1 - t0)
+
+    te, lead = (le - c)[:, 0], le[:, 0]
+    X2 = np.concatenate([te[:, None], X, lead[:, None]], axis=1)
+    F2 = np.concatenate([lin(F[..., :1], F[..., 1:2], X[:, :1], X[:, 1:2], te[:, None]), F,
+                         lin(F[..., -2:-1], F[..., -1:], X[:, -2:-1], X[:, -1:],
+                             lead[:, None])], axis=-1)
+    Y2 = np.concatenate([Y[:, :1], Y, Y[:, :1]], axis=1)
+    if Y.shape[0] < 2:
+        return X2, Y2, F2
+    root = float(wing.root_offset)
+    y0, y1 = root, root + float(wing.span)
+    rows = [lin(A[..., :1, :], A[..., 1:2, :], Y2[:1, :1], Y2[1:2, :1], y0) for A in (X2, F2)]
+    tips = [lin(A[..., -2:-1, :], A[..., -1:, :], Y2[-2:-1, :1], Y2[-1:, :1], y1)
+            for A in (X2, F2)]
+    X3 = np.concatenate([rows[0], X2, tips[0]], axis=0)
+    F3 = np.concatenate([rows[1], F2, tips[1]], axis=-2)
+    Y3 = np.concatenate([np.full((1, Y2.shape[1]), y0), Y2, np.full((1, Y2.shape[1]), y1)], 0)
+    return X3, Y3, F3
+
+
 def plate_mode_shapes(modes, wing=None, *, title: str | None = None):
     """Plate mode shapes as filled contours over the planform (x chordwise, y spanwise), one
     panel per mode (the lowest `PLATE_PANELS`), titled with the natural frequency [Hz] and the
@@ -199,6 +226,9 @@ def plate_mode_shapes(modes, wing=None, *, title: str | None = None):
     W, UV = np.asarray(modes.shape, dtype=float), np.asarray(modes.inplane_shape, dtype=float)
     comps = np.concatenate([UV, W[:, None, :]], axis=1)  # (n, 3, m): U, V, W
     grid = _strip_grid(x, y, [comps])
+    if grid is not None and wing is not None and modes.leading_edge is not None:
+        grid = _to_edges(*grid, *_strip_grid(x, y, [np.asarray(modes.leading_edge),
+                                                   np.asarray(modes.chord)])[2:], wing)
     f = np.asarray(modes.natural_frequency) / (2 * np.pi)
     levels = np.linspace(-1.0, 1.0, 11)
     filled = None
@@ -211,7 +241,8 @@ def plate_mode_shapes(modes, wing=None, *, title: str | None = None):
         c = 2 if energy[2] >= 0.5 * energy.sum() else int(np.argmax(energy[:2]))
         field = comps[k, c] / (np.max(np.abs(comps[k, c])) or 1.0)
         if grid is not None:
-            X, Y, G = grid[0], grid[1], grid[2][k, c] / (np.max(np.abs(comps[k, c])) or 1.0)
+            X, Y, G = grid[0], grid[1], grid[2][k, c]
+            G = G / (np.max(np.abs(G)) or 1.0)
             filled = ax.contourf(X * 1e3, Y * 1e3, G, levels=levels, cmap="RdBu_r",
                                  extend="neither")
             ax.contour(X * 1e3, Y * 1e3, G, levels=levels[levels != 0], colors="0.3",

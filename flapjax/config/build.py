@@ -110,7 +110,8 @@ def _build_modes(m, wing):
 def build_mode_table(cfg: dict, wing=None):
     """The `ModeTable` of a validated config's beam or plate modes (`beam_mode_table`,
     `plate_mode_table`; the mesh of [modes], all `count` modes, the model's frequencies), e.g.
-    to read back with [modes] source = "table". Keep the mesh keys in step with `_build_modes`."""
+    to read back with [modes] source = "table". The plate's mesh, stiffeners and support are
+    those of `_plate`."""
     wing = build_wing(cfg) if wing is None else wing
     m = cfg["modes"]
     source = m.get("source", "cantilever")
@@ -118,13 +119,20 @@ def build_mode_table(cfg: dict, wing=None):
         return beam_mode_table(wing, m["count"], elements=m.get("elements", 40),
                                torsion=m.get("torsion", "st-venant"))
     if source == "plate":
-        return plate_mode_table(wing, m["count"], elements=m.get("elements", PLATE_ELEMENTS),
-                                chord_elements=m.get("chord_elements", PLATE_CHORD_ELEMENTS))
+        if m.get("support", "root") == "rod":
+            # the stub's nodes are no plate nodes, and the plate starts outboard of the root
+            raise InputError("a mode table of plate modes needs modes.support = \"root\" "
+                             "(the rod stub's modes are not on the plate's grid)")
+
+        def table(w, count, *, chord_points=None, damping_ratio=None, **kw):
+            return plate_mode_table(w, count, **kw)  # at the nodes: its own quadrature
+
+        return _plate(m, wing, {}, build=table)
     raise InputError(f"a mode table is written of beam or plate modes; modes.source is "
                      f"{source!r}")
 
 
-def _plate(m, wing, common):
+def _plate(m, wing, common, build=plate_modes):
     """Plate modes with the wing's rods as beam stiffeners (`flapjax.modes.stiffener`) and
     the support of `[modes] support`: `"root"` (the root edge clamped) or `"rod"` (the first
     `stub_length` [m] of the span is a bare rod clamped at the root, the plate free at its own
@@ -144,10 +152,10 @@ def _plate(m, wing, common):
         if not stiffener_layers(plate):
             raise InputError("modes.support = \"rod\" needs a round layer (the rod) in "
                              "wing.layers")
-        return plate_modes(plate, m["count"], root="free", **kw, extra=stiffeners(
+        return build(plate, m["count"], root="free", **kw, extra=stiffeners(
             plate, support="rod", stub_length=stub, rows=elements))
     extra = stiffeners(wing, rows=elements) if stiffener_layers(wing) else None
-    return plate_modes(wing, m["count"], extra=extra, **kw)
+    return build(wing, m["count"], extra=extra, **kw)
 
 
 def build_kinematics(k: dict):
