@@ -219,6 +219,11 @@ def test_plate_modes_round_trip_through_a_table(tmp_path):
             err = np.abs(_grid(tab, tab.inplane[:, c, k])(pts)
                          - np.asarray(back.inplane_shape[k, c])).max()
             assert err <= 2 * bound / 8 + 1e-12 * np.abs(tab.shape[:, k]).max(), (k, c, err)
+    # beam modes export through the same option and come back with their frequencies
+    beam = _config(tmp_path, 'source = "beam"\ncount = 2\nelements = 10', name="beam.toml")
+    r = run_cli("modes", beam, "--table", tmp_path / "b.csv")
+    assert r.returncode == 0, r.stderr
+    assert read_mode_table(tmp_path / "b.csv").inplane is None
     # generalised masses of the read-back modes: the FE's 1 to the interpolation accuracy
     norm = np.einsum("kkii->k", np.asarray(back.mass_coupling))
     np.testing.assert_allclose(norm, 1.0, atol=0.05)
@@ -246,3 +251,14 @@ def test_chord_mass_rule_of_a_plate_with_a_rod():
     xs, w = _chord_mass_rule(te, c, mu_p, xm, mu_p * (xm**2 + c**2 / 12))
     np.testing.assert_allclose(w[:, -2:], 0.0, atol=1e-15)
     np.testing.assert_allclose((w * f(xs)).sum(1), mu_p / c * (F(te + c) - F(te)), rtol=1e-12)
+
+
+def test_plate_table_of_a_rod_stub_support_is_refused():
+    """The resonant wing's plate hangs on a rod stub outside the plate: its modes are not all on
+    the plate's grid, so no table is written (before any solve)."""
+    from flapjax.config import build_mode_table, validate
+    from flapjax.config.published import resonant_wing_config
+
+    cfg = validate(resonant_wing_config(2, structure="plate"))
+    with pytest.raises(InputError, match="modes.support"):
+        build_mode_table(cfg)
