@@ -94,10 +94,11 @@ def test_cantilever_square_plate_against_barton():
     Leissa, Vibration of Plates, NASA SP-160 (1969), table 4.50; also NAFEMS/Abaqus benchmark
     verification), with f = lambda^2 / (2 pi a^2) sqrt(D / (rho t)). Tolerance 1 % (issue 12).
 
-    Mesh convergence (measured, 2 x 2 Gauss MITC4 + consistent mass): the 5th parameter has
-    errors 12.6 %, 2.7 %, 0.28 % against Barton on 4 x 4, 8 x 8, 16 x 16 meshes (rate about
-    h^2.2 from the first pair; the last pair is limited by Barton's own 3-4 digit Ritz values,
-    e.g. lambda_1 converges to 3.47, 0.6 % below Barton's 3.492 upper bound)."""
+    Mesh convergence (measured, MITC4 + QM6, consistent mass; 4 x 4, 8 x 8, 16 x 16 meshes):
+    lambda_1 = 3.5028, 3.4804, 3.4736 and lambda_5 = 35.03, 31.95, 31.20, i.e. successive
+    differences falling 3.3x and 4.1x per halving of h: order h^1.7 and h^2.0, Richardson
+    limits 3.4706 and 30.95, 0.6 % and 0.5 % below Barton's Ritz values (upper bounds). The
+    16 x 16 errors against Barton: -0.53, -0.09, +0.21, +0.13, +0.28 %."""
     a, t, E, rho, nu = 0.1, 0.5e-3, 70e9, 2700.0, 0.3
     m = plate_modes(_plate(a, a, t, nu), 5, elements=16, chord_elements=16)
     lam = np.asarray(m.natural_frequency) * a**2 / np.sqrt(E * t**2 / (12 * rho * (1 - nu**2)))
