@@ -59,7 +59,7 @@ def main():
     p.add_argument("--uvlm", action="store_true")
     p.add_argument("--json", action="store_true")
     a = p.parse_args()
-    cfg = PRESETS["resonant_wing_model2"]()
+    cfg = PRESETS["resonant_wing_model2-beam"]()
     cfg["modes"].update(count=2, elements=10)
     # the lag acts on the attached flow: "suction" (the blend) in the baseline and the lag
     cfg["aero"]["terms"] = ["translational", "rotational", "added-mass", "suction"]

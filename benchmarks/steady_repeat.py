@@ -29,7 +29,7 @@ def main():
     p.add_argument("--repeats", type=int, default=5)
     p.add_argument("--json", action="store_true")
     args = p.parse_args()
-    cfg = PRESETS["resonant_wing_model2"]()
+    cfg = PRESETS["resonant_wing_model2-beam"]()
     cfg["modes"].update(count=2, elements=10)
     model = build_model(cfg)
     freqs = np.linspace(50.0, 70.0, args.repeats + 1)

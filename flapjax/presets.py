@@ -46,14 +46,18 @@ def mohren2015(rotation: str | None = None, axis: str = "x", frame: str = "inert
     return build_model(mohren2015_config(rotation, axis, frame, structure))
 
 
-def resonant_wing_model1():
-    """Model 1 of `003_...txt` as a `FlappingWing` (see `resonant_wing_config`)."""
-    return build_model(resonant_wing_config(1))
+def resonant_wing_model1(structure: str = "plate"):
+    """Model 1 of `003_...txt` as a `FlappingWing` (see `resonant_wing_config`): plate + rod
+    modes (`structure="plate"`, the preset `resonant_wing_model1`) or beam modes (`"beam"`,
+    `resonant_wing_model1-beam`)."""
+    return build_model(resonant_wing_config(1, structure))
 
 
-def resonant_wing_model2():
-    """Model 2 of `003_...txt` as a `FlappingWing` (see `resonant_wing_config`)."""
-    return build_model(resonant_wing_config(2))
+def resonant_wing_model2(structure: str = "plate"):
+    """Model 2 of `003_...txt` as a `FlappingWing` (see `resonant_wing_config`): plate + rod
+    modes (`structure="plate"`, the preset `resonant_wing_model2`) or beam modes (`"beam"`,
+    `resonant_wing_model2-beam`)."""
+    return build_model(resonant_wing_config(2, structure))
 
 
 def pan2024_dw_a():

@@ -152,7 +152,7 @@ def test_vmap_over_thickness_equals_loop():
 
 
 def test_frequencies_equal_scipy_generalised_eigh():
-    cfg = PRESETS["resonant_wing_model2"]()  # coupled bending-torsion, tapered, a rod layer
+    cfg = PRESETS["resonant_wing_model2-beam"]()  # coupled bending-torsion, tapered, a rod layer
     wing = build_wing(cfg)
     m = fj.beam_modes(wing, 4, elements=20)
     K, M = fj.beam_matrices(wing, 20)
@@ -297,8 +297,8 @@ def test_mohren2015_modes():
 def test_resonant_wing_modes():
     # 003_...txt sect. 3.1: model 1 FE spanwise bending 64.4 Hz (measured first mode 48 Hz,
     # lowered by the air's added mass); model 2 measured spanwise bending 84 Hz.
-    f1 = np.asarray(build_modes(PRESETS["resonant_wing_model1"]()).natural_frequency) / 2 / np.pi
-    f2 = np.asarray(build_modes(PRESETS["resonant_wing_model2"]()).natural_frequency) / 2 / np.pi
+    f1, f2 = (np.asarray(build_modes(PRESETS[f"resonant_wing_model{k}-beam"]()).natural_frequency)
+              / 2 / np.pi for k in (1, 2))
     np.testing.assert_allclose(f1[0], 64.4, rtol=0.2)  # 73.6 Hz; planform approximated
     np.testing.assert_allclose(f2[0], 84.0, rtol=0.1)  # 86.0 Hz
 
@@ -409,7 +409,7 @@ def test_cli_modes_json_and_plot(tmp_path):
     ("modes.source=table", "modes.table"),
 ])
 def test_cli_modes_bad_input(setting, match):
-    r = _cli("modes", "resonant_wing_model1", "--set", setting)
+    r = _cli("modes", "resonant_wing_model1-beam", "--set", setting)
     assert r.returncode == 2
     assert match in r.stderr and r.stderr.count("\n") == 1
 

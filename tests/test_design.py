@@ -205,7 +205,7 @@ def test_feathering_outputs_match_section_motion():
     rod puts the flexural axis forward so that bending twists the plate)."""
     from flapjax.loads import section_motion
 
-    cfg = PRESETS["resonant_wing_model2"]()
+    cfg = PRESETS["resonant_wing_model2-beam"]()
     cfg["modes"].update(count=2, elements=8)
     problem = DesignProblem(cfg, Spanwise("layers.rod.thickness", None, 0.5e-3, 1.3e-3),
                             steps_per_period=64)

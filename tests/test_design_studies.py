@@ -209,7 +209,7 @@ def test_rotor_strip_converges_and_no_move_improves_it():
 
 
 def test_resonant_rod_converges_and_no_move_improves_it():
-    cfg = PRESETS["resonant_wing_model2"]()
+    cfg = PRESETS["resonant_wing_model2-beam"]()
     cfg["modes"].update(count=2, elements=10)
     cfg["kinematics"].update(frequency_hz=44.0, amplitude_deg=12.0)
     stations = (0.0, 1.0)

@@ -104,7 +104,7 @@ def test_resonant_wing_thrust_peaks_near_first_natural_frequency():
     arm 30 mm): the peak lies within 15 % of the first spanwise-bending frequency in air
     (78.7 Hz with the strip added mass); its magnitude (3.6 gf) is ten times below the
     paper's, whose feathering comes from a chordwise plate mode the beam model lacks."""
-    cfg = PRESETS["resonant_wing_model2"]()
+    cfg = PRESETS["resonant_wing_model2-beam"]()
     cfg["wing"]["root_offset"] = 0.03
     cfg["aero"] = {"model": "quasi-steady", "density": 1.22}
     cfg["modes"].update(count=2, elements=10)

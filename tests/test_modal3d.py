@@ -59,7 +59,7 @@ def test_transverse_modes_reduce_exactly_quasi_steady():
     """Two-way quasi-steady air with suction (a chordwise traction, which does no work on
     transverse modes), at the resonant wing's 60 Hz."""
     cfg = fj.config.published.resonant_wing_config(2)
-    model = resonant_wing_model2()
+    model = resonant_wing_model2("beam")
     model = eqx.tree_at(lambda m: m.aero, model, dataclasses.replace(
         model.aero, terms=(*model.aero.terms, fj.aero.LeadingEdgeSuction())))
     general = dataclasses.replace(model, modes=_as_general(model.modes))

@@ -121,7 +121,7 @@ def paper():
 def resonant_config():
     """Model 2 of 003_...txt: its leading-edge rod makes bending twist the plate, so the
     pressure normal tilts and gives thrust. Normal drag in air (linear: one Newton step)."""
-    cfg = PRESETS["resonant_wing_model2"]()
+    cfg = PRESETS["resonant_wing_model2-beam"]()
     cfg["modes"].update(count=2, elements=8)
     cfg["aero"] = {"model": "normal-drag", "C": 2.0, "density": 1.22}
     cfg["gauges"] = [{"name": "plate", "y": 0.02, "length": 3e-3, "x": -0.01}]
@@ -364,8 +364,9 @@ def test_issue16_acceptance_command(tmp_path, capsys):
     grid) the aerodynamic damping of the resonance turns the rise of thrust over, so the mean
     thrust peaks inside the grid, not at an end; drive power is positive."""
     out = tmp_path / "t.nc"
-    assert cli.main(["sweep", "resonant_wing_model2", "--grid", "kinematics.frequency_hz=20:90:15",
-                     "--outputs", "thrust,power", "--out", str(out), "--json"]) == 0
+    assert cli.main(["sweep", "resonant_wing_model2-beam", "--grid",
+                     "kinematics.frequency_hz=20:90:15", "--outputs", "thrust,power",
+                     "--out", str(out), "--json"]) == 0
     summary = json.loads(capsys.readouterr().out)
     # every point solved; those near the resonance are beyond the linear model's validity
     # (tip deflection amplitude > 30 % of the span: status nonlinear, issue 15), not failed

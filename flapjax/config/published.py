@@ -354,8 +354,10 @@ CONFIGS = {
                                                              structure="plate"),
     "mohren2015-plate-periodic-y": lambda: mohren2015_config("periodic", "y",
                                                              structure="plate"),
-    "resonant_wing_model1": lambda: resonant_wing_config(1),
-    "resonant_wing_model2": lambda: resonant_wing_config(2),
+    "resonant_wing_model1": lambda: resonant_wing_config(1, "plate"),
+    "resonant_wing_model2": lambda: resonant_wing_config(2, "plate"),
+    "resonant_wing_model1-beam": lambda: resonant_wing_config(1),
+    "resonant_wing_model2-beam": lambda: resonant_wing_config(2),
     "pan2024_dw_a": pan2024_config,
 }
 
@@ -381,8 +383,12 @@ DESCRIPTIONS = {
     "mohren2015-plate-constant-y": "plate modes, constant body rotation about thesis Y",
     "mohren2015-plate-periodic-x": "plate modes, periodic body rotation about thesis X",
     "mohren2015-plate-periodic-y": "plate modes, periodic body rotation about thesis Y",
-    "resonant_wing_model1": "resonant CFRP-rod/EPP wing of 003_...txt, model 1, quasi-steady air",
-    "resonant_wing_model2": "resonant CFRP-rod/EPP wing of 003_...txt, model 2, quasi-steady air",
+    "resonant_wing_model1": "resonant CFRP-rod/EPP wing of 003_...txt, model 1, plate + rod "
+                            "modes, quasi-steady air",
+    "resonant_wing_model2": "resonant CFRP-rod/EPP wing of 003_...txt, model 2, plate + rod "
+                            "modes, quasi-steady air",
+    "resonant_wing_model1-beam": "resonant wing model 1 with beam modes (bending + torsion)",
+    "resonant_wing_model2-beam": "resonant wing model 2 with beam modes (bending + torsion)",
     "pan2024_dw_a": "flapping-wing rotor wing DW-A of 002_...txt, quasi-steady air",
 }
 assert set(DESCRIPTIONS) == set(CONFIGS)
