@@ -239,11 +239,10 @@ def mesh_lines(wing: Wing, elements: int = PLATE_ELEMENTS,
         sm = np.atleast_1d(0.5 * (float(concrete(la.start)) + float(concrete(la.end))))
         # eager on concrete geometry even inside a trace (a design's traced thickness)
         with jax.ensure_compile_time_eval():
-            sec = wing.section(jnp.asarray(sm))
-            c, le = concrete(sec.chord), concrete(sec.leading_edge)
-            w = concrete(wing._interp(la.width, jnp.asarray(sm)))
+            c, le = (concrete(v) for v in _planform(wing, jnp.asarray(sm)))
+            w = concrete(_at(wing, la.width, jnp.asarray(sm)))
             xc = (le - c / 2 if la.x is None
-                  else concrete(wing._interp(la.x, jnp.asarray(sm))))
+                  else concrete(_at(wing, la.x, jnp.asarray(sm))))
         if any(v is None for v in (c, le, w, xc)):
             continue
         cuts += [float((le[0] - (xc[0] + w[0] / 2)) / c[0]),
@@ -624,8 +623,7 @@ def _gauge_cells(wing: Wing, s, eta):
         return ()
     span = float(concrete(wing.span))
     with jax.ensure_compile_time_eval():  # eager on concrete geometry inside a trace
-        sec = wing.section(jnp.asarray(s))
-        le, c = concrete(sec.leading_edge), concrete(sec.chord)
+        c, le = (concrete(v) for v in _planform(wing, jnp.asarray(s)))
     if le is None or c is None:
         raise InputError("plate modes with gauges need a concrete planform")
     g3, _ = np.polynomial.legendre.leggauss(3)
