@@ -378,7 +378,8 @@ def _steady(args) -> int:
     outcome = solve.RESULTS(int(sol.status))
     status = outcome.name
     tip_pp = np.ptp(np.asarray(sol.output("tip")))
-    warnings = solve.validity_warnings(model, tip_pp) if status == "ok" else []
+    twist_pp = np.ptp(np.asarray(sol.output("twist")))
+    warnings = solve.validity_warnings(model, tip_pp, twist_pp) if status == "ok" else []
     result = {
         "frequency_hz": f_flap,
         "amplitude_deg": float(k["amplitude_deg"]),

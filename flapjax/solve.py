@@ -101,14 +101,27 @@ def deflection_ratio(model, tip_pp):
     return 0.5 * tip_pp / jnp.ptp(model.modes.y, axis=-1)
 
 
-def validity_warnings(model, tip_pp) -> list[str]:
-    """One-line warnings for a concrete solution outside the linear model's validity."""
+#: the elastic twist of a section (the turn of its chord line, small-angle slope dW/dx) is
+#: linear only while tan(theta) ~ theta: at 0.5 rad the slope overstates the angle by 9 %.
+LINEAR_TWIST_LIMIT = 0.5
+
+
+def validity_warnings(model, tip_pp, twist_pp=None) -> list[str]:
+    """One-line warnings for a concrete solution outside the linear model's validity: the tip
+    deflection amplitude above `LINEAR_DEFLECTION_LIMIT` of the span, or the elastic tip twist
+    amplitude (`twist_pp` / 2 [rad], the slope of the tip's chord line) above
+    `LINEAR_TWIST_LIMIT`."""
+    out = []
     ratio = float(np.max(np.asarray(deflection_ratio(model, tip_pp))))
     if ratio > LINEAR_DEFLECTION_LIMIT:
-        return [f"tip deflection amplitude {100 * ratio:.0f} % of the span exceeds the linear "
-                f"model's validity ({100 * LINEAR_DEFLECTION_LIMIT:.0f} %): the response is "
-                "not physical"]
-    return []
+        out.append(f"tip deflection amplitude {100 * ratio:.0f} % of the span exceeds the "
+                   f"linear model's validity ({100 * LINEAR_DEFLECTION_LIMIT:.0f} %): the "
+                   "response is not physical")
+    if twist_pp is not None and 0.5 * float(np.max(twist_pp)) > LINEAR_TWIST_LIMIT:
+        out.append(f"elastic tip twist amplitude {np.degrees(0.5 * float(np.max(twist_pp))):.0f}"
+                   f" deg exceeds the small-rotation model's validity "
+                   f"({np.degrees(LINEAR_TWIST_LIMIT):.0f} deg): the response is not physical")
+    return out
 
 #: an orbit is unstable if a Floquet multiplier has modulus above 1 + STABILITY_TOL.
 STABILITY_TOL = 1e-6
