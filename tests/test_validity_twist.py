@@ -1,13 +1,14 @@
 """The small-rotation validity warning of single solves (`solve.validity_warnings`)."""
 
+from types import SimpleNamespace
+
 import numpy as np
 
 from flapjax import solve
-from flapjax.presets import mohren2015
 
 
 def test_twist_beyond_the_small_rotation_limit_warns():
-    model = mohren2015()
+    model = SimpleNamespace(modes=SimpleNamespace(y=np.array([0.0, 0.05])))  # a 5 cm span
     limit = solve.LINEAR_TWIST_LIMIT
     assert solve.validity_warnings(model, 0.0, 2 * 0.9 * limit) == []
     (w,) = solve.validity_warnings(model, 0.0, 2 * 1.1 * limit)
