@@ -96,14 +96,19 @@ def main():
     solve = jax.jit(f1)
     grad = jax.jit(jax.grad(f1))
 
+    cpu = {}
+
     def best(fn, x):
+        """Best wall time of `--repeats` calls (and the best CPU time, kept in `cpu`)."""
         jax.block_until_ready(fn(x))
-        ts = []
+        ts, cs = [], []
         for i in range(a.repeats):
             xi = x * (1 + 1e-3 * (i + 1))
-            t0 = time.perf_counter()
+            t0, c0 = time.perf_counter(), time.process_time()
             jax.block_until_ready(fn(xi))
             ts.append(time.perf_counter() - t0)
+            cs.append(time.process_time() - c0)
+        cpu[fn] = min(cs)
         return min(ts)
 
     def modes_call(x):
@@ -142,6 +147,9 @@ def main():
         "warm_jit_f1_s": round(warm_solve, 4),
         "warm_grad_f1_s": round(warm_grad, 4),
         "grad_over_solve": round(warm_grad / warm_solve, 2),
+        "warm_jit_f1_cpu_s": round(cpu[solve], 4),
+        "warm_grad_f1_cpu_s": round(cpu[grad], 4),
+        "grad_over_solve_cpu": round(cpu[grad] / cpu[solve], 2),
         "baseline_scipy_eigh_full_s": round(scipy_full, 4),
         "baseline_scipy_eigh_4_modes_s": round(scipy_subset, 4),
         "targets": {"cold_s": 3.0, "warm_s": 0.3, "grad_over_solve": 3.0},
