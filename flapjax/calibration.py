@@ -520,7 +520,8 @@ def _assemble(problem: _Problem, u, val, lm_converged, history, u0) -> Calibrati
     diagnostics (`CalibrationResult`)."""
     spec, P = problem.spec, len(problem.spec)
     r = np.asarray(problem.residual(u))
-    pred = np.asarray(problem.predict(u))
+    # predict(u) from the residual (p - m) / s: run eagerly, predict costs ~70 small kernels
+    pred = np.asarray(problem.measured) + np.asarray(problem.sigma) * r
     # standard errors in physical units: J_phys = J_u (du/dtheta)
     J = np.asarray(problem.jacobian(u))
     if not (np.all(np.isfinite(r)) and np.all(np.isfinite(J))):
