@@ -160,3 +160,41 @@ def test_in_plane_modes_steady_state_jit_matches_eager():
     # periodic: one more period from z(0) returns to it
     tr = fj.simulate(model, 1, steps_per_period=64, z0=sol.z[0])
     np.testing.assert_allclose(tr.z[-1], sol.z[0], rtol=1e-8, atol=1e-12 * np.abs(sol.z).max())
+
+
+@pytest.mark.slow
+def test_transverse_only_plate_modes_reduce_exactly():
+    """Plate modes whose fields are transverse only (U = V = 0: B_zz = the W mass matrix, the
+    rest zero) give the transverse equation to round-off; with their in-plane parts (rotary
+    inertia of the sections, the in-plane mode) they differ."""
+    from flapjax.modes.plate import plate_modes
+
+    model = mohren2015("constant", axis="y")
+    wing = fj.config.build.build_wing(fj.config.published.mohren2015_config("constant", "y"))
+    full = plate_modes(wing, 3, elements=8, chord_elements=4, damping_ratio=0.01)
+    n = full.count
+    B = np.zeros((n, n, 3, 3))
+    B[:, :, 2, 2] = np.asarray(full.mass_coupling[:, :, 2, 2])
+    flat = dataclasses.replace(full, inplane_moment=jnp.zeros((n, 2, 3)),
+                               mass_coupling=jnp.asarray(B))
+    plain = dataclasses.replace(full, inplane_shape=None, inplane_moment=None,
+                                mass_coupling=None, chord_line=None)
+    # v^T M v = I over all three components: the W part alone is I to the sections' rotary
+    # and in-plane share of the modal mass (4e-5 here)
+    np.testing.assert_allclose(B[:, :, 2, 2], np.eye(n), atol=1e-4)
+    field = jax.jit(jax.vmap(lambda s, t, z: s.vector_field(t, z), in_axes=(None, 0, 0)))
+    rng = np.random.default_rng(7)
+    t = jnp.asarray(rng.uniform(0.0, 1.0, 6))
+    z = jnp.asarray(rng.normal(size=(6, 2 * n))) * 1e-3
+    out = {}
+    for name, md in (("flat", flat), ("plain", plain), ("full", full)):
+        out[name] = np.asarray(field(dataclasses.replace(model, modes=md).reduced(), t, z))
+    # the general form with the transverse equation's B_zz = I: exact reduction
+    Bi = np.zeros((n, n, 3, 3))
+    Bi[:, :, 2, 2] = np.eye(n)
+    ident = dataclasses.replace(flat, mass_coupling=jnp.asarray(Bi))
+    out["ident"] = np.asarray(field(dataclasses.replace(model, modes=ident).reduced(), t, z))
+    scale = np.max(np.abs(out["plain"]))
+    assert np.max(np.abs(out["ident"] - out["plain"])) <= 1e-12 * scale
+    assert np.max(np.abs(out["flat"] - out["plain"])) <= 1e-3 * scale
+    assert np.max(np.abs(out["full"] - out["plain"])) > 1e-9 * scale
