@@ -239,3 +239,22 @@ def test_narrow_plate_outputs_match_the_beam():
         assert float(getattr(p, key)[0]) == pytest.approx(float(getattr(b, key)[0]), rel=5e-3)
     for key in ("tip_shape", "tip_twist", "mass_moment_x"):
         assert float(getattr(p, key)[3]) == pytest.approx(float(getattr(b, key)[3]), rel=5e-3)
+
+
+@pytest.mark.slow
+def test_angled_gauges_match_the_beam_in_bending_and_torsion():
+    """Gauges at an angle to the span, on either side: modal strain of the first three bending
+    modes and the first torsion mode within 2 % of the beam FE (`torsion="plate"`, whose gauge
+    reads cos^2 b eps_yy + sin b cos b gamma_xy with gamma_xy = -2 z theta'), i.e. the plate's
+    in-plane shear strain -2 z W_xy and the gauge angle convention (from the span towards +x)
+    agree. Gauge a's third bending mode sits near a node of the curvature and is left out."""
+    g = (StrainGauge(name="a", y=0.1, length=0.01, x=0.004, angle=np.pi / 4),
+         StrainGauge(name="b", y=0.05, length=0.01, x=-0.005, angle=-0.5, side="bottom"))
+    w = Wing(span=0.2, chord=0.02, thickness=1e-4, youngs_modulus=3e9, density=1200.0,
+             poisson_ratio=0.0, gauges=g)
+    p = plate_modes(w, 4, elements=40, chord_elements=4)
+    b = beam_modes(w, 4, elements=40, torsion="plate")
+    assert p.character == b.character == ("bending", "bending", "bending", "torsion")
+    ps, bs = np.asarray(p.gauge_strain), np.asarray(b.gauge_strain)
+    np.testing.assert_allclose(ps[0, [0, 1, 3]], bs[0, [0, 1, 3]], rtol=0.02)
+    np.testing.assert_allclose(ps[1], bs[1], rtol=0.02)
