@@ -20,6 +20,7 @@ def _plate(a=0.1, b=0.1, t=0.5e-3, nu=0.3, **kw):
                 poisson_ratio=nu, **kw)
 
 
+@pytest.mark.slow  # 2.5-5 s of compilation; the default suite keeps the modes test below
 def test_rigid_motions_have_no_strain_energy():
     """The DOF convention [u, v, w, rx, ry, rz] with rx = dw/dy, ry = -dw/dx: rigid rotations
     about x, y and z and rigid translations are in the null space of the unsupported K."""
