@@ -73,8 +73,10 @@ def _series(freq, Z):
     return q
 
 
-def axis_case(axis, harmonics, rate_sign=1.0):
+def axis_case(axis, harmonics, rate_sign=1.0, fe_frequencies=False):
     cfg = mohren2015_config("constant", axis, structure="plate")
+    if fe_frequencies:  # the plate FE's own frequencies (13.5, 69.1 Hz), as a FE run has them
+        cfg["modes"].pop("natural_frequency_hz")
     cfg["kinematics"]["body_rotation"]["rate_hz"] *= rate_sign
     model = build_model(cfg)
     m = cfg["modes"]
@@ -151,14 +153,17 @@ def southwell(P: Prestress, model, cfg):
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--json", action="store_true")
+    ap.add_argument("--fe-frequencies", action="store_true",
+                    help="keep the plate FE's frequencies instead of the measured 22.5, 122.5 Hz")
     ap.add_argument("--harmonics", type=int, default=16,
                     help="harmonics of f_f kept (default 16: up to 160 Hz)")
     a = ap.parse_args(argv)
     t0 = time.perf_counter()
-    out = {"table_5_1_fe": TABLE_5_1_FE, "harmonics": a.harmonics}
+    out = {"table_5_1_fe": TABLE_5_1_FE, "harmonics": a.harmonics,
+           "frequencies": "fe" if a.fe_frequencies else "measured"}
     for axis in ("x", "y"):
-        res, P, model = axis_case(axis, a.harmonics)
-        back, _, _ = axis_case(axis, a.harmonics, -1.0)
+        res, P, model = axis_case(axis, a.harmonics, fe_frequencies=a.fe_frequencies)
+        back, _, _ = axis_case(axis, a.harmonics, -1.0, fe_frequencies=a.fe_frequencies)
         res["prestressed_reversed"] = back["prestressed"]
         out[axis] = res
         if axis == "x":

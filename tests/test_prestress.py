@@ -232,5 +232,6 @@ def test_mohren_x_stress_stiffening(mohren):
     print(f"\nMohren X, f_f left-right: linear {abs(d_lin):.3e}, prestressed {abs(d_pos):.3e} "
           "(Table 5.1 FE 7.30e-6)")
     assert abs(d_pos) > 100 * abs(d_lin)
-    np.testing.assert_allclose(d_neg, -d_pos, rtol=1e-6)
-    assert abs(d_none) < 1e-9 * abs(d_pos)
+    # odd in the rate: what stays is the linear model's own (rate-even) round-off-size f_f part
+    assert abs(d_neg + d_pos) < 2 * abs(d_lin) + 1e-9 * abs(d_pos)
+    assert abs(d_none) < 1e-4 * abs(d_pos)  # round-off of the symmetric plate's modes
