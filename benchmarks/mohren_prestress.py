@@ -23,6 +23,7 @@ Usage: python benchmarks/mohren_prestress.py [--json] [--harmonics H]
 from __future__ import annotations
 
 import argparse
+import functools
 import json
 import sys
 import time
@@ -73,16 +74,22 @@ def _series(freq, Z):
     return q
 
 
-def axis_case(axis, harmonics, rate_sign=1.0, fe_frequencies=False):
-    cfg = mohren2015_config("constant", axis, structure="plate")
+@functools.lru_cache(maxsize=1)
+def _prestress() -> Prestress:
+    """The preset plate's prestress (the same plate for every axis, frame and frequency)."""
+    cfg = mohren2015_config("constant", "x", structure="plate")
+    m = cfg["modes"]
+    return plate_prestress(build_wing(cfg), m["count"], elements=m["elements"],
+                           chord_elements=m["chord_elements"], select=m["select"])
+
+
+def axis_case(axis, harmonics, rate_sign=1.0, fe_frequencies=False, frame="inertial"):
+    cfg = mohren2015_config("constant", axis, frame=frame, structure="plate")
     if fe_frequencies:  # the plate FE's own frequencies (13.5, 69.1 Hz), as a FE run has them
         cfg["modes"].pop("natural_frequency_hz")
     cfg["kinematics"]["body_rotation"]["rate_hz"] *= rate_sign
     model = build_model(cfg)
-    m = cfg["modes"]
-    P = align_signs(plate_prestress(build_wing(cfg), m["count"], elements=m["elements"],
-                                    chord_elements=m["chord_elements"], select=m["select"]),
-                    model.modes)
+    P = align_signs(_prestress(), model.modes)
     rs = model.reduced()
     f_f = float(cfg["kinematics"]["frequency_hz"])
     n = model.modes.count
@@ -155,15 +162,19 @@ def main(argv=None):
     ap.add_argument("--json", action="store_true")
     ap.add_argument("--fe-frequencies", action="store_true",
                     help="keep the plate FE's frequencies instead of the measured 22.5, 122.5 Hz")
+    ap.add_argument("--frame", default="inertial", choices=("inertial", "wing"),
+                    help="'wing': the thesis' eq. 3.20 approximation (body rate fixed in wing "
+                    "axes), for comparison")
     ap.add_argument("--harmonics", type=int, default=16,
                     help="harmonics of f_f kept (default 16: up to 160 Hz)")
     a = ap.parse_args(argv)
     t0 = time.perf_counter()
     out = {"table_5_1_fe": TABLE_5_1_FE, "harmonics": a.harmonics,
-           "frequencies": "fe" if a.fe_frequencies else "measured"}
+           "frequencies": "fe" if a.fe_frequencies else "measured", "frame": a.frame}
     for axis in ("x", "y"):
-        res, P, model = axis_case(axis, a.harmonics, fe_frequencies=a.fe_frequencies)
-        back, _, _ = axis_case(axis, a.harmonics, -1.0, fe_frequencies=a.fe_frequencies)
+        kw = dict(fe_frequencies=a.fe_frequencies, frame=a.frame)
+        res, P, model = axis_case(axis, a.harmonics, **kw)
+        back, _, _ = axis_case(axis, a.harmonics, -1.0, **kw)
         res["prestressed_reversed"] = back["prestressed"]
         out[axis] = res
         if axis == "x":
