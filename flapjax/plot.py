@@ -1,7 +1,9 @@
-"""Matplotlib figures (non-interactive Agg backend; every function returns the Figure)."""
+"""Matplotlib figures (the non-interactive Agg backend outside notebooks; every function returns
+the Figure)."""
 
 from __future__ import annotations
 
+import sys
 from pathlib import Path
 
 import numpy as np
@@ -15,7 +17,8 @@ def _plt():
     # lazy: matplotlib costs ~0.5 s to import, and only plotting commands need it
     import matplotlib
 
-    matplotlib.use("Agg")
+    if "ipykernel" not in sys.modules:  # a notebook keeps its inline backend (figures show)
+        matplotlib.use("Agg")
     import matplotlib.pyplot as plt  # lazy, as above
 
     return plt

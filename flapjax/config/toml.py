@@ -14,6 +14,11 @@ from .published import CONFIGS as PRESETS
 from .schema import BODY_ROTATION_SCHEMA, LAYER_SCHEMA, LIST, NUMBERS, SCHEMA, _is_number
 
 
+def _families() -> list[str]:
+    """The preset names up to their first '-' (one entry per wing, in order)."""
+    return list(dict.fromkeys(n.split("-")[0] for n in PRESETS))
+
+
 def load_config(source: str | Path) -> dict:
     """A config dict from a TOML file path or a preset name (see `flapjax.presets.PRESETS`)."""
     name = str(source)
@@ -22,7 +27,8 @@ def load_config(source: str | Path) -> dict:
     path = Path(name)
     if not path.is_file():
         raise InputError(
-            f"CONFIG {name!r} is neither a file nor a preset (presets: {', '.join(PRESETS)})"
+            f"CONFIG {name!r} is neither a file nor a preset (presets: "
+            f"{', '.join(_families())}, each with variants: `flapjax presets` lists them)"
         )
     text = read_text(path, "config")
     try:
