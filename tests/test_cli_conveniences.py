@@ -41,7 +41,13 @@ def _leaves(model):
             if hasattr(x, "shape")]
 
 
-@pytest.mark.parametrize("name", list(CONFIGS))
+def _plate(name) -> bool:
+    return CONFIGS[name]()["modes"].get("source") == "plate"
+
+
+# the plate presets' models take 3-6 s each to build twice: those run in CI's slow set
+@pytest.mark.parametrize("name", [pytest.param(n, marks=pytest.mark.slow) if _plate(n) else n
+                                  for n in CONFIGS])
 def test_config_prints_toml_that_loads_back(name, tmp_path, capsys):
     assert cli.main(["config", name]) == 0
     text = capsys.readouterr().out
