@@ -41,3 +41,19 @@ def test_bad_selection_names_the_key(bad):
 def test_lists_must_match_the_selection():
     with pytest.raises(InputError, match="modes.natural_frequency_hz has 4 values for the 2"):
         build_model(_cfg(select=[0, 1], natural_frequency_hz=[1.0, 2.0, 3.0, 4.0]))
+
+
+@pytest.mark.parametrize("key, value", [("support", "rod"), ("stub_length", 0.01),
+                                        ("chord_elements", 4)])
+def test_plate_keys_refused_for_other_sources(key, value):
+    with pytest.raises(InputError, match=f"modes.{key} applies to modes.source = \"plate\""):
+        build_model(_cfg(**{key: value}))
+
+
+def test_rod_stub_must_end_on_a_station():
+    from flapjax.config.published import resonant_wing_config
+
+    cfg = resonant_wing_config(2, "plate")
+    cfg["modes"]["stub_length"] = 0.005
+    with pytest.raises(InputError, match="modes.stub_length = 0.005 m must end on a wing"):
+        build_model(cfg)

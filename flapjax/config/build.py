@@ -148,7 +148,13 @@ def _plate(m, wing, common, build=plate_modes):
         if not 0.0 < m["stub_length"] < span:
             raise InputError(f"modes.stub_length must lie in (0, wing.span = {span:g} m), got "
                              f"{m['stub_length']!r}")
-        plate, stub = split_stub(wing, m["stub_length"] / span)
+        f = m["stub_length"] / span
+        st = None if wing.stations is None else np.asarray(wing.stations)
+        if st is None or not np.any(np.abs(st - f) < 1e-9 * max(1.0, f)):
+            at = [round(float(v) * span, 6) for v in ([] if st is None else st)]
+            raise InputError(f"modes.stub_length = {m['stub_length']:g} m must end on a wing "
+                             f"station (the plate starts there; stations at {at} m)")
+        plate, stub = split_stub(wing, f)
         if not stiffener_layers(plate):
             raise InputError("modes.support = \"rod\" needs a round layer (the rod) in "
                              "wing.layers")

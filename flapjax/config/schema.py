@@ -274,6 +274,10 @@ def _check_modes(m: dict) -> None:
     for key in ("count", "quadrature_points", "elements", "chord_points"):
         if key in m:  # sizes that scale memory and time: flapjax.limits
             limits.check(f"modes.{key}", m[key])
+    for key in ("support", "stub_length", "chord_elements"):
+        if key in m and m.get("source") != "plate":
+            raise InputError(f"modes.{key} applies to modes.source = \"plate\" only, not "
+                             f"{m.get('source', 'cantilever')!r}")
     if m.get("source") == "plate":
         check_plate_size(m.get("elements", PLATE_ELEMENTS), m.get("chord_elements",
                                                                    PLATE_CHORD_ELEMENTS))
