@@ -18,6 +18,20 @@ os.environ.setdefault("MPLBACKEND", "Agg")
 # user's cache folder, in this process (run_cli) or in a subprocess (inherits the variable)
 os.environ.setdefault("FLAPJAX_NO_CACHE", "1")
 
+
+
+@pytest.fixture(autouse=True, scope="module")
+def _release_compiled_code(request):
+    """In the slow set (`-m slow`), drop JAX's compiled executables after each test module.
+    XLA's CPU code of every executable stays mapped in memory while it is cached, and one
+    process running the whole slow set passed the kernel's limit on memory mappings
+    (vm.max_map_count, 65530) and aborted in a compile. The default set keeps its caches (its
+    modules share compiled functions, and it stays far below the limit)."""
+    yield
+    if request.config.getoption("markexpr", "") == "slow":
+        jax.clear_caches()
+
+
 # hypothesis profiles (tests/test_fuzz.py): the default pass of the default suite, and a deep one,
 # `python -m pytest tests/test_fuzz.py --hypothesis-profile=long`.
 settings.register_profile("default", max_examples=40, deadline=None, derandomize=True)
