@@ -26,10 +26,14 @@ Definitions (wing axes x chordwise, y spanwise, z normal; inertial axes X, Y, Z 
   period $\langle P_{in}\rangle = \langle P_{aero}\rangle + \langle P_{damp}\rangle$ (tested).
   The rigid term needs $I_{xx} = \int y^2 dm$, which `loads` takes from the `Wing`; it drops out
   of every cycle average.
-- Section motion at a span station $y_s$: flapping angle $\phi_s = \phi + W(0, y_s)/y_s$ (the
-  rigid stroke plus the bending deflection over the lever arm, small angles) and feathering
-  $\theta_s = \theta_{rigid} + W_{,x}(y_s)$ (rigid pitch plus elastic twist), as in sect. 4 of
-  `003_216a003558f2dc3b.txt`.
+- Section motion at a span station $y_s$: flapping angle $\phi_s = \phi + \arctan(W(0,
+  y_s)/y_s)$ (the rigid stroke plus the angle of the bending deflection over the lever arm) and
+  feathering $\theta_s = \theta_{rigid} + \arctan W_{,x}(y_s)$ (rigid pitch plus the angle of
+  the deformed chord line, leading edge to trailing edge), as in sect. 4 of
+  `003_216a003558f2dc3b.txt`. The arctangents are the angles of the deformed lines; the slopes
+  themselves are the small-angle values (within 1 % below 10 deg, 9 % high at 0.5 rad) and
+  pass 90 deg where a linear model is driven far past its range (the resonant plate wing at
+  its thrust peak: a chordwise slope of 2.1, i.e. 121 "deg", is a chord line at 65 deg).
 
 Coefficients of `002_587c5dec4a8e472e.txt` eqs. 3-5: $C_l = \bar l/(\tfrac12\rho\bar U^2 S)$,
 $C_d = \bar d/(\tfrac12\rho\bar U^2 S)$ with $\bar U = 2f\Phi R$; $P_f = \bar C_l/(\bar C_l -
@@ -177,15 +181,16 @@ def station_shapes(modes, y):
 
 
 def section_angles(model, t, z, y):
-    r"""Flapping $\phi_s = \phi + W(0, y_s)/y_s$ and feathering $\theta_s = \theta_{rigid} +
-    W_{,x}(y_s)$ [rad] of the section at `y` [m] at the times `t` with the states `z` (module
-    docstring; `003_...txt` sect. 4): the rigid stroke and pitch are the kinematics'
-    `stroke_angles`. Pure JAX."""
+    r"""Flapping $\phi_s = \phi + \arctan(W(0, y_s)/y_s)$ and feathering $\theta_s =
+    \theta_{rigid} + \arctan W_{,x}(y_s)$ [rad] of the section at `y` [m] at the times `t` with
+    the states `z` (module docstring; `003_...txt` sect. 4): the rigid stroke and pitch are the
+    kinematics' `stroke_angles`, the elastic parts the angles of the deformed span and chord
+    lines. Pure JAX."""
     n = model.modes.count
     bend, twist = station_shapes(model.modes, y)
     stroke, _, pitch = jax.vmap(model.kinematics.stroke_angles)(t)
     q = z[:, :n]
-    return stroke + q @ bend / y, pitch + q @ twist
+    return stroke + jnp.arctan(q @ bend / y), pitch + jnp.arctan(q @ twist)
 
 
 def section_motion(sol, y) -> dict:

@@ -75,7 +75,8 @@ def old_peak_torque(s):
 
 
 def old_feathering(sol, y, which):
-    """design/objectives.py `_feathering` (1d8ad0f), the quadrature taken concrete."""
+    """design/objectives.py `_feathering` (1d8ad0f), the quadrature taken concrete, with the
+    angles of the deformed lines (arctan of the slopes, `loads` docstring) since issue 12."""
     md = sol.model.modes
     yu, idx = np.unique(np.round(np.asarray(md.y), 12), return_index=True)
     twist = jnp.stack([jnp.interp(y, jnp.asarray(yu), md.shape_dx[k, idx])
@@ -83,9 +84,9 @@ def old_feathering(sol, y, which):
     w0 = md.shape - jnp.asarray(md.x) * md.shape_dx
     bend = jnp.stack([jnp.interp(y, jnp.asarray(yu), w0[k, idx]) for k in range(md.count)])
     n = md.count
-    feather = sol.z[:, :n] @ twist
+    feather = jnp.arctan(sol.z[:, :n] @ twist)
     kin = sol.model.kinematics
-    flap = jax.vmap(kin.angle)(sol.t) + sol.z[:, :n] @ bend / y
+    flap = jax.vmap(kin.angle)(sol.t) + jnp.arctan(sol.z[:, :n] @ bend / y)
     ct = harmonic_coefficients(feather, (1,))[0]
     cf = harmonic_coefficients(flap, (1,))[0]
     if which == "amplitude":

@@ -7,9 +7,9 @@ leads the flapping by about 95 deg. Model 1: 18.7 gf at 45.9 Hz (measured).
 
 Measured here (README "Plate wings"): model 2 peaks at 60 Hz with 31.6 gf among the orbits the
 solver reports stable; between 35 and 57.5 Hz the quasi-steady orbits are unstable (a Floquet
-multiplier up to 1.16), and at the peak the chord line of the 50 % section turns 121 deg
-(feathering) leading by 100 deg: the feathering amplitude is twice the paper's and outside a
-small-rotation model; that acceptance item is not met and is not asserted here.
+multiplier up to 1.16), and at the peak the chord line of the 50 % section turns to a slope of
+2.1 (an angle of 64.6 deg, half range; fundamental 72.8 deg), leading by 100 deg, far outside
+the small-rotation strip model; the amplitude is not asserted here (README "Plate wings").
 """
 
 import dataclasses

@@ -454,8 +454,9 @@ def test_loads_series_and_energy_balance_against_numpy(twisting_steady):
 
 
 def test_section_motion_against_numpy(twisting_steady):
-    """Flapping of a section = stroke + W(0, y_s)/y_s, feathering = elastic twist W_x(y_s)
-    (`003_...txt` sect. 4), interpolated linearly between the quadrature stations; the
+    """Flapping of a section = stroke + arctan(W(0, y_s)/y_s), feathering = the angle of the
+    deformed chord line arctan W_x(y_s) (`003_...txt` sect. 4), the shapes interpolated
+    linearly between the quadrature stations; the
     amplitude and lead of the fundamental by a numpy DFT."""
     sol = twisting_steady
     md = sol.model.modes
@@ -472,8 +473,8 @@ def test_section_motion_against_numpy(twisting_steady):
     w0 = (1 - f) * (W[:, ja] - x[ja] * Wx[:, ja]) + f * (W[:, jb] - x[jb] * Wx[:, jb])
     tw = (1 - f) * Wx[:, ja] + f * Wx[:, jb]
     t, q = np.asarray(sol.t), np.asarray(sol.z)[:, :n]
-    flap = np.deg2rad(45) * np.sin(2 * np.pi * 25.0 * t) + q @ w0 / ys
-    feather = q @ tw
+    flap = np.deg2rad(45) * np.sin(2 * np.pi * 25.0 * t) + np.arctan(q @ w0 / ys)
+    feather = np.arctan(q @ tw)
     sm = section_motion(sol, ys)
     np.testing.assert_allclose(sm["flapping"], flap, rtol=1e-10, atol=1e-14)
     np.testing.assert_allclose(sm["feathering"], feather, rtol=1e-10, atol=1e-14)
