@@ -57,6 +57,15 @@ class AbstractAero(eqx.Module):
         """
         return self
 
+    @property
+    def states_decoupled(self) -> bool:
+        r"""True when the model is block-triangular in the state: the aerodynamic states obey
+        an ODE that is affine in themselves and driven by the rigid motion alone (no
+        $q, \dot q$), and the modal force depends on the states but not on $(q, \dot q)$
+        (one-way coupling). The periodic solve then finds the states' orbit by one linear
+        shooting pass and the modal orbit by a second (no Newton iteration). Default False."""
+        return False
+
     def state_count(self, modes: Modes) -> int:
         r"""Number of augmented aerodynamic states (static; 0, the default, for memoryless
         models). They follow $(q, \dot q)$ in the state vector."""
@@ -297,6 +306,30 @@ def attached_fraction(alpha, stall_angle, stall_width):
     return 1.0 - x * x * (3.0 - 2.0 * x)
 
 
+def lifting_line_efficiency(y, chord, half_span, *, terms: int = 40, lift_slope=2 * math.pi):
+    r"""Span efficiency $e = 1/(1 + \delta)$ of the induced drag $C_{D,i} = C_L^2/(\pi e A)$ of
+    an untwisted planar wing (or mirrored flapping pair) in steady flow, from Prandtl's lifting
+    line solved by Glauert's method (Anderson, Fundamentals of Aerodynamics, sect. 5.3.2, eqs.
+    5.52-5.61): the circulation $\Gamma = 2bV\sum A_n\sin n\theta$, $y = \tfrac b2\cos\theta$,
+    odd $n$ (a symmetric load), collocated at `terms` stations of $\theta \in (0, \pi/2]$ from
+    the monoplane equation multiplied through by $c\,a_0\sin\theta$,
+    $\sum_n A_n\sin n\theta\,(4b\sin\theta + n a_0 c) = \alpha a_0 c\sin\theta$, which holds
+    where the chord vanishes (a gap between a pair's roots); $\delta = \sum_{n \ge 3} n
+    (A_n/A_1)^2$. `y` [m] (increasing, from 0 on the symmetry plane), `chord` [m] at `y` (linear
+    between them, 0 outside), `half_span` b/2 [m]; `lift_slope` a_0 of the sections [1/rad].
+    An elliptic planform gives e = 1 (tested, and a rectangular wing against a discrete
+    horseshoe-vortex lifting line). NumPy, for a planform's constant."""
+    y, c = np.asarray(y, dtype=float), np.asarray(chord, dtype=float)
+    b = 2.0 * float(half_span)
+    theta = np.arange(1, terms + 1) * (np.pi / 2) / terms
+    n = 2 * np.arange(terms) + 1
+    cc = np.interp(b / 2 * np.cos(theta), y, c, left=0.0, right=0.0)
+    sn = np.sin(np.outer(theta, n))
+    M = sn * (4 * b * np.sin(theta)[:, None] + lift_slope * cc[:, None] * n[None, :])
+    A = np.linalg.solve(M, lift_slope * cc * np.sin(theta))
+    return float(1.0 / (1.0 + np.sum(n[1:] * (A[1:] / A[0]) ** 2)))
+
+
 def finite_span_factor(aspect_ratio):
     r"""Ratio of a finite wing's lift slope to $2\pi$, Helmbold's (1942) lifting-line formula
     $a/2\pi = A/(2 + \sqrt{A^2 + 4})$ (Anderson, Fundamentals of Aerodynamics, eq. 5.81
@@ -428,11 +461,21 @@ class LeadingEdgeSuction(AbstractStripTerm):
     stall_angle: float = eqx.field(static=True, default=STALL_ANGLE)
     stall_width: float = eqx.field(static=True, default=STALL_WIDTH)
     efficiency: float = eqx.field(static=True, default=1.0)
-    #: $\kappa$ of a finite wing (`finite_span_factor`): the suction is then the attached
-    #: normal force times $\tan(\kappa\alpha)$, the angle the lifting line leaves after the
-    #: induced downwash, $2\pi\kappa\sin\alpha\cos\alpha\tan\kappa\alpha$; the difference from
-    #: $\kappa 2\pi\sin^2\alpha$ is the induced drag $C_L\alpha_i$ (1: 2-D)
+    #: $\kappa$ of a finite wing (`finite_span_factor`, Helmbold's slope for the aspect ratio
+    #: $A = 4\kappa/(1 - \kappa^2)$, its inverse): the attached force is then normal to the
+    #: flow the downwash leaves, turned by the induced angle $\alpha_i = C_{N,att}/(\pi A)$
+    #: (elliptic loading, Anderson, Fundamentals of Aerodynamics, eqs. 5.43 and 5.62: the
+    #: Trefftz-plane induced drag $C_L^2/\pi A$ of any wing of that span and lift), and the
+    #: suction is $C_{N,att}\tan(\alpha - \alpha_i)$, $C_{N,att} = 2\pi\kappa\sin\alpha
+    #: \cos\alpha$, so $\alpha_i = \tfrac12(1 - \kappa^2)\sin\alpha\cos\alpha$; the
+    #: difference from $C_{N,att}\tan\alpha$ is the induced drag $C_L\alpha_i$ (1: 2-D).
+    #: Prandtl's $\kappa = A/(A + 2)$ would give $\alpha - \alpha_i = \kappa\alpha$ at small
+    #: angles; with Helmbold's low-aspect-ratio slope that shortcut overstates the induced drag
+    #: by $2/(1 + \kappa)$ - 1, 19 % at A = 5.
     span_factor: float = eqx.field(static=True, default=1.0)
+    #: span efficiency $e$ of the planform's loading (`aero.span_efficiency`, default 1:
+    #: elliptic): $\alpha_i = C_{N,att}/(\pi e A)$; `lifting_line_efficiency` computes it
+    span_efficiency: float = eqx.field(static=True, default=1.0)
 
     def normal_force(self, s, density):
         return jnp.zeros_like(s.chord), s.x_mid
@@ -440,8 +483,9 @@ class LeadingEdgeSuction(AbstractStripTerm):
     def chordwise_force(self, s, density):
         f = attached_fraction(s.blend_alpha, self.stall_angle, self.stall_width)
         k = self.span_factor
-        cs = (self.efficiency * f * k * 2.0 * jnp.pi * jnp.sin(s.alpha) * jnp.cos(s.alpha)
-              * jnp.tan(k * s.alpha))
+        sc = jnp.sin(s.alpha) * jnp.cos(s.alpha)
+        induced = 0.5 * (1.0 - k * k) * sc / self.span_efficiency
+        cs = self.efficiency * f * k * 2.0 * jnp.pi * sc * jnp.tan(s.alpha - induced)
         return jnp.sign(s.vx) * 0.5 * density * s.chord * s.speed**2 * cs
 
 
@@ -501,6 +545,19 @@ JONES_B = (0.0455, 0.3)
 #: 3-17; Leishman 2006, Principles of Helicopter Aerodynamics, sect. 9.14: T_p = 1.7,
 #: T_f = 3.0 for the NACA 0012 at low Mach number). Literature values, not fitted here.
 LB_TP, LB_TF = 1.7, 3.0
+
+
+@eqx.filter_jit
+def _max_section_rate(modes, kinematics):
+    """max U/b of the rigid motion over 64 phases of the period [1/s] (compiled: evaluated
+    eagerly it cost more than the periodic solve it sizes)."""
+    zeros = jnp.zeros(modes.count)
+
+    def rate(tau):
+        s = strip_state(modes, kinematics.phase_motion(tau), zeros, zeros, False)
+        return jnp.max(s.speed / (0.5 * s.chord))
+
+    return jnp.max(jax.vmap(rate)(jnp.linspace(0.0, 1.0, 65)[:-1]))
 
 
 class QuasiSteady(AbstractAero):
@@ -602,6 +659,13 @@ class QuasiSteady(AbstractAero):
     def linear_in_state(self):
         return False
 
+    @property
+    def states_decoupled(self):
+        # one-way: the strip states see the rigid motion only, so U/b and the quasi-steady w
+        # are functions of time and the Jones (and separation-delay) equations are linear in
+        # the states; the force is a function of time and the states alone
+        return self.circulation_lag and self.coupling == "one-way"
+
     def _galerkin(self, modes):
         return (self.circulation_lag and self.lag_functions is not None
                 and self.lag_functions < modes.y.shape[-1])
@@ -636,13 +700,7 @@ class QuasiSteady(AbstractAero):
         lag or when the model is traced or batched)."""
         if not self.circulation_lag or modes.y.ndim != 1:
             return None
-        zeros = jnp.zeros(modes.count)
-
-        def rate(tau):
-            s = strip_state(modes, kinematics.phase_motion(tau), zeros, zeros, False)
-            return jnp.max(s.speed / (0.5 * s.chord))
-
-        r = concrete(jax.vmap(rate)(jnp.linspace(0.0, 1.0, 65)[:-1]))
+        r = concrete(_max_section_rate(modes, kinematics))
         fastest = max(JONES_B[1], 1.0 / LB_TP) if self.separation_lag else JONES_B[1]
         return None if r is None else fastest * float(np.max(r))
 

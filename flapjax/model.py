@@ -263,9 +263,19 @@ class ReducedSystem(eqx.Module):
     def _augmented_rate(self, mo, z, gz):
         # z = (q, qdot, xa): the modal equations and the aerodynamic states' own equations
         n = self.natural_frequency.shape[-1]
-        q, qdot, xa = z[:n], z[n:2 * n], z[2 * n:]
+        return self._rate_of_parts(mo, z[:n], z[n:2 * n], z[2 * n:], gz)
+
+    def _rate_of_parts(self, mo, q, qdot, xa, gz):
         acc = self._acceleration(mo, q, qdot, gz, xa)
         return jnp.concatenate([qdot, acc, self.aero.state_rate(self.modes, mo, q, qdot, xa)])
+
+    def phase_rate_of_parts(self, tau, q, qdot, xa):
+        """`phase_vector_field` of a model with aerodynamic states from the parts
+        (q, qdot, xa) of the state: a tangent along (q, qdot) alone then has no x_a part
+        (a concatenated state would carry zeros through the force)."""
+        mo = self.kinematics.phase_motion(tau)
+        return self.period * self._rate_of_parts(mo, q, qdot, xa,
+                                                 self._gravity_z(self.period * tau))
 
     def phase_vector_field(self, tau, z, args=None):
         """dz/dtau = T dz/dt at the phase tau = t/T."""

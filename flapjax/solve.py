@@ -207,6 +207,64 @@ def _augmented_field(tau, state, system):
     return dz, dZ
 
 
+def _state_field(tau, state, system):
+    """(x_a, X) of the aerodynamic states alone, for a model with `states_decoupled` (their
+    rate is affine in x_a and independent of (q, qdot), which are set to zero)."""
+    xa, X = state
+    zeros = jnp.zeros(system.natural_frequency.shape[-1])
+    mo = system.kinematics.phase_motion(tau)
+    rate = lambda x: system.period * system.aero.state_rate(  # noqa: E731
+        system.modes, mo, zeros, zeros, x)
+    dx, jvp_fn = jax.linearize(rate, xa)
+    return dx, jax.vmap(jvp_fn, in_axes=1, out_axes=1)(X)
+
+
+def _modal_field(tau, state, system):
+    """(z, Z) with tangent columns along (q, qdot) only, for a model with `states_decoupled`:
+    Z is (s, 2n), its rows of the aerodynamic states zero (they do not depend on q, qdot), and
+    the tangent is taken with respect to (q, qdot) alone, so it does not pass through the
+    nonlinear force (a function of the states, not of q, qdot)."""
+    z, Z = state
+    nq = Z.shape[1]
+    n = nq // 2
+    dz, jvp_fn = jax.linearize(
+        lambda q, qd: system.phase_rate_of_parts(tau, q, qd, z[nq:]), z[:n], z[n:nq])
+    return dz, jax.vmap(jvp_fn, in_axes=1, out_axes=1)(Z[:n], Z[n:nq])
+
+
+def _triangular_period(systems, n2, shape, *, steps, solver, adjoint, batched):
+    r"""Orbit pass of a block-triangular model (`states_decoupled`): no Newton iteration.
+
+    The aerodynamic states obey $\dot x_a = A(\tau)x_a + b(\tau)$, so one pass of their
+    equations from $x_a = 0$ with $X = I$ gives $\Phi_a(0)$ and their monodromy $M_a$, and
+    the periodic $x_a^* = (I - M_a)^{-1}\Phi_a(0)$ exactly. The modal equations are affine in
+    $(q, \dot q)$ with a forcing of time and $x_a$: a pass of the whole state from
+    $(0, x_a^*)$ with tangent columns along $(q, \dot q)$ only gives their monodromy $M_q$
+    (and the orbit, corrected by `_finish`). The monodromy is
+    $\begin{pmatrix}M_q & M_{qa}\\ 0 & M_a\end{pmatrix}$: its eigenvalues are those of $M_q$
+    and $M_a$ whatever $M_{qa}$, and the correction along the $x_a$ columns is
+    $(I - M_a)^{-1}(\Phi_a(x_a^*) - x_a^*)$, zero to round-off, so the $M_{qa}$ block (the
+    costly tangent through the nonlinear force) is left at zero in the Z returned. Every step
+    is an explicit differentiable formula (the derivative of the fixed point is that of the
+    implicit function theorem). Returns (z_base, traj, Z) with the batch axis first."""
+    lift = jax.vmap if batched else (lambda f: f)
+    sa = n2 - systems.natural_frequency.shape[-1] * 2
+    nq = n2 - sa
+    aug = dict(steps=steps, solver=solver, adjoint=adjoint, batched=batched)
+    xT, X = _augmented_period(systems, jnp.zeros(shape + (sa,)), save_steps=True,
+                              field=_state_field, **aug)
+    if batched:
+        xT, X = jnp.moveaxis(xT, 1, 0), jnp.moveaxis(X, 1, 0)
+    xa0 = lift(lambda p, m: _solve(jnp.eye(sa) - m, p))(xT[..., -1, :], X[..., -1, :, :])
+    z_base = jnp.concatenate([jnp.zeros(shape + (nq,)), xa0], axis=-1)
+    traj, Zq = _augmented_period(systems, z_base, save_steps=True,
+                                 columns=jnp.eye(n2)[:, :nq], field=_modal_field, **aug)
+    if batched:
+        traj, Zq = jnp.moveaxis(traj, 1, 0), jnp.moveaxis(Zq, 1, 0)
+    Za = jnp.concatenate([jnp.zeros(X.shape[:-2] + (nq, sa)), X], axis=-2)
+    return z_base, traj, jnp.concatenate([Zq, Za], axis=-1)
+
+
 def _integrate(field, y0, system, *, steps, periods, solver, adjoint, save_steps):
     """Integrate on the fixed phase grid tau_k = k/N. `system` is passed to `field` as args.
 
@@ -298,16 +356,18 @@ def _batched(field):
     return f
 
 
-def _augmented_period(systems, z_base, *, steps, solver, adjoint, save_steps, batched):
-    """One period of (z, Z) from (z_base, I). Returns arrays with time first; for a batch the
-    batch axis is second: z (T, B, 2n), Z (T, B, 2n, 2n)."""
+def _augmented_period(systems, z_base, *, steps, solver, adjoint, save_steps, batched,
+                      columns=None, field=_augmented_field):
+    """One period of (z, Z) from (z_base, `columns`) (default I: Z is then the monodromy).
+    Returns arrays with time first; for a batch the batch axis is second: z (T, B, s),
+    Z (T, B, s, c)."""
     n2 = z_base.shape[-1]
+    cols = jnp.eye(n2) if columns is None else columns
     if batched:
-        y0 = (z_base.T, jnp.broadcast_to(jnp.eye(n2)[:, :, None], (n2, n2, z_base.shape[0])))
-        field = _batched(_augmented_field)
+        y0 = (z_base.T, jnp.broadcast_to(cols[:, :, None], cols.shape + (z_base.shape[0],)))
+        field = _batched(field)
     else:
-        y0 = (z_base, jnp.eye(n2))
-        field = _augmented_field
+        y0 = (z_base, cols)
     ys = _integrate(
         field, y0, systems, steps=steps, periods=1, solver=solver, adjoint=adjoint,
         save_steps=save_steps,
@@ -391,7 +451,7 @@ def _finish(model, z_base, traj, Z, newton_steps, newton_ok, *, steps, throw):
     Phi, M = traj[-1], Z[-1]
     delta = _solve(eye - M, Phi - z_base)
     z = traj[:-1] + Z[:-1] @ delta
-    if model.aero.linear_in_state:
+    if model.aero.linear_in_state or model.aero.states_decoupled:
         residual = jnp.zeros(())  # the affine step is exact; delta is the whole answer
     else:
         residual = jnp.linalg.norm(delta) / (jnp.linalg.norm(z[0]) + 1e-300)
@@ -435,7 +495,8 @@ def _steady_core(model, *, steps, solver, adjoint, max_newton, rtol, throw, batc
     z0 = jnp.zeros(shape + (n2,))
     aug = dict(steps=steps, solver=solver, batched=batched)
 
-    if probe.aero.linear_in_state:
+    triangular = probe.aero.states_decoupled
+    if probe.aero.linear_in_state or triangular:
         z_base = z0
         newton_steps = jnp.ones(shape, dtype=int)
         newton_ok = jnp.ones(shape, dtype=bool)
@@ -479,9 +540,12 @@ def _steady_core(model, *, steps, solver, adjoint, max_newton, rtol, throw, batc
         newton_steps = jnp.broadcast_to(k + 1, shape)
         newton_ok = res <= rtol
 
-    traj, Z = _augmented_period(systems, z_base, adjoint=adjoint, save_steps=True, **aug)
-    if batched:  # saved as (N+1, B, ...): put the batch axis first
-        traj, Z = jnp.moveaxis(traj, 1, 0), jnp.moveaxis(Z, 1, 0)
+    if triangular:
+        z_base, traj, Z = _triangular_period(systems, n2, shape, adjoint=adjoint, **aug)
+    else:
+        traj, Z = _augmented_period(systems, z_base, adjoint=adjoint, save_steps=True, **aug)
+        if batched:  # saved as (N+1, B, ...): put the batch axis first
+            traj, Z = jnp.moveaxis(traj, 1, 0), jnp.moveaxis(Z, 1, 0)
     finish = lambda m, zb, tr, ZZ, ns, ok: _finish(  # noqa: E731
         m, zb, tr, ZZ, ns, ok, steps=steps, throw=throw
     )

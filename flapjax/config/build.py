@@ -242,7 +242,8 @@ def build_aero(cfg: dict):
                 "rotational": Rotational, "added-mass": AddedMass,
                 "pitch-added-mass": PitchAddedMass,
                 "suction": lambda: LeadingEdgeSuction(
-                    efficiency=float(a.get("suction_efficiency", 1.0)), **stall)}
+                    efficiency=float(a.get("suction_efficiency", 1.0)),
+                    span_efficiency=float(a.get("span_efficiency", 1.0)), **stall)}
         terms = tuple(make[t]() for t in names)
         aero = QuasiSteady(density=a["density"], terms=terms,
                            coupling=a.get("coupling", "two-way"),

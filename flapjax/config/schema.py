@@ -44,6 +44,8 @@ Schema (SI units unless the key names another unit)::
                   stall_angle_deg (20), stall_width_deg (10) (the attached/separated blend),
                   suction_efficiency (1), aspect_ratio (of the wing pair; the finite-span
                   lift slope of the attached flow, Helmbold; absent: strip theory),
+                  span_efficiency (1: elliptic loading; the induced drag C_L^2/(pi e A),
+                  `flapjax.aero.lifting_line_efficiency` computes e of a planform),
                   circulation_lag = true | false (Wagner/Jones states), separation_lag =
                   true | false (Leishman-Beddoes delay of the blend; needs circulation_lag)
     [solver]      steps_per_period (optional, default 128)
@@ -110,7 +112,7 @@ SCHEMA: dict[str, dict[str, str]] = {
     "aero": {"model": STR, "C": NUMBER, "density": NUMBER, "coupling": STR, "linearised": BOOL,
              "terms": STRS, "sign_width": NUMBER, "circulation_lag": BOOL,
              "separation_lag": BOOL, "stall_angle_deg": NUMBER, "stall_width_deg": NUMBER,
-             "suction_efficiency": NUMBER, "aspect_ratio": NUMBER},
+             "suction_efficiency": NUMBER, "aspect_ratio": NUMBER, "span_efficiency": NUMBER},
     "solver": {"steps_per_period": INT},
 }
 REQUIRED = {
@@ -317,6 +319,9 @@ def _check_kinematics_and_aero(k: dict, aero: dict) -> None:
         raise InputError(f"aero.suction_efficiency must be in [0, 1], got {eta!r}")
     if "aspect_ratio" in aero and not aero["aspect_ratio"] > 0:
         raise InputError(f"aero.aspect_ratio must be positive, got {aero['aspect_ratio']!r}")
+    e = aero.get("span_efficiency", 1.0)
+    if not 0.0 < e <= 1.0:
+        raise InputError(f"aero.span_efficiency must be in (0, 1], got {e!r}")
 
 
 #: largest gauge grid height above the plate surface [m]: a foil gauge's grid lies within a
