@@ -16,9 +16,14 @@ from __future__ import annotations
 import copy
 import math
 
+from flapjax.aero import lifting_line_efficiency
+
 SPAN, CHORD, SPEED, AMPLITUDE_DEG, RHO = 0.05, 0.02, 5.0, 30.0, 1.225
 #: aspect ratio of the mirrored pair, (2 span)^2 / (2 span chord)
 PAIR_ASPECT_RATIO = 2 * SPAN / CHORD
+#: span efficiency of the pair's rectangular planform (Glauert's lifting line, 0.963), used
+#: with the aspect ratio for the induced drag C_L^2/(pi e A) of the attached flow
+PAIR_SPAN_EFFICIENCY = lifting_line_efficiency([0.0, SPAN], [CHORD, CHORD], SPAN)
 
 
 def frequency(k: float) -> float:
@@ -32,7 +37,8 @@ def plate_config(k: float = 0.2, alpha_deg: float = 10.0, *,
                  aspect_ratio: float | None = None) -> dict:
     """Config dict of the plate case at reduced frequency `k` and body angle `alpha_deg`
     (`aspect_ratio`: that of the mirrored pair, 2 span / chord = 5, for the finite-span lift
-    slope of the attached flow; None: strip theory)."""
+    slope of the attached flow, with the planform's span efficiency `PAIR_SPAN_EFFICIENCY` for
+    its induced drag; None: strip theory)."""
     f = frequency(k)
     a = math.radians(alpha_deg)
     aero = {"model": "quasi-steady", "density": RHO, "terms": list(terms),
@@ -41,6 +47,7 @@ def plate_config(k: float = 0.2, alpha_deg: float = 10.0, *,
         aero["circulation_lag"] = True
     if aspect_ratio is not None:
         aero["aspect_ratio"] = aspect_ratio
+        aero["span_efficiency"] = PAIR_SPAN_EFFICIENCY
     return copy.deepcopy({
         "wing": {"span": SPAN, "chord": CHORD, "thickness": 1e-3, "youngs_modulus": 5e9,
                  "density": 1000.0, "leading_edge": CHORD / 4},

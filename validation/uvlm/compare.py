@@ -239,12 +239,16 @@ effective angle and fully above 30 deg; at k = 0.4 the tip's induced angle reach
 the default loses most of the suction that gives the UVLM its thrust there (Garrick-type
 propulsion), and the lift peak, carried by the unlagged separated force, comes early. That is
 a difference in the model, not an error of either: the "attached flow" rows move the stall to
-80 deg to compare like with like, and meet the criteria except the thrust at k = 0.1, alpha0 =
-10 deg (both drag, flapjax 1.9x: the small difference of the suction and the pressure drag,
-where the induced drag of the finite wing, which strip theory only approximates, decides).
-The separation delay (dynamic stall) keeps the flow attached longer in a fast oscillation and
-recovers part of the thrust at k = 0.2-0.4 (e.g. 2.87 against 4.14 mN at k = 0.4, alpha0 = 5
-deg) with literature constants; it does not reach the inviscid UVLM, which never separates.
+80 deg to compare like with like, and meet the criteria in every case. The closest is the
+thrust at k = 0.1, alpha0 = 10 deg (both drag, flapjax 0.79 of the UVLM): there the mean thrust
+is the small difference of the suction and the pressure drag, and the induced drag of the
+finite wing decides. flapjax takes it from lifting-line theory, C_L^2/(pi e A), with e = 0.963
+of the rectangular pair from Glauert's method (`lifting_line_efficiency`, a planform property,
+not fitted); the earlier shortcut tan(kappa alpha) overstated it by 19 % and gave 1.9x, and
+e = 1 gives 0.58x. The separation delay (dynamic stall) keeps the flow attached longer in a
+fast oscillation and recovers part of the thrust at k = 0.2-0.4 (e.g. 3.28 against 4.14 mN at
+k = 0.4, alpha0 = 5 deg) with literature constants; it does not reach the inviscid UVLM, which
+never separates.
 """
 
 
