@@ -9,7 +9,10 @@ per station so that the gradient has one entry per station; 4 modes on the defau
 (20 x 6 elements).
 
 1. Cold: assembly + eigen-solve of `plate_modes`, first call (compilation included) in a fresh
-   Python process (imports excluded).
+   Python process (imports excluded); best of `--cold-repeats` fresh processes (all reported).
+   A concrete call compiles the plate core with `plate.TOP_LEVEL_COMPILER_OPTIONS`; the
+   benchmark checks that the nested (plain) compile inside `jax.jit` gives the same
+   frequencies and shapes (`top_level_vs_jit_max_rel_diff`).
 2. Warm: the same call with a changed thickness (no recompilation), best of `--repeats`.
 3. Gradient of f1 with respect to the station thicknesses (compiled `jax.grad`), warm, and its
    ratio to the warm solve (compiled `jax.jit` of the same function).
@@ -19,8 +22,8 @@ per station so that the gradient has one entry per station; 4 modes on the defau
 Wall times depend on the machine's load (reported: the 1-minute load average and the CPU
 count); `cold_cpu_s` is the CPU time of the cold call (all threads), less load-dependent.
 
-    python benchmarks/plate_modes.py [--variant rod|plate] [--repeats 5] [--elements 20]
-        [--chord-elements 6] [--json]
+    python benchmarks/plate_modes.py [--variant rod|plate] [--repeats 5] [--cold-repeats 1]
+        [--elements 20] [--chord-elements 6] [--json]
 """
 
 import argparse
@@ -64,15 +67,22 @@ print(time.perf_counter() - t0, time.process_time() - c0)
 def main():
     p = argparse.ArgumentParser()
     p.add_argument("--repeats", type=int, default=5)
+    p.add_argument("--cold-repeats", type=int, default=1,
+                   help="fresh processes for the cold call (the best is reported)")
     p.add_argument("--elements", type=int, default=20)
     p.add_argument("--chord-elements", type=int, default=6)
     p.add_argument("--json", action="store_true")
     p.add_argument("--variant", choices=("plate", "rod"), default="rod",
                    help="plate only, or with the CFRP rod and its 10 mm stub (stiffener.py)")
     a = p.parse_args()
-    cold_wall, cold_cpu = (float(v) for v in subprocess.run(
-        [sys.executable, "-c", COLD.format(variant=a.variant, e=a.elements, c=a.chord_elements)],
-        capture_output=True, text=True, check=True).stdout.split()[-2:])
+    colds = []
+    for _ in range(max(a.cold_repeats, 1)):
+        colds.append(tuple(float(v) for v in subprocess.run(
+            [sys.executable, "-c",
+             COLD.format(variant=a.variant, e=a.elements, c=a.chord_elements)],
+            capture_output=True, text=True, check=True).stdout.split()[-2:]))
+        colds[-1] += (os.getloadavg()[0],)
+    cold_wall, cold_cpu, cold_load = min(colds)
 
     import jax
 
@@ -130,6 +140,14 @@ def main():
         sl.eigh(Kf, Mf, subset_by_index=[0, 3])
     scipy_subset = (time.perf_counter() - t0) / a.repeats
     f_plate = np.asarray(modes_call(th0)) / (2 * np.pi)
+
+    def fields(x):
+        m = plate_modes(eqx.tree_at(lambda w: w.thickness, wing, x), cnt, **kw)
+        return m.natural_frequency, m.shape
+
+    top, nested = fields(th0), jax.jit(fields)(th0)
+    rel_diff = max(float(np.max(np.abs(np.asarray(u) - np.asarray(v))) / np.max(np.abs(v)))
+                   for u, v in zip(top, nested, strict=True))
     out = {
         "wing": f"resonant_wing_config(2), {a.variant}",
         "mesh": [a.elements, a.chord_elements],
@@ -141,6 +159,9 @@ def main():
                                       for v in np.sqrt(np.abs(lam_sp[:4])) / (2 * np.pi)],
         "cold_s": round(cold_wall, 3),
         "cold_cpu_s": round(cold_cpu, 3),
+        "cold_load_average_1min": round(cold_load, 2),
+        "cold_runs_s_cpu_load": [[round(v, 3) for v in c] for c in colds],
+        "top_level_vs_jit_max_rel_diff": float(f"{rel_diff:.1e}"),
         "load_average_1min": round(os.getloadavg()[0], 2),
         "cpus": os.cpu_count(),
         "warm_plate_modes_s": round(warm_modes, 4),

@@ -103,6 +103,12 @@ import jax.scipy.linalg as jsl
 import numpy as np
 from jaxtyping import Array
 
+try:  # private since JAX 0.5; without it every call takes the plain jit (slower compile only)
+    from jax._src.core import trace_state_clean as _top_level
+except ImportError:  # pragma: no cover
+    def _top_level():
+        return False
+
 from .. import limits
 from .._checks import concrete
 from ..errors import InputError
@@ -390,7 +396,23 @@ def _iso_q(E, nu, G):
 def _at(wing: Wing, value, s):
     if jnp.ndim(value) == 0:
         return jnp.broadcast_to(jnp.asarray(value, jnp.float64), jnp.shape(s))
-    return jnp.interp(s, wing.stations, value)
+    return _interp(s, wing.stations, value)
+
+
+def _interp(x, xp, fp):
+    """`jnp.interp(x, xp, fp)`, its formula step for step, with the interval found by comparing
+    x with every station (`searchsorted(method="compare_all")`, a few elementwise ops) instead of
+    the default search's while loop: the same values, cheaper to trace and to compile for the
+    handful of stations of a wing (a plate core calls it about ten times)."""
+    x, xp, fp = (jnp.asarray(v, jnp.float64) for v in (x, xp, fp))
+    i = jnp.clip(jnp.searchsorted(xp, x, side="right", method="compare_all"), 1, len(xp) - 1)
+    df = fp[i] - fp[i - 1]
+    dx = xp[i] - xp[i - 1]
+    delta = x - xp[i - 1]
+    dx0 = jnp.abs(dx) <= np.spacing(np.finfo(np.float64).eps)  # no NaN gradients at dx ~ 0
+    f = jnp.where(dx0, fp[i - 1], fp[i - 1] + (delta / jnp.where(dx0, 1, dx)) * df)
+    f = jnp.where(x < xp[0], fp[0], f)
+    return jnp.where(x > xp[-1], fp[-1], f)
 
 
 def _laminate(wing: Wing, s, xc, sc):
@@ -603,9 +625,8 @@ def plate_modes(
         _positive_int(key, v)
     s, eta = mesh_lines(wing, elements, chord_elements)
     gauges = _gauge_cells(wing, s, eta)
-    modes = _plate_core(wing, count, tuple(map(float, s)), tuple(map(float, eta)),
-                        chord_points, span_points, root,
-                        extra, gauges)
+    modes = _core_call(wing, count, tuple(map(float, s)), tuple(map(float, eta)),
+                       chord_points, span_points, root, extra, gauges)
     c_shape = concrete(modes.shape)
     if c_shape is not None:
         character = mode_character(modes.x, modes.y, modes.area, c_shape,
@@ -643,8 +664,23 @@ def _gauge_cells(wing: Wing, s, eta):
     return tuple(out)
 
 
-@eqx.filter_jit
-def _plate_core(wing, count, s, eta, chord_points, span_points, root, extra, gauges):
+def _core_call(*args):
+    """`_plate_core`, compiled with `TOP_LEVEL_COMPILER_OPTIONS` when called outside any trace
+    (a concrete `plate_modes`: its cold start is mostly this compile); inside a trace (jit, grad,
+    vmap of a caller) the plain nested jit, since JAX takes compiler options only at the top
+    level."""
+    global _plate_core_top
+    if _plate_core_top is not None and _top_level():
+        try:
+            return _plate_core_top(*args)
+        except Exception as e:  # a jaxlib without the option: the plain jit from now on
+            if "compile option" not in str(e):
+                raise
+            _plate_core_top = None
+    return _plate_core(*args)
+
+
+def _plate_core_fn(wing, count, s, eta, chord_points, span_points, root, extra, gauges):
     s, eta = np.asarray(s), np.asarray(eta)
     mesh, K, M, free, el = _matrices(wing, s, eta, extra, root)
     if count > int(np.sum(free & (np.arange(len(free)) % NDOF < 3))):
@@ -731,6 +767,19 @@ def _plate_core(wing, count, s, eta, chord_points, span_points, root, extra, gau
         leading_edge=per_pt(le_s), inplane_shape=inplane, inplane_moment=moments[:, :2],
         mass_coupling=B, chord_line=per_pt_n(line0), gauge_names=wing.gauge_names,
     )
+
+
+#: XLA options of the top-level compile of the plate core (`_core_call`). The ~200 small
+#: fusions of the element, assembly and quadrature graph dominate a cold `plate_modes`; XLA:CPU's
+#: classic loop emitters compile them in about half the CPU time of its MLIR fusion emitters
+#: (resonant wing with rod, 20 x 6: 4.3 s -> 2.1 s of compile CPU), with bitwise-equal results
+#: and no slower run time (`benchmarks/plate_modes.py`). The option is ignored on other backends.
+TOP_LEVEL_COMPILER_OPTIONS = {"xla_cpu_use_fusion_emitters": False}
+_plate_core = eqx.filter_jit(_plate_core_fn)
+try:
+    _plate_core_top = eqx.filter_jit(_plate_core_fn, compiler_options=TOP_LEVEL_COMPILER_OPTIONS)
+except TypeError:  # pragma: no cover - a JAX whose jit takes no compiler_options
+    _plate_core_top = None
 
 
 def _extra_mass(Ms, V, nodes, B, moments):
