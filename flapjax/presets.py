@@ -60,9 +60,11 @@ def resonant_wing_model2(structure: str = "plate"):
     return build_model(resonant_wing_config(2, structure))
 
 
-def pan2024_dw_a():
-    """The wing DW-A of `002_...txt` as a `FlappingWing` (see `pan2024_config`)."""
-    return build_model(pan2024_config())
+def pan2024_dw_a(structure: str = "beam"):
+    """The wing DW-A of `002_...txt` as a `FlappingWing` (see `pan2024_config`): beam modes
+    (`structure="beam"`, the preset `pan2024_dw_a`) or plate modes of the film with the
+    leading-edge beam and the chordwise sub-beams (`"plate"`, `pan2024_dw_a-plate`)."""
+    return build_model(pan2024_config(structure))
 
 
 __all__ = [

@@ -6,6 +6,8 @@ once).
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 
 from .. import kinematics as K
@@ -32,7 +34,13 @@ from ..modes import (
     table_modes,
 )
 from ..modes.plate import PLATE_CHORD_ELEMENTS, PLATE_ELEMENTS
-from ..modes.stiffener import split_stub, stiffener_layers, stiffeners
+from ..modes.stiffener import (
+    chordwise_beams,
+    split_stub,
+    stiffener_layers,
+    stiffeners,
+    with_stations,
+)
 from ..params import REGISTRY
 from ..wing import Layer, StrainGauge, Wing
 from .schema import QS_TERMS, validate
@@ -136,12 +144,24 @@ def _plate(m, wing, common, build=plate_modes):
     """Plate modes with the wing's rods as beam stiffeners (`flapjax.modes.stiffener`) and
     the support of `[modes] support`: `"root"` (the root edge clamped) or `"rod"` (the first
     `stub_length` [m] of the span is a bare rod clamped at the root, the plate free at its own
-    root: the resonant wing of `003_...txt`)."""
+    root: the resonant wing of `003_...txt`). `[modes] beam_layers` names rect layers built as
+    beam stiffeners (left out of the plate's laminate) and `[[modes.chordwise_beams]]` adds
+    rods across the chord on mesh rows at their stations (`with_stations`)."""
     elements = m.get("elements", PLATE_ELEMENTS)
     kw = dict(elements=elements, chord_elements=m.get("chord_elements", PLATE_CHORD_ELEMENTS),
               chord_points=m.get("chord_points", 2), damping_ratio=m.get("damping_ratio", 0.0),
               **common)
+    beams = chordwise_beams(m.get("chordwise_beams", []))
+    beam_layers = tuple(m.get("beam_layers", ()))
+    names = {la.name: la for la in wing.layers}
+    for n in beam_layers:
+        if n not in names or names[n].shape != "rect" or names[n].width is None:
+            raise InputError(f"modes.beam_layers: {n!r} is not a rect layer with a width of "
+                             f"the wing (layers: {list(names)})")
     if m.get("support", "root") == "rod":
+        if beams or beam_layers:
+            raise InputError("modes.chordwise_beams and modes.beam_layers need modes.support "
+                             "= \"root\" (not built with a rod stub)")
         if "stub_length" not in m:
             raise InputError("modes.support = \"rod\" needs modes.stub_length [m]")
         span = float(wing.span)
@@ -160,8 +180,25 @@ def _plate(m, wing, common, build=plate_modes):
                              "wing.layers")
         return build(plate, m["count"], root="free", **kw, extra=stiffeners(
             plate, support="rod", stub_length=stub, rows=elements))
-    extra = stiffeners(wing, rows=elements) if stiffener_layers(wing) else None
-    return build(wing, m["count"], extra=extra, **kw)
+    plate, extra = plate_parts(m, wing, beams, beam_layers)
+    return build(plate, m["count"], extra=extra, **kw)
+
+
+def plate_parts(m, wing, beams=None, beam_layers=None):
+    """The plate's `Wing` and its `extra` (`flapjax.modes.stiffener.Stiffeners`, or None) for
+    a validated [modes] table with the root support: stations added at the chordwise beams
+    (`with_stations`), the `beam_layers` left out of the plate's laminate and built as beams
+    with the rods."""
+    beams = chordwise_beams(m.get("chordwise_beams", [])) if beams is None else beams
+    beam_layers = tuple(m.get("beam_layers", ())) if beam_layers is None else beam_layers
+    if beams:
+        wing = with_stations(wing, [b.station for b in beams])
+    plate = dataclasses.replace(wing, layers=tuple(la for la in wing.layers
+                                                  if la.name not in beam_layers))
+    layers = stiffener_layers(wing) + beam_layers
+    extra = (stiffeners(wing, layers=layers, rows=m.get("elements", PLATE_ELEMENTS),
+                        chordwise=beams) if layers or beams else None)
+    return plate, extra
 
 
 def build_kinematics(k: dict):

@@ -285,7 +285,17 @@ def resonant_wing_config(model: int = 2, structure: str = "beam") -> dict:
     }
 
 
-def pan2024_config() -> dict:
+#: `002_...txt` sect. 2.1: the carbon fibre of the frame (E [Pa], rho [kg/m^3]) and the two
+#: chordwise sub-beams (rod diameters d1, d2 [m]).
+PAN2024_CARBON = {"youngs_modulus": 230e9, "density": 1490.0}
+PAN2024_SUB_BEAMS = (1.0e-3, 0.6e-3)
+#: the plate modes kept by `pan2024_config(structure="plate")`: of the 39 lowest of the 20 x 6
+#: mesh, the two in which the leading-edge beam moves (its largest |W| above 0.2 of the mode's
+#: largest |W|); the other 37 are film-panel modes with the leading edge still.
+PAN2024_PLATE_SELECT = (12, 38)
+
+
+def pan2024_config(structure: str = "beam") -> dict:
     """Config dict of the dragonfly-like rotor wing DW-A of Pan et al. (2024), `002_...txt`.
 
     Sources and assumptions:
@@ -308,7 +318,54 @@ def pan2024_config() -> dict:
     - Two modes (21.7 Hz bending, 89.4 Hz coupled): with the third (136 Hz) the Newton solve of
       the quasi-steady rotor does not converge (open issue).
     - Damping 2 % per mode (not given).
+    - `structure="plate"` (the preset `pan2024_dw_a-plate`): flat-shell plate modes
+      (`flapjax.modes.plate`, 20 x 6 elements, the root edge clamped) of the film with
+      - the leading-edge strip as a beam stiffener on the leading-edge mesh line
+        (`[modes] beam_layers`; its axis 0.3 mm above the film on a rigid link, at its true
+        x = -e/2): the same rect section as the beam model, so the plate's static cantilever
+        EI of eq. 12 is the strip's. As a laminate region instead, the strip would take the
+        width of the mesh's first column (2.5 mm at 60 mm chord), 29 % short at the root.
+      - the two chordwise sub-beams as round rods across the whole chord on top of the film
+        (`[[modes.chordwise_beams]]`). The text gives their diameters (d1 = 1 mm, d2 = 0.6 mm)
+        and not their positions (Fig. 1b only). Assumed, following the venation the paper
+        imitates (sect. 3.4: the veins thin from root to tip): one of each, the 1 mm rod on
+        the root chord and the 0.6 mm rod at mid-span (s = 0.5, where the planform's chord
+        starts to narrow). The clamped root edge stands for the root rod carrying the film's
+        root chord on the sleeve-pin (its bare cantilever frequency, about 480 Hz, is far
+        above the modes kept), so the 1 mm rod adds nothing to the clamped modes; it is
+        listed for the record. The backward curve of the leading-edge beam round the tip
+        (sect. 3.3: it "encloses the wingtip") is not modelled: the planform's leading edge is
+        straight, as in the beam model.
+      - no pre-tension of the film (the paper gives none) and no stress stiffening: the
+        rotor's spin (4 rev/s, Omega = 25 rad/s) adds about K Omega^2, with Southwell's
+        K = 1.19, to omega^2 of the leading-edge bending mode: +1.4 % in frequency; the
+        film's spanwise centrifugal tension (rho t Omega^2 R^2 / 2 = 1.7e-4 N/m at the root)
+        changes its panel modes by far less than their spread;
+        `flapjax.modes.prestress` does not take stiffeners.
+      The 15 um film has almost no bending stiffness of its own (D = 8e-7 N m), so the 37
+      lowest modes but one are film-panel modes (3.3 to 25 Hz at this mesh, the trailing edge
+      moving and the leading edge still), which a linear plate without membrane tension
+      cannot stiffen; the two modes kept (`PAN2024_PLATE_SELECT`) are those in which the
+      leading-edge beam moves: its bending, 26.2 Hz (the beam model: 21.7 Hz, with the film
+      held rigid across the chord), and a second bending coupled with the film, 105 Hz. This
+      is the paper's own structural description (eq. 7: a bending and a twist coordinate of
+      the wing), not a fit; the frame modes mix with neighbouring film modes (on a 30 x 8
+      mesh the 26 Hz mode splits into two at 25.0 and 25.7 Hz), so the frequencies are good
+      to a few per cent only. The paper publishes no natural frequencies; eq. 12's measured
+      EI is in Fig. 21(b) only.
     """
+    if structure not in ("beam", "plate"):
+        raise InputError(f"structure must be 'beam' or 'plate', got {structure!r}")
+    if structure == "plate":
+        cfg = pan2024_config()
+        rods = [{"name": name, "station": s, "diameter": d, "side": "top", "poisson_ratio": 0.3,
+                 **PAN2024_CARBON}
+                for name, s, d in (("root_sub_beam", 0.0, PAN2024_SUB_BEAMS[0]),
+                                   ("mid_sub_beam", 0.5, PAN2024_SUB_BEAMS[1]))]
+        cfg["modes"] = {"source": "plate", "count": 39, "elements": 20, "chord_elements": 6,
+                        "beam_layers": ["leading_edge_beam"], "chordwise_beams": rods,
+                        "select": list(PAN2024_PLATE_SELECT), "damping_ratio": 0.02}
+        return cfg
     e_root, e_tip, h = 3.5e-3, 1.5e-3, 0.3e-3
     stations = [0.0, 0.5, 0.8, 1.0]
     widths = [e_root + (e_tip - e_root) * s for s in stations]
@@ -318,7 +375,7 @@ def pan2024_config() -> dict:
             "leading_edge": 0.0, "thickness": 0.015e-3, "youngs_modulus": 2.5e9,
             "density": 1420.0, "poisson_ratio": 0.34,
             "layers": [{"name": "leading_edge_beam", "thickness": h, "width": widths,
-                        "x": [-w / 2 for w in widths], "youngs_modulus": 230e9, "density": 1490.0,
+                        "x": [-w / 2 for w in widths], **PAN2024_CARBON,
                         "poisson_ratio": 0.3, "side": "top"}],
         },
         "modes": {"source": "beam", "count": 2, "elements": 40, "damping_ratio": 0.02},
@@ -359,6 +416,7 @@ CONFIGS = {
     "resonant_wing_model1-beam": lambda: resonant_wing_config(1),
     "resonant_wing_model2-beam": lambda: resonant_wing_config(2),
     "pan2024_dw_a": pan2024_config,
+    "pan2024_dw_a-plate": lambda: pan2024_config("plate"),
 }
 
 #: one-line description of each preset (`flapjax presets`).
@@ -390,5 +448,7 @@ DESCRIPTIONS = {
     "resonant_wing_model1-beam": "resonant wing model 1 with beam modes (bending + torsion)",
     "resonant_wing_model2-beam": "resonant wing model 2 with beam modes (bending + torsion)",
     "pan2024_dw_a": "flapping-wing rotor wing DW-A of 002_...txt, quasi-steady air",
+    "pan2024_dw_a-plate": "rotor wing DW-A, plate modes: film + leading-edge beam + chordwise "
+                          "sub-beams",
 }
 assert set(DESCRIPTIONS) == set(CONFIGS)

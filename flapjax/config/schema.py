@@ -19,7 +19,13 @@ Schema (SI units unless the key names another unit)::
                   support = "root" | "rod" and stub_length [m] (plate: a bare rod stub
                   clamped at the root, the plate free at its own root),
                   select (0-based indices of the modes kept of the `count` lowest; the
-                  measured frequencies and damping lists then have one value per kept mode)
+                  measured frequencies and damping lists then have one value per kept mode),
+                  beam_layers (plate: names of rect layers built as beam stiffeners on their
+                  mesh line instead of laminate regions, e.g. a leading-edge strip)
+    [[modes.chordwise_beams]] (plate) name, station (span fraction), diameter,
+                  youngs_modulus, density, shear_modulus, poisson_ratio, start, end (chord
+                  fractions from the leading edge), side = "top" | "bottom" | "mid": round
+                  rods across the chord (`flapjax.modes.stiffener.ChordwiseBeam`)
     [kinematics]  type = "sinusoidal" | "stroke-deviation-pitch" | "flapping-rotor",
                   frequency_hz; sinusoidal: amplitude_deg, heave_amplitude (root heave [m],
                   003_...txt eq. 2); stroke-deviation-pitch: amplitude_deg (stroke),
@@ -63,6 +69,7 @@ from .. import limits
 from ..errors import InputError
 from ..modes.base import check_select
 from ..modes.plate import PLATE_CHORD_ELEMENTS, PLATE_ELEMENTS, check_plate_size
+from ..modes.stiffener import chordwise_beams
 from ..params import REGISTRY
 from ..wing import RESERVED_NAMES
 
@@ -100,6 +107,7 @@ SCHEMA: dict[str, dict[str, str]] = {
         "quadrature_points": INT, "elements": INT, "chord_points": INT, "table": STR,
         "normalise": STR, "mass_proportional_damping": NUMBER, "torsion": STR,
         "chord_elements": INT, "select": LIST, "support": STR, "stub_length": NUMBER,
+        "chordwise_beams": TABLES, "beam_layers": STRS,
     },
     "kinematics": {
         "type": STR, "frequency_hz": NUMBER, "amplitude_deg": NUMBER, "heave_amplitude": NUMBER,
@@ -212,7 +220,9 @@ def _check_key(section: str, where: str, key: str, value) -> None:
             f"unknown config key {where}.{key} (known: {', '.join(SCHEMA[section])})"
         )
     _check_type(f"{where}.{key}", value, SCHEMA[section][key])
-    if SCHEMA[section][key] == TABLES:
+    if SCHEMA[section][key] == TABLES and key == "chordwise_beams":
+        chordwise_beams(value, key=f"{where}.{key}")
+    elif SCHEMA[section][key] == TABLES:
         _validate_layers(value)
     if SCHEMA[section][key] == TABLE:
         for sub, v in value.items():
@@ -276,7 +286,7 @@ def _check_modes(m: dict) -> None:
     for key in ("count", "quadrature_points", "elements", "chord_points"):
         if key in m:  # sizes that scale memory and time: flapjax.limits
             limits.check(f"modes.{key}", m[key])
-    for key in ("support", "stub_length", "chord_elements"):
+    for key in ("support", "stub_length", "chord_elements", "chordwise_beams", "beam_layers"):
         if key in m and m.get("source") != "plate":
             raise InputError(f"modes.{key} applies to modes.source = \"plate\" only, not "
                              f"{m.get('source', 'cantilever')!r}")

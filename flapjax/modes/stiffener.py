@@ -88,7 +88,18 @@ The link is exact for rigid motions ($K$ of a rigid motion of the nodes is zero)
 **Placement.** The plate mesh has its nodes in rows of equal y (a structured mesh over the
 stations). In each row the stiffener takes the node nearest to the layer's x at that station;
 consecutive rows give the elements. An element is kept where its mid-station lies in the layer's
-[start, end]. Only spanwise stiffeners are built (chordwise sub-beams are not).
+[start, end].
+
+**Chordwise beams** (`ChordwiseBeam`: a rod across the chord at the span fraction `station`,
+e.g. the sub-beams of the rotor wing, `002_587c5dec4a8e472e.txt` sect. 2.1) run along the node
+row nearest to their station, from the column nearest to the chord fraction `start` (from the
+leading edge) to the one nearest to `end`; consecutive nodes of the row give the elements (the
+same element, its local axes now $e_1$ along the row towards the trailing edge, $e_3 = \hat z$).
+The link carries the rest: $r = (0,\,y_{station} - y_{row},\,e)$, e as above with the plate
+thickness at the station. `with_stations` adds the stations to the wing's so that the plate
+mesh has rows there (`flapjax.modes.plate.mesh_lines` puts lines at station breaks) and the
+spanwise part of the link is zero; the config (`[[modes.chordwise_beams]]`) does this. The rod's
+nodes keep $r_z$ as for a spanwise stiffener.
 
 **Supports.** `support="root"` (with the plate's `root="clamped"`): the six DOFs of each
 stiffener's node on the root row are clamped too (the beam's $r_z$ included).
@@ -341,6 +352,14 @@ def _check_layers(wing: Wing, names) -> tuple[int, ...]:
     return tuple(out)
 
 
+def _check_chordwise(beams) -> tuple[ChordwiseBeam, ...]:
+    beams = tuple(beams)
+    for b in beams:
+        if not isinstance(b, ChordwiseBeam):
+            raise InputError(f"chordwise beams must be ChordwiseBeam, got {type(b).__name__}")
+    return beams
+
+
 def _kept(s, start, end, stub_nodes):
     """Elements whose mid-station lies in [start, end]; the stub's (the first `stub_nodes`
     nodes) always."""
@@ -407,6 +426,187 @@ def _stub_count(length: float, first_row: float, stub_elements) -> int:
     return int(stub_elements)
 
 
+# ---- chordwise beams -------------------------------------------------------------------------
+CHORDWISE_KEYS = ("name", "station", "diameter", "youngs_modulus", "density", "shear_modulus",
+                  "poisson_ratio", "start", "end", "side")
+_SIDES = ("top", "bottom", "mid")
+
+
+class ChordwiseBeam(eqx.Module):
+    """A round rod across the chord (a sub-beam, a rib) at one span fraction (module docstring).
+
+    - `name`: label. `station`: span fraction of its axis (0 root, 1 tip), concrete.
+    - `diameter` [m], `youngs_modulus` [Pa], `density` [kg/m^3], `shear_modulus` [Pa]
+      (default $E/(2(1+\nu))$ with `poisson_ratio`, default 0.3): differentiable.
+    - `start`, `end`: chord fractions from the leading edge it spans (default 0 and 1).
+    - `side`: `"top"` (default), `"bottom"` or `"mid"` of the plate.
+    """
+
+    name: str = eqx.field(static=True)
+    station: float = eqx.field(static=True)
+    diameter: Float[Array, ""]
+    youngs_modulus: Float[Array, ""]
+    density: Float[Array, ""]
+    shear_modulus: Float[Array, ""] | None = None
+    poisson_ratio: Float[Array, ""] = 0.3
+    start: float = eqx.field(static=True, default=0.0)
+    end: float = eqx.field(static=True, default=1.0)
+    side: str = eqx.field(static=True, default="top")
+
+    @property
+    def shear(self):
+        if self.shear_modulus is not None:
+            return self.shear_modulus
+        return self.youngs_modulus / (2.0 * (1.0 + self.poisson_ratio))
+
+
+def chordwise_beams(tables, key: str = "modes.chordwise_beams") -> tuple[ChordwiseBeam, ...]:
+    """`ChordwiseBeam`s of config tables (`[[modes.chordwise_beams]]`: the keys of
+    `CHORDWISE_KEYS`, SI units); a one-line `InputError` naming the key for a bad value."""
+    if not isinstance(tables, (list, tuple)):
+        raise InputError(f"{key} must be an array of tables, got {tables!r}")
+    out, names = [], set()
+    for i, t in enumerate(tables):
+        where = f"{key}[{i}]"
+        if not isinstance(t, dict):
+            raise InputError(f"{where} must be a table, got {t!r}")
+        for k in t:
+            if k not in CHORDWISE_KEYS:
+                raise InputError(f"unknown config key {where}.{k} "
+                                 f"(known: {', '.join(CHORDWISE_KEYS)})")
+        for k in ("name", "station", "diameter", "youngs_modulus", "density"):
+            if k not in t:
+                raise InputError(f"missing config key {where}.{k}")
+        if not isinstance(t["name"], str) or not t["name"] or t["name"] in names:
+            raise InputError(f"{where}.name must be a new non-empty string, got {t['name']!r}")
+        names.add(t["name"])
+        num = {}
+        for k in ("station", "diameter", "youngs_modulus", "density", "shear_modulus",
+                  "poisson_ratio", "start", "end"):
+            if k in t:
+                v = t[k]
+                if isinstance(v, bool) or not isinstance(v, (int, float)) or not np.isfinite(v):
+                    raise InputError(f"{where}.{k} must be a finite number, got {v!r}")
+                num[k] = float(v)
+        for k in ("diameter", "youngs_modulus", "density", "shear_modulus"):
+            if k in num and num[k] <= 0:
+                raise InputError(f"{where}.{k} must be positive, got {t[k]!r}")
+        if not 0.0 <= num["station"] <= 1.0:
+            raise InputError(f"{where}.station must be a span fraction in [0, 1], "
+                             f"got {t['station']!r}")
+        if "poisson_ratio" in num and not -1.0 < num["poisson_ratio"] < 0.5:
+            raise InputError(f"{where}.poisson_ratio must lie in (-1, 0.5), "
+                             f"got {t['poisson_ratio']!r}")
+        start, end = num.get("start", 0.0), num.get("end", 1.0)
+        if not 0.0 <= start < end <= 1.0:
+            raise InputError(f"{where}.start, end must be chord fractions with "
+                             f"0 <= start < end <= 1, got {start!r}, {end!r}")
+        side = t.get("side", "top")
+        if side not in _SIDES:
+            raise InputError(f"{where}.side must be one of {', '.join(_SIDES)}, got {side!r}")
+        out.append(ChordwiseBeam(
+            name=t["name"], station=num["station"], diameter=jnp.asarray(num["diameter"]),
+            youngs_modulus=jnp.asarray(num["youngs_modulus"]),
+            density=jnp.asarray(num["density"]),
+            shear_modulus=None if "shear_modulus" not in num else jnp.asarray(
+                num["shear_modulus"]),
+            poisson_ratio=jnp.asarray(num.get("poisson_ratio", 0.3)), start=start, end=end,
+            side=side))
+    return tuple(out)
+
+
+def with_stations(wing: Wing, fractions) -> Wing:
+    """The same wing with stations added at `fractions` (span fractions; the per-station
+    values linearly interpolated, i.e. the same piecewise-linear wing), so that the plate mesh
+    has node rows there (chordwise beams)."""
+    new = np.asarray([float(f) for f in fractions], dtype=float)
+    old = None if wing.stations is None else concrete(wing.stations)
+    if wing.stations is not None and old is None:
+        raise InputError("chordwise beams need concrete wing stations (they set the mesh)")
+    base = np.array([0.0, 1.0]) if old is None else np.asarray(old, dtype=float)
+    st = np.union1d(base, new[(new > 0.0) & (new < 1.0)])
+    if len(st) == len(base) and old is not None:
+        return wing
+    grid = jnp.asarray(st)
+
+    def at(v):
+        if v is None or (jnp.ndim(v) == 0):
+            return v
+        return jnp.interp(grid, jnp.asarray(base), v)
+
+    layers = tuple(dataclasses.replace(la, thickness=at(la.thickness), width=at(la.width),
+                                       x=at(la.x)) for la in wing.layers)
+    return dataclasses.replace(
+        wing, stations=grid, chord=at(wing.chord), thickness=at(wing.thickness),
+        youngs_modulus=at(wing.youngs_modulus), density=at(wing.density),
+        leading_edge=at(wing.leading_edge), layers=layers)
+
+
+class _ChordLine(NamedTuple):
+    """Concrete plan of one chordwise beam: its index and its row's node indices, LE first."""
+
+    beam: int
+    nodes: np.ndarray
+
+
+def _chord_line(k: int, beam: ChordwiseBeam, s_rows, eta_of_row) -> _ChordLine:
+    """Plan of beam k: the row nearest its station, the columns between start and end."""
+    i = int(np.argmin(np.abs(np.asarray(s_rows) - beam.station)))
+    idx, eta = eta_of_row(i)
+    order = np.argsort(eta, kind="stable")
+    idx, eta = np.asarray(idx)[order], np.asarray(eta)[order]
+    j0 = int(np.argmin(np.abs(eta - beam.start)))
+    j1 = int(np.argmin(np.abs(eta - beam.end)))
+    if j1 <= j0:
+        raise InputError(f"modes.chordwise_beams[{beam.name}]: start {beam.start:g} and end "
+                         f"{beam.end:g} fall on the same mesh column (refine "
+                         "modes.chord_elements)")
+    return _ChordLine(k, idx[j0:j1 + 1])
+
+
+@eqx.filter_jit
+def _chord_matrices(nodes, wing: Wing, beams: tuple[ChordwiseBeam, ...], plan, ndof: int):
+    """Assembled K, M and mass split of the chordwise beams (plan: beam index, its row's nodes,
+    static)."""
+    K = jnp.zeros((ndof, ndof))
+    M = jnp.zeros((ndof, ndof))
+    S = jnp.zeros((3, 3, ndof, ndof))
+    for k, line in plan:
+        b = beams[k]
+        line = np.asarray(line)
+        s = jnp.asarray(b.station)
+        t = _at(wing, wing.thickness, s)
+        d = b.diameter
+        e = {"top": (t + d) / 2, "bottom": -(t + d) / 2, "mid": 0.0 * t}[b.side]
+        y_b = wing.root_offset + wing.span * s
+        px, py = nodes[line, 0], nodes[line, 1]
+        r = jnp.stack([jnp.zeros_like(px), y_b - py, jnp.broadcast_to(e, px.shape)], -1)
+        p = jnp.stack([px, py, jnp.zeros_like(px)], -1)
+        A, I2, J = jnp.pi * d**2 / 4, jnp.pi * d**4 / 64, jnp.pi * d**4 / 32
+        sec = tuple(jnp.broadcast_to(q, (len(line) - 1,)) for q in
+                    (b.youngs_modulus, b.shear, b.density, A, I2, I2, J, J))
+        Ke, Me, Se = jax.vmap(element_matrices)(p[:-1], p[1:], r[:-1], r[1:], sec)
+        idx = np.concatenate([6 * line[:-1, None] + np.arange(6),
+                              6 * line[1:, None] + np.arange(6)], axis=1)
+        a, bb = idx[:, :, None], idx[:, None, :]
+        K = K.at[a, bb].add(Ke)
+        M = M.at[a, bb].add(Me)
+        S = S.at[:, :, a, bb].add(jnp.moveaxis(Se, 0, 2))
+    return K, M, S
+
+
+def _add_chordwise(nodes, wing, beams, chord_lines, K, M, S, active):
+    """K, M, S and active with the chordwise beams added (rz of their nodes made active)."""
+    if not chord_lines:
+        return K, M, S, active
+    plan = tuple((ln.beam, tuple(int(n) for n in ln.nodes)) for ln in chord_lines)
+    Kc, Mc, Sc = _chord_matrices(nodes, wing, tuple(beams), plan, K.shape[0])
+    active = active.copy()
+    for ln in chord_lines:
+        active[6 * np.asarray(ln.nodes) + 5] = True
+    return K + Kc, M + Mc, S + Sc, active
+
+
 # ---- on any mesh with rows of equal y -------------------------------------------------------
 class Stiffened(NamedTuple):
     """Stiffener matrices on a mesh (see `stiffen`)."""
@@ -418,7 +618,8 @@ class Stiffened(NamedTuple):
     clamped: Bool[np.ndarray, " d"]  # DOFs held
     active: Bool[np.ndarray, " d"]  # DOFs the stiffeners stiffen (keep them free)
     plate_nodes: int  # number of mesh nodes (the first rows of `nodes`)
-    lines: tuple[np.ndarray, ...]  # node indices of each stiffener line, root first
+    lines: tuple[np.ndarray, ...]  # node indices of each stiffener line, root first (spanwise)
+    #                                then of each chordwise beam, leading edge first
 
 
 def stiffen(
@@ -428,6 +629,7 @@ def stiffen(
     layers: tuple[str, ...] | None = None,
     support: str = "root",
     stub_elements: int | None = None,
+    chordwise: tuple[ChordwiseBeam, ...] = (),
 ) -> Stiffened:
     """Stiffness and mass of the wing's beam stiffeners on a mesh, and their support.
 
@@ -443,8 +645,10 @@ def stiffen(
       starts 10 mm out).
     - `stub_elements`: elements of the stub; default: the stub length over the first row
       spacing, at least 2.
+    - `chordwise`: `ChordwiseBeam`s, each along the row nearest its station (chord fractions
+      of the nodes from the wing's leading edge and chord at the row).
 
-    **Returns:** a `Stiffened`. Differentiable in every layer value.
+    **Returns:** a `Stiffened`. Differentiable in every layer and beam value.
     """
     if support not in SUPPORTS:
         raise InputError(f"modes.support must be one of {', '.join(SUPPORTS)}, got {support!r}")
@@ -459,6 +663,7 @@ def stiffen(
     picked = _check_layers(wing, stiffener_layers(wing) if layers is None else layers)
     if support == "rod" and not picked:
         raise InputError('modes.support = "rod" needs a stiffener layer (the rod)')
+    chordwise = _check_chordwise(chordwise)
     rows = _rows(xy[:, 1], span)
     y_rows = np.array([xy[r[0], 1] for r in rows])
     s_rows = (y_rows - y_root) / span
@@ -497,8 +702,19 @@ def stiffen(
         lines.append(_Line(li, line, s, keep))
     K, M, S, active, clamped = _build(all_nodes, wing, lines, len(all_nodes), n_plate,
                                       clamp_nodes)
+
+    def eta_of_row(i):
+        with jax.ensure_compile_time_eval():
+            c = float(concrete(_at(wing, wing.chord, jnp.asarray(s_rows[i]))))
+            le = (c / 2 if wing.leading_edge is None
+                  else float(concrete(_at(wing, wing.leading_edge, jnp.asarray(s_rows[i])))))
+        return rows[i], (le - xy[rows[i], 0]) / c
+
+    chord_lines = [_chord_line(k, b, s_rows, eta_of_row) for k, b in enumerate(chordwise)]
+    K, M, S, active = _add_chordwise(all_nodes, wing, chordwise, chord_lines, K, M, S, active)
     return Stiffened(nodes=all_nodes, stiffness=K, mass=M, mass_split=S, clamped=clamped,
-                     active=active, plate_nodes=n_plate, lines=tuple(ln.nodes for ln in lines))
+                     active=active, plate_nodes=n_plate,
+                     lines=tuple(ln.nodes for ln in lines) + tuple(ln.nodes for ln in chord_lines))
 
 
 # ---- the plate's `extra` --------------------------------------------------------------------
@@ -519,6 +735,7 @@ class Stiffeners(eqx.Module):
     extent: tuple[tuple[float, float], ...] = eqx.field(static=True)
     stub: tuple[float, ...] = eqx.field(static=True)
     support: str = eqx.field(static=True)
+    chordwise: tuple[ChordwiseBeam, ...] = ()
 
     def __call__(self, mesh: PlateMesh, wing: Wing | None = None) -> Extra:
         wing = self.wing if wing is None else wing
@@ -550,6 +767,11 @@ class Stiffeners(eqx.Module):
             lines.append(_Line(li, line, s, keep))
         K, M, S, active, clamped = _build(nodes, wing, lines, nodes.shape[0], n_plate,
                                           clamp_nodes)
+        cols = np.arange(mesh.cols + 1)
+        chord_lines = [_chord_line(k, b, s_rows, lambda i: (mesh.node(i, cols), eta))
+                       for k, b in enumerate(self.chordwise)]
+        K, M, S, active = _add_chordwise(nodes, wing, self.chordwise, chord_lines, K, M, S,
+                                         active)
         return Extra(mesh=dataclasses.replace(mesh, nodes=nodes), K=K, M=M, clamp=clamped,
                      active=active, M_split=S)
 
@@ -562,6 +784,7 @@ def stiffeners(
     stub_length=None,
     stub_elements: int | None = None,
     rows: int = PLATE_ELEMENTS,
+    chordwise: tuple[ChordwiseBeam, ...] = (),
 ) -> Stiffeners:
     """The `extra` of `plate_modes` for the wing's beam stiffeners and support.
 
@@ -575,6 +798,8 @@ def stiffeners(
       turns a wing whose stub is a narrow strip of its own span into this layout).
     - `stub_elements`: beam elements of the stub; default: `stub_length` over the plate's
       spanwise element length for `rows` rows, at least 2.
+    - `chordwise`: `ChordwiseBeam`s (sub-beams across the chord), each along the mesh row
+      nearest its station; give the plate a row there with `with_stations`.
 
     **Returns:** a `Stiffeners` (call it with the plate's `PlateMesh`).
     """
@@ -587,6 +812,7 @@ def stiffeners(
     span = float(span)
     if support == "rod" and not picked:
         raise InputError('modes.support = "rod" needs a stiffener layer (the rod)')
+    chordwise = _check_chordwise(chordwise)
     stub = ()
     if support == "rod":
         length = concrete(stub_length)
@@ -611,7 +837,7 @@ def stiffeners(
         fractions.append((tuple(map(float, grid)), tuple(map(float, (le - x) / c))))
         extents.append((float(concrete(la.start)), float(concrete(la.end))))
     return Stiffeners(wing=wing, layers=picked, chord_fraction=tuple(fractions),
-                      extent=tuple(extents), stub=stub, support=support)
+                      extent=tuple(extents), stub=stub, support=support, chordwise=chordwise)
 
 
 def split_stub(wing: Wing, start) -> tuple[Wing, float]:
