@@ -192,16 +192,19 @@ def to_toml(cfg: dict) -> str:
                 lines.append("")
         else:
             lines.append(f"[{section}]")
-            lines += [f"{k} = {fmt(v)}" for k, v in body.items()
-                      if k != "layers" and not isinstance(v, dict)]
+            tables = [k for k, v in body.items()  # arrays of tables: wing.layers,
+                      if isinstance(v, list) and v and all(isinstance(t, dict) for t in v)]
+            lines += [f"{k} = {fmt(v)}" for k, v in body.items()  # modes.chordwise_beams
+                      if k != "layers" and k not in tables and not isinstance(v, dict)]
             lines.append("")
             for k, v in body.items():
                 if isinstance(v, dict):
                     lines.append(f"[{section}.{k}]")
                     lines += [f"{kk} = {fmt(vv)}" for kk, vv in v.items()]
                     lines.append("")
-            for la in body.get("layers", []) if section == "wing" else []:
-                lines.append("[[wing.layers]]")
-                lines += [f"{k} = {fmt(v)}" for k, v in la.items()]
-                lines.append("")
+            for k in tables:
+                for la in body[k]:
+                    lines.append(f"[[{section}.{k}]]")
+                    lines += [f"{kk} = {fmt(vv)}" for kk, vv in la.items()]
+                    lines.append("")
     return "\n".join(lines)
