@@ -353,6 +353,13 @@ def pan2024_config(structure: str = "beam") -> dict:
       mesh the 26 Hz mode splits into two at 25.0 and 25.7 Hz), so the frequencies are good
       to a few per cent only. The paper publishes no natural frequencies; eq. 12's measured
       EI is in Fig. 21(b) only.
+      Steady state (80 steps per period): with the aerodynamics of the beam preset (two-way,
+      translational + rotational + added mass) the solve FAILS (status 2: the orbit diverges
+      within two periods, also under explicit integration); the rotational (pitch-rate) term
+      does it: without it (`aero.terms = ["translational", "added-mass"]`) two-way solves
+      (0.0243 N mean lift per wing), and one-way with all three terms solves (0.0234 N; the
+      beam preset two-way: 0.0220 N). Open: the rotational force on the pitch rate of the
+      film-carrying modes' chord line.
     """
     if structure not in ("beam", "plate"):
         raise InputError(f"structure must be 'beam' or 'plate', got {structure!r}")
