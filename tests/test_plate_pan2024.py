@@ -3,6 +3,7 @@ the rotor wing DW-A of `002_587c5dec4a8e472e.txt` (`pan2024_dw_a-plate`)."""
 
 import copy
 
+import jax
 import jax.numpy as jnp
 import numpy as np
 import pytest
@@ -13,7 +14,7 @@ from flapjax.config.published import PAN2024_PLATE_SELECT, pan2024_config
 from flapjax.config.schema import validate
 from flapjax.errors import InputError
 from flapjax.modes.plate import plate_matrices
-from flapjax.modes.stiffener import chordwise_beams, stiffen, with_stations
+from flapjax.modes.stiffener import ChordwiseBeam, chordwise_beams, stiffen, with_stations
 from flapjax.wing import Layer, Wing
 
 E, RHO, NU = 200e9, 1500.0, 0.3
@@ -171,3 +172,34 @@ def test_pan2024_plate_modes_and_static_stiffness():
         R = mesh.s[i] * 0.16
         ref = R**3 / (3 * quad(lambda y, R=R: (R - y) ** 2 / ei(y), 0.0, R)[0])
         assert 1.0 < (R**3 / (3 * d)) / ref < 1.02
+
+
+@pytest.mark.slow
+def test_chordwise_rod_deflection_gradient():
+    """jax.grad of the L-frame's tip deflection with respect to the rib's diameter and
+    modulus: by hand d delta/d d2 = -4 delta_rib/d2 and d delta/d E2 = -delta_rib/E2, with
+    delta_rib = P c^3/(3 E2 I2) (the rib's own share)."""
+    st0 = _frame()
+    wing = Wing(span=L, chord=C, thickness=1e-5, youngs_modulus=1e3, density=1.0,
+                leading_edge=0.0, root_offset=0.02,
+                layers=(Layer(name="rod", thickness=D1, youngs_modulus=E, density=RHO,
+                              x=-D1 / 2, shape="round", side="mid"),))
+    nodes = st0.nodes
+    le, tip, _ = st0.lines
+    dofs = np.unique(np.concatenate([6 * np.asarray(ln)[:, None] + np.arange(6)
+                                     for ln in (le, tip)]).ravel())
+    dofs = dofs[~st0.clamped[dofs]]
+    at = int(np.searchsorted(dofs, 6 * tip[-1] + 2))
+
+    def deflection(p):
+        beam = ChordwiseBeam(name="tip", station=1.0, diameter=p[0], youngs_modulus=p[1],
+                             density=jnp.asarray(RHO), poisson_ratio=jnp.asarray(NU),
+                             side="mid")
+        K = stiffen(nodes, wing, chordwise=(beam,)).stiffness[np.ix_(dofs, dofs)]
+        f = jnp.zeros(len(dofs)).at[at].set(1.0)
+        return jnp.linalg.solve(K, f)[at]
+
+    p = jnp.asarray([D2, E])
+    g = np.asarray(jax.grad(deflection)(p))
+    rib = C**3 / (3 * E * np.pi * D2**4 / 64)
+    np.testing.assert_allclose(g, [-4 * rib / D2, -rib / E], rtol=1e-8)
