@@ -1,7 +1,8 @@
 r"""Beam stiffeners and rod-stub supports for the plate finite elements (pure JAX).
 
 A stiffener is a layer of the `Wing` (a CFRP rod) that the plate mesh carries as 3-D beam
-elements along one of its spanwise mesh lines, sharing the plate's nodes. Entry points:
+elements along one of its spanwise mesh lines, sharing the plate's nodes, or a `ChordwiseBeam`
+(a rod across the chord) along one of its node rows. Entry points:
 
 - `stiffeners(wing, support=..., stub_length=...)`: the `extra` of
   `flapjax.modes.plate.plate_modes` (a `Stiffeners`, called with the plate's `PlateMesh`
@@ -11,6 +12,8 @@ elements along one of its spanwise mesh lines, sharing the plate's nodes. Entry 
   (`resonant_wing_config` models the stub as a 1 mm strip for the beam model), and the stub's
   length.
 - `stiffen(nodes, wing, ...)`: the same matrices on any mesh given as nodes in rows of equal y.
+- `chordwise_beams(tables)`: `ChordwiseBeam`s of config tables (`[[modes.chordwise_beams]]`);
+  `with_stations(wing, fractions)`: the same wing with stations (so mesh rows) added.
 
 By default the stiffeners are the `"round"` layers: `flapjax.modes.plate` takes every `"rect"`
 layer (a leading-edge strip such as the rotor wing's, a membrane, a gauge patch) as a laminate
