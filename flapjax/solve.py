@@ -123,6 +123,11 @@ def validity_warnings(model, tip_pp, twist_pp=None) -> list[str]:
                    f"({np.degrees(LINEAR_TWIST_LIMIT):.0f} deg): the response is not physical")
     return out
 
+#: the quasi-Newton iteration of models with aerodynamic states (see `_steady_core`) keeps
+#: the (Broyden-updated) monodromy of its last variational pass while the defect falls at least
+#: by this factor per plain pass; a slower step makes the next pass variational.
+CHORD_CONTRACTION = 0.5
+
 #: an orbit is unstable if a Floquet multiplier has modulus above 1 + STABILITY_TOL.
 STABILITY_TOL = 1e-6
 
@@ -434,6 +439,14 @@ def _solve(A, b):
     return jnp.linalg.solve(A, b)
 
 
+def _broyden(M, z, zT, z_prev, zT_prev):
+    """Broyden's (good) rank-one update of the monodromy estimate M from the step
+    z_prev -> z of the period map (zT = Phi(z)): M + (dPhi - M dz) dz^T / |dz|^2."""
+    dz, dF = z - z_prev, zT - zT_prev
+    nn = dz @ dz
+    return jnp.where(nn > 0, M + jnp.outer(dF - M @ dz, dz) / jnp.where(nn > 0, nn, 1.0), M)
+
+
 def _eigvals(M):
     """Eigenvalues; closed form for 2x2 (roots of l^2 - tr l + det), LAPACK otherwise."""
     if M.shape == (2, 2):
@@ -525,18 +538,56 @@ def _steady_core(model, *, steps, solver, adjoint, max_newton, rtol, throw, batc
             res, k = c[1], c[-1]
             return (k < max_newton) & jnp.any(res > rtol)
 
-        def body(c):
-            z, _, z_prev, zT_prev, d_prev, picked, k = c
+        def period(z):
             (zT,), (MT,) = _augmented_period(
                 frozen, z, adjoint=adjoint, save_steps=False, **aug
             )
+            return zT, MT
+
+        def body(c):
+            z, _, z_prev, zT_prev, d_prev, picked, k = c
+            zT, MT = period(z)
             out = lift(newton_update)(z, zT, MT, z_prev, zT_prev, d_prev, picked)
             return (*out, k + 1)
 
         inf = jnp.full(shape, jnp.inf)
-        z_base, res, *_, k = jax.lax.while_loop(
-            cond, body, (z0, inf, z0, z0, inf, jnp.zeros(shape, dtype=bool), jnp.array(0))
-        )
+        picked0 = jnp.zeros(shape, dtype=bool)
+        if probe.aero.state_count(probe.modes) == 0:
+            z_base, res, *_, k = jax.lax.while_loop(
+                cond, body, (z0, inf, z0, z0, inf, picked0, jnp.array(0)))
+        else:
+            # Aerodynamic states (circulation lag, two-way): the variational pass costs several
+            # times a plain one (its tangent runs through the nonlinear force over every
+            # column), so the iteration is quasi-Newton: the monodromy of the last variational
+            # pass, updated by Broyden's rank-one formula after each plain pass, while the
+            # defect falls at least by `CHORD_CONTRACTION` per step; otherwise (and after a
+            # rejected step) the next pass is variational again (a Newton step). Same
+            # safeguard, same tolerance; the final variational pass below is exact (the orbit's
+            # Newton correction, Floquet multipliers and implicit-function gradient).
+            def plain(z):
+                y0 = z.T if batched else z
+                field = _batched(_phase_field) if batched else _phase_field
+                (zT,) = _integrate(field, y0, frozen, steps=steps, periods=1, solver=solver,
+                                   adjoint=adjoint, save_steps=False)
+                return zT.T if batched else zT
+
+            def chord_body(c):
+                inner, MT, refresh = c
+                z, _, z_prev, zT_prev, d_prev, picked, k = inner
+                zT, MT, fresh = jax.lax.cond(
+                    jnp.any(refresh), lambda zz: (*period(zz), True),
+                    lambda zz: (plain(zz), MT, False), z)
+                MT = jnp.where(fresh, MT, lift(_broyden)(MT, z, zT, z_prev, zT_prev))
+                out = lift(newton_update)(z, zT, MT, z_prev, zT_prev, d_prev, picked)
+                d_new, rejected = out[4], out[5]
+                slow = (d_new > CHORD_CONTRACTION * d_prev) & jnp.isfinite(d_prev)
+                return (*out, k + 1), MT, rejected | slow
+
+            M0 = jnp.broadcast_to(jnp.eye(n2), shape + (n2, n2))
+            (z_base, res, *_, k), _, _ = jax.lax.while_loop(
+                lambda c: cond(c[0]), chord_body,
+                ((z0, inf, z0, z0, inf, picked0, jnp.array(0)), M0,
+                 jnp.ones(shape, dtype=bool)))
         newton_steps = jnp.broadcast_to(k + 1, shape)
         newton_ok = res <= rtol
 

@@ -1,10 +1,13 @@
-"""The block-triangular periodic solve of one-way circulation lag (issue 17, speed): the lag
-states' orbit by one linear shooting pass and the modal orbit by a second, without Newton.
-Checked against the general Newton solve of the same model (`states_decoupled` switched off,
-a fresh compile of the solver), against the period map integrated independently by
-`simulate` (its periodicity, and the Floquet multipliers against the eigenvalues of its
-central-difference Jacobian), gradients against central differences, and a batch against a
-loop."""
+"""The periodic solves of circulation lag (issue 17, speed).
+
+- One-way: block-triangular, the lag states' orbit by one linear shooting pass and the modal
+  orbit by a second, without Newton. Checked against the general Newton solve of the same
+  model (`states_decoupled` switched off, a fresh compile of the solver), against the period
+  map integrated independently by `simulate` (its periodicity, and the Floquet multipliers
+  against the eigenvalues of its central-difference Jacobian), gradients against central
+  differences, and a batch against a loop.
+- Two-way: the quasi-Newton (Broyden) iteration with plain passes against plain Newton
+  (every pass variational), and its batch against a loop."""
 
 import dataclasses
 import sys
@@ -39,15 +42,18 @@ def one_way(k=0.4, lag_functions=2, separation_lag=False):
     return dataclasses.replace(m, modes=modes, aero=aero)
 
 
-def newton_solve(model, monkeypatch):
-    """The general safeguarded Newton solve of the same model: `states_decoupled` off and a
-    fresh compile (the cached solver of the same structure would take the triangular path)."""
+def newton_solve(model, monkeypatch, steps=STEPS):
+    """The general safeguarded Newton solve of the same model, every pass variational:
+    `states_decoupled` off, no quasi-Newton pass (a negative `CHORD_CONTRACTION` refreshes the
+    monodromy at every step) and a fresh compile (the cached solver of the same structure
+    would take the fast paths)."""
     monkeypatch.setattr(aero_mod.QuasiSteady, "states_decoupled", property(lambda self: False))
+    monkeypatch.setattr(solve_mod, "CHORD_CONTRACTION", -1.0)
     fn = solve_mod._steady_core.__wrapped__
     # a copy of the function: equinox caches compiled code by the function object
     core = eqx.filter_jit(types.FunctionType(fn.__code__, fn.__globals__, fn.__name__,
                                              fn.__defaults__, fn.__closure__))
-    sol = core(model, steps=STEPS, solver=solve_mod.default_solver(), adjoint=None,
+    sol = core(model, steps=steps, solver=solve_mod.default_solver(), adjoint=None,
                max_newton=40, rtol=1e-12, throw=True, batched=False)
     monkeypatch.undo()
     return sol
@@ -116,3 +122,21 @@ def test_triangular_gradient_and_batch_equal_central_differences_and_loop():
     np.testing.assert_allclose(batch.multipliers, np.stack([s.multipliers for s in loop]),
                                rtol=1e-12, atol=1e-14)
     assert np.all(np.asarray(batch.status) == 0)
+
+
+def two_way(k=0.4):
+    m = one_way(k)
+    return dataclasses.replace(m, aero=dataclasses.replace(m.aero, coupling="two-way"))
+
+
+@pytest.mark.slow  # two compiles of the solver
+def test_two_way_quasi_newton_equals_newton(monkeypatch):
+    model = two_way()
+    assert not model.aero.states_decoupled
+    sol = fj.steady_state(model, steps_per_period=STEPS)
+    ref = newton_solve(model, monkeypatch)
+    assert int(sol.status) == 0 and int(ref.status) == 0
+    scale = float(jnp.max(jnp.abs(ref.z)))
+    np.testing.assert_allclose(sol.z, ref.z, rtol=0, atol=1e-10 * scale)
+    np.testing.assert_allclose(np.sort_complex(np.asarray(sol.multipliers)),
+                               np.sort_complex(np.asarray(ref.multipliers)), rtol=0, atol=1e-10)
