@@ -142,7 +142,8 @@ def test_pan2024_plate_modes_and_static_stiffness():
     moves (the selection rule in `pan2024_config`), and the plate's static cantilever EI of
     `002_...txt` eq. 12 (a point load on the leading edge, EI = P r^3/(3 delta)) is the
     tapered strip's, integrated by hand: delta = int_0^r (r - y)^2 / EI(y) dy with
-    EI(y) = E w(y) h^3/12 (the film adds its own little, here below 2 %)."""
+    EI(y) = E w(y) h^3/12 (the film adds its own little, here below 2 %). The mass of a rigid
+    heave is the film's, the strip's and the two rods' by hand."""
     cfg = pan2024_config("plate")
     plain = copy.deepcopy(cfg)
     del plain["modes"]["select"]
@@ -156,9 +157,18 @@ def test_pan2024_plate_modes_and_static_stiffness():
     assert np.all(f[: sel[0]] < 10.0 * 2.5)  # film-panel modes below the frame's bending
 
     plate, extra = plate_parts(cfg["modes"], build_wing(cfg))
-    mesh, K, _, free = plate_matrices(plate, 20, 6, extra=extra)
+    mesh, K, M, free = plate_matrices(plate, 20, 6, extra=extra)
     K, fi = np.asarray(K), np.flatnonzero(np.asarray(free))
     Es, h = 230e9, 0.3e-3
+    # rigid heave: film rho t S + strip rho h int w ds along its axis (x = -w/2: inclined by
+    # 1 mm over the span) + the two rods rho pi d^2/4 c
+    heave = np.zeros(K.shape[0])
+    heave[2::6] = 1.0
+    area = 0.16 * (0.5 * 0.060 + 0.3 * (0.060 + 0.045) / 2 + 0.2 * (0.045 + 0.015) / 2)
+    strip = 1490.0 * h * 0.16 * (3.5e-3 + 1.5e-3) / 2 * np.hypot(1.0, 1e-3 / 0.16)
+    mass = (1420.0 * 15e-6 * area + strip
+            + 1490.0 * np.pi / 4 * (1e-3**2 + 0.6e-3**2) * 0.060)
+    assert heave @ np.asarray(M) @ heave == pytest.approx(mass, rel=1e-9)
 
     def ei(y):
         return Es * h**3 / 12 * (3.5e-3 - 2e-3 * y / 0.16)
