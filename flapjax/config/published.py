@@ -342,9 +342,10 @@ def pan2024_config(structure: str = "beam") -> dict:
         film's spanwise centrifugal tension (rho t Omega^2 R^2 / 2 = 1.7e-4 N/m at the root)
         changes its panel modes by far less than their spread;
         `flapjax.modes.prestress` does not take stiffeners.
-      The 15 um film has almost no bending stiffness of its own (D = 8e-7 N m), so the 37
-      lowest modes but one are film-panel modes (3.3 to 25 Hz at this mesh, the trailing edge
-      moving and the leading edge still), which a linear plate without membrane tension
+      The 15 um film has almost no bending stiffness of its own (D = 8e-7 N m), so 37 of the
+      39 lowest modes are film-panel modes (from 3.3 Hz at this mesh, twelve of them below
+      26 Hz; the trailing edge moving, the leading edge still), which a linear plate without
+      membrane tension
       cannot stiffen; the two modes kept (`PAN2024_PLATE_SELECT`) are those in which the
       leading-edge beam moves: its bending, 26.2 Hz (the beam model: 21.7 Hz, with the film
       held rigid across the chord), and a second bending coupled with the film, 105 Hz. This
