@@ -571,23 +571,28 @@ def _steady_core(model, *, steps, solver, adjoint, max_newton, rtol, throw, batc
                                    adjoint=adjoint, save_steps=False)
                 return zT.T if batched else zT
 
+            # `max_newton` bounds the variational passes, and all passes together at 4x it.
             def chord_body(c):
-                inner, MT, refresh = c
+                inner, MT, refresh, kv = c
                 z, _, z_prev, zT_prev, d_prev, picked, k = inner
-                zT, MT, fresh = jax.lax.cond(
-                    jnp.any(refresh), lambda zz: (*period(zz), True),
-                    lambda zz: (plain(zz), MT, False), z)
-                MT = jnp.where(fresh, MT, lift(_broyden)(MT, z, zT, z_prev, zT_prev))
+                variational = jnp.any(refresh)
+                zT, MT = jax.lax.cond(variational, period, lambda zz: (plain(zz), MT), z)
+                MT = jnp.where(variational, MT, lift(_broyden)(MT, z, zT, z_prev, zT_prev))
                 out = lift(newton_update)(z, zT, MT, z_prev, zT_prev, d_prev, picked)
                 d_new, rejected = out[4], out[5]
                 slow = (d_new > CHORD_CONTRACTION * d_prev) & jnp.isfinite(d_prev)
-                return (*out, k + 1), MT, rejected | slow
+                return (*out, k + 1), MT, rejected | slow, kv + variational.astype(kv.dtype)
+
+            def chord_cond(c):
+                inner, kv = c[0], c[-1]
+                return ((kv < max_newton) & (inner[-1] < 4 * max_newton)
+                        & jnp.any(inner[1] > rtol))
 
             M0 = jnp.broadcast_to(jnp.eye(n2), shape + (n2, n2))
-            (z_base, res, *_, k), _, _ = jax.lax.while_loop(
-                lambda c: cond(c[0]), chord_body,
+            (z_base, res, *_, k), *_ = jax.lax.while_loop(
+                chord_cond, chord_body,
                 ((z0, inf, z0, z0, inf, picked0, jnp.array(0)), M0,
-                 jnp.ones(shape, dtype=bool)))
+                 jnp.ones(shape, dtype=bool), jnp.array(0)))
         newton_steps = jnp.broadcast_to(k + 1, shape)
         newton_ok = res <= rtol
 
