@@ -24,6 +24,11 @@ $z(t) = z(t; z_b) + Z(t)\,\delta$.
   Because $\Phi(z^*) - z^* \approx 0$, the derivative of $z^* + \delta$ with respect to any
   parameter $\theta$ is $(I - M)^{-1}\partial\Phi/\partial\theta$: the implicit function theorem,
   not an unrolled Newton loop.
+- Aerodynamic states (circulation lag): with one-way coupling the system is block-triangular
+  (the states see the rigid motion only and obey a linear ODE), solved by two linear shooting
+  passes without Newton (`_triangular_period`); with two-way coupling the Newton iteration
+  takes plain passes with a Broyden-updated monodromy between variational ones, since the
+  variational pass costs several plain ones there. The final augmented pass is as above.
 
 Integration: by default the stages of the solver's Butcher tableau (Tsit5) are unrolled in a
 `lax.scan` over the fixed steps (see `_integrate`); both `jax.grad` and `jax.jacfwd` work. Passing
