@@ -620,7 +620,17 @@ class QuasiSteady(AbstractAero):
     **Arguments:** `density` [kg/m^3]; `terms`; `coupling` `"two-way"` or `"one-way"`;
     `circulation_lag` (static, default False); `separation_lag` (static, default False);
     `lag_functions` (static, default 2: a linear spanwise variation of the lag, within 0.05 %
-    of one pair per point on the forward-flight plate of `validation/plate.py`).
+    of one pair per point on the forward-flight plate of `validation/plate.py`);
+    `load_shape` (static): the displacement field the strip pressure is projected on,
+    $Q_k = \int p\,\Phi_k\,dA$. `"surface"` (default): the mode's own $W_k$. `"chord-line"`:
+    each strip's straight chord line $W_{ref,k} + xW_{,x,k}$, the same line the strip's
+    kinematics see (`Modes.reference_shape`, `slope`), so loads and kinematics are one
+    Galerkin pair (virtual work of the strip model). The two agree for beam modes, whose
+    sections stay straight. Plate modes camber: with `"surface"` a strip force computed from
+    the chord line does work on camber it does not see, so the aerodynamic operator need not
+    dissipate; the rotor wing's film modes (`pan2024_dw_a-plate`) then diverge two-way
+    (status 2 at 80 to 1280 steps per period), and solve with `"chord-line"` (Floquet
+    multiplier 0.02). The added mass (`added_mass_matrix`) is the chord line's in both.
     """
 
     density: Float[Array, ""] = eqx.field(converter=_f)
@@ -629,6 +639,7 @@ class QuasiSteady(AbstractAero):
     circulation_lag: bool = eqx.field(static=True, default=False)
     lag_functions: int | None = eqx.field(static=True, default=2)
     separation_lag: bool = eqx.field(static=True, default=False)
+    load_shape: Literal["surface", "chord-line"] = eqx.field(static=True, default="surface")
     # (P, G): Legendre basis at the points (K, m) and the Galerkin projector M^-1 P W (K, m),
     # set by `prepare` (computed on the fly otherwise)
     lag_projection: tuple | None = None
@@ -644,6 +655,9 @@ class QuasiSteady(AbstractAero):
         if not isinstance(self.separation_lag, bool):
             raise InputError(
                 f"aero.separation_lag must be true or false, got {self.separation_lag!r}")
+        if self.load_shape not in ("surface", "chord-line"):
+            raise InputError(f"aero.load_shape must be 'surface' or 'chord-line', got "
+                             f"{self.load_shape!r}")
         if self.circulation_lag and not any(t.lagged for t in self.terms):
             raise InputError("aero.circulation_lag lags the attached flow, and no term has "
                              "any: add 'suction' to aero.terms (the translational force alone "
@@ -786,8 +800,15 @@ class QuasiSteady(AbstractAero):
                 out = f / s.chord if out is None else out + f / s.chord
         return out
 
+    def projection_shape(self, modes) -> Array:
+        """The field the pressure is projected on (`load_shape`), shape (n, m)."""
+        if self.load_shape == "chord-line":
+            return modes.reference_shape() + modes.x * modes.slope()
+        return modes.shape
+
     def modal_force(self, modes, motion, q, qdot, xa=None):
-        force = modes.integral_dA(self.pressure(modes, motion, q, qdot, xa))
+        force = self.projection_shape(modes) @ (modes.area * self.pressure(modes, motion, q,
+                                                                             qdot, xa))
         if modes.inplane_shape is not None:  # the suction does work on the in-plane U_k
             tx = self.chordwise_traction(modes, motion, q, qdot, xa)
             if tx is not None:

@@ -85,7 +85,11 @@ def _instant(model, t, z, zdot, rigid_inertia):
     fw = jnp.stack([suction - jnp.sum(md.area * p * slope), jnp.zeros(()),
                     jnp.sum(md.area * p)])
     R = model.kinematics.rotation(t)
-    un = rigid_normal_velocity(md, mo) + qd @ md.shape
+    # the normal velocity the pressure works on: the field it is projected on in the modal
+    # force (`QuasiSteady.load_shape`), so that P_in = P_aero + P_damp over a period holds
+    shape = (model.aero.projection_shape(md) if isinstance(model.aero, QuasiSteady)
+             else md.shape)
+    un = rigid_normal_velocity(md, mo) + qd @ shape
     # moment about the wing-frame origin: r x n with r = (x, y, 0), n = (-W_x, 0, 1)
     mw = jnp.stack([jnp.sum(md.area * p * md.y), -jnp.sum(md.area * p * md.x),
                     jnp.sum(md.area * p * md.y * slope)

@@ -285,7 +285,8 @@ def build_aero(cfg: dict):
         aero = QuasiSteady(density=a["density"], terms=terms,
                            coupling=a.get("coupling", "two-way"),
                            circulation_lag=a.get("circulation_lag", False),
-                           separation_lag=a.get("separation_lag", False))
+                           separation_lag=a.get("separation_lag", False),
+                           load_shape=a.get("load_shape", "surface"))
     else:
         aero = NormalDrag(
             C=a["C"], density=a["density"], coupling=a.get("coupling", "two-way"),

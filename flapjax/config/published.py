@@ -355,14 +355,14 @@ def pan2024_config(structure: str = "beam") -> dict:
       to a few per cent only. The paper publishes no natural frequencies; eq. 12's measured
       EI is in Fig. 21(b) only.
       Aerodynamics: the beam preset's quasi-steady terms (translational + rotational + added
-      mass) with **one-way** coupling (the loads of the rigid flapping-rotor motion). Two-way,
-      the solve fails (status 2, measured at 80 steps per period: the orbit diverges within
-      two periods, also under explicit integration): the rotational (pitch-rate) force on the
-      chord line of the film-carrying modes, whose trailing edge moves while the leading edge
-      stays, feeds them; without that term (`aero.terms = ["translational", "added-mass"]`)
-      two-way solves (0.0243 N mean lift per wing). One-way: 0.0234 N per wing (C_l = 0.41;
-      the beam preset two-way: 0.0220 N, C_l = 0.39). Set `aero.coupling = "two-way"` to see
-      the failure; it is flagged, never reported ok.
+      mass), two-way, with the strip pressure projected on each strip's chord line
+      (`aero.load_shape = "chord-line"`, the line the strip kinematics see; see
+      `flapjax.aero.QuasiSteady`). With the default projection on the modes' cambered surface
+      the two-way solve diverges (status 2 at 80 to 1280 steps per period): the strip forces
+      of the chord line do work on the film's camber, which they do not see, and pump the
+      film-carrying modes (without the rotational term it solves, 0.0243 N per wing). With the
+      chord-line projection: status 0, Floquet multiplier 0.02, 0.0343 N mean lift per wing
+      (one-way: 0.0234 N, C_l = 0.41; the beam preset two-way: 0.0220 N, C_l = 0.39).
     """
     if structure not in ("beam", "plate"):
         raise InputError(f"structure must be 'beam' or 'plate', got {structure!r}")
@@ -375,7 +375,7 @@ def pan2024_config(structure: str = "beam") -> dict:
         cfg["modes"] = {"source": "plate", "count": 39, "elements": 20, "chord_elements": 6,
                         "beam_layers": ["leading_edge_beam"], "chordwise_beams": rods,
                         "select": list(PAN2024_PLATE_SELECT), "damping_ratio": 0.02}
-        cfg["aero"]["coupling"] = "one-way"  # two-way fails: see the docstring
+        cfg["aero"]["load_shape"] = "chord-line"  # the film cambers: see the docstring
         return cfg
     e_root, e_tip, h = 3.5e-3, 1.5e-3, 0.3e-3
     stations = [0.0, 0.5, 0.8, 1.0]

@@ -52,6 +52,8 @@ Schema (SI units unless the key names another unit)::
                   lift slope of the attached flow, Helmbold; absent: strip theory),
                   span_efficiency (1: elliptic loading; the induced drag C_L^2/(pi e A),
                   `flapjax.aero.lifting_line_efficiency` computes e of a planform),
+                  load_shape = "surface" | "chord-line" (quasi-steady: the field the strip
+                  pressure is projected on; `flapjax.aero.QuasiSteady`),
                   circulation_lag = true | false (Wagner/Jones states), separation_lag =
                   true | false (Leishman-Beddoes delay of the blend; needs circulation_lag)
     [solver]      steps_per_period (optional, default 128)
@@ -120,7 +122,8 @@ SCHEMA: dict[str, dict[str, str]] = {
     "aero": {"model": STR, "C": NUMBER, "density": NUMBER, "coupling": STR, "linearised": BOOL,
              "terms": STRS, "sign_width": NUMBER, "circulation_lag": BOOL,
              "separation_lag": BOOL, "stall_angle_deg": NUMBER, "stall_width_deg": NUMBER,
-             "suction_efficiency": NUMBER, "aspect_ratio": NUMBER, "span_efficiency": NUMBER},
+             "suction_efficiency": NUMBER, "aspect_ratio": NUMBER, "span_efficiency": NUMBER,
+             "load_shape": STR},
     "solver": {"steps_per_period": INT},
 }
 REQUIRED = {
