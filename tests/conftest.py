@@ -64,6 +64,17 @@ SLOW_IN_CI_ONLY = {
     "test_sweep.py::test_more_workers_than_points_per_chunk",
     "test_sweep.py::test_neutral_orbits_are_not_flagged_at_low_frequency",
     "test_beam.py::test_mode_table_without_strain_rows_uses_curvature",
+    # session 8: the default set had grown to 332 s on 2 cores (460 tests); these 4-9 s
+    # tests keep it under 5 minutes. The last two were the default set's only instances of
+    # their check (the fit Jacobian against central differences, Heun's order 2).
+    "test_quasisteady.py::test_translational_face_on_equals_exact_normal_drag",
+    "test_kinematics3d.py::test_kinematics_conformance[body-periodic]",
+    "test_beam.py::test_flapjax_mass_normalised_to_1e10",
+    "test_beam.py::test_frequencies_equal_scipy_generalised_eigh",
+    "test_sweep.py::test_auto_steps_low_frequency",
+    "test_references.py::test_section_motion_against_numpy",
+    "test_calibrate.py::test_the_fits_own_jacobian_matches_finite_differences",
+    "test_solve.py::test_fixed_step_convergence_order[solver1-2]",
 }
 
 
