@@ -75,6 +75,7 @@ SLOW_IN_CI_ONLY = {
     "test_references.py::test_section_motion_against_numpy",
     "test_calibrate.py::test_the_fits_own_jacobian_matches_finite_differences",
     "test_solve.py::test_fixed_step_convergence_order[solver1-2]",
+    "test_solve.py::test_against_independent_scipy[air-two-way-False]",
 }
 
 
