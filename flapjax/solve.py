@@ -242,6 +242,11 @@ def _modal_field(tau, state, system):
     return dz, jax.vmap(jvp_fn, in_axes=1, out_axes=1)(Z[:n], Z[n:nq])
 
 
+def _batch_first(batched, *arrays):
+    """Arrays saved by `_augmented_period` as (N+1, B, ...) with the batch axis first."""
+    return tuple(jnp.moveaxis(a, 1, 0) for a in arrays) if batched else arrays
+
+
 def _triangular_period(systems, n2, shape, *, steps, solver, adjoint, batched):
     r"""Orbit pass of a block-triangular model (`states_decoupled`): no Newton iteration.
 
@@ -263,14 +268,12 @@ def _triangular_period(systems, n2, shape, *, steps, solver, adjoint, batched):
     aug = dict(steps=steps, solver=solver, adjoint=adjoint, batched=batched)
     xT, X = _augmented_period(systems, jnp.zeros(shape + (sa,)), save_steps=True,
                               field=_state_field, **aug)
-    if batched:
-        xT, X = jnp.moveaxis(xT, 1, 0), jnp.moveaxis(X, 1, 0)
+    xT, X = _batch_first(batched, xT, X)
     xa0 = lift(lambda p, m: _solve(jnp.eye(sa) - m, p))(xT[..., -1, :], X[..., -1, :, :])
     z_base = jnp.concatenate([jnp.zeros(shape + (nq,)), xa0], axis=-1)
     traj, Zq = _augmented_period(systems, z_base, save_steps=True,
                                  columns=jnp.eye(n2)[:, :nq], field=_modal_field, **aug)
-    if batched:
-        traj, Zq = jnp.moveaxis(traj, 1, 0), jnp.moveaxis(Zq, 1, 0)
+    traj, Zq = _batch_first(batched, traj, Zq)
     Za = jnp.concatenate([jnp.zeros(X.shape[:-2] + (nq, sa)), X], axis=-2)
     return z_base, traj, jnp.concatenate([Zq, Za], axis=-1)
 
@@ -604,9 +607,8 @@ def _steady_core(model, *, steps, solver, adjoint, max_newton, rtol, throw, batc
     if triangular:
         z_base, traj, Z = _triangular_period(systems, n2, shape, adjoint=adjoint, **aug)
     else:
-        traj, Z = _augmented_period(systems, z_base, adjoint=adjoint, save_steps=True, **aug)
-        if batched:  # saved as (N+1, B, ...): put the batch axis first
-            traj, Z = jnp.moveaxis(traj, 1, 0), jnp.moveaxis(Z, 1, 0)
+        traj, Z = _batch_first(batched, *_augmented_period(
+            systems, z_base, adjoint=adjoint, save_steps=True, **aug))
     finish = lambda m, zb, tr, ZZ, ns, ok: _finish(  # noqa: E731
         m, zb, tr, ZZ, ns, ok, steps=steps, throw=throw
     )
