@@ -560,6 +560,68 @@ def _max_section_rate(modes, kinematics):
     return jnp.max(jax.vmap(rate)(jnp.linspace(0.0, 1.0, 65)[:-1]))
 
 
+class StripSections(eqx.Module):
+    r"""The strips of `Modes` (`Modes.strip_points` consecutive points each) with the
+    quadrature folded into matrices, so that the strip forces (nonlinear in the section
+    kinematics, which are the same at every point of a strip) are evaluated once per strip.
+
+    A strip force $F_s$ with centre of pressure $x_{cp}$, spread over the chord as the linear
+    pressure $p_j = F_s/c\,[1 + 12(x_{cp} - x_m)(x_j - x_m)/c^2]$ (`QuasiSteady`), gives the
+    modal force $Q_k = \sum_j \Phi_{kj}a_jp_j = \sum_s N_{ks}F_s + \sum_s
+    M_{ks}F_s(x_{cp,s} - x_{m,s})$ with $N_{ks} = \sum_{j\in s}\Phi_{kj}a_j/c_j$ and
+    $M_{ks} = \sum_{j\in s}12\,\Phi_{kj}a_j(x_j - x_{m,j})/c_j^3$ (`normal`, `moment`); a
+    chordwise force per unit span $F_{x,s}$ spread uniformly gives $\sum_s T_{ks}F_{x,s}$,
+    $T_{ks} = \sum_{j\in s}U_{kj}a_j/c_j$ (`inplane`). The same sums as the per-point
+    evaluation, regrouped (equal to round-off). Built once per solve by
+    `QuasiSteady.prepare`. Attributes as `Modes` (per strip), and the Galerkin basis of the
+    lag states at the strips and its projector summed over each strip (`lag_basis`,
+    `lag_projector`)."""
+
+    y: Float[Array, " s"]
+    chord: Float[Array, " s"]
+    leading_edge: Float[Array, " s"]
+    shape_dx: Float[Array, "n s"]
+    chord_ref: Float[Array, "n s"]
+    normal: Float[Array, "n s"]
+    moment: Float[Array, "n s"]
+    inplane: Float[Array, "n s"] | None = None
+    lag_basis: Float[Array, "K s"] | None = None
+    lag_projector: Float[Array, "K s"] | None = None
+
+    def slope(self):
+        return self.shape_dx
+
+    def reference_shape(self):
+        return self.chord_ref
+
+
+def strip_sections(modes: Modes, load_shape: Array, lag_projection=None) -> StripSections:
+    """`StripSections` of `modes` (see there), the pressure projected on `load_shape`
+    (n, m) (`QuasiSteady.projection_shape`); `lag_projection` (P, G) at the points, if any."""
+    k = modes.strip_points
+
+    def first(a):  # the value of each strip (its first point)
+        return a[..., ::k]
+
+    def total(a):  # the sum over each strip's points
+        return jnp.sum(a.reshape(a.shape[:-1] + (-1, k)), axis=-1)
+
+    c, xm = modes.chord, modes.leading_edge - modes.chord / 2
+    wa = modes.area / c
+    inplane = None
+    if modes.inplane_shape is not None:
+        inplane = total(modes.inplane_shape[..., 0, :] * wa[..., None, :])
+    basis = projector = None
+    if lag_projection is not None:
+        basis, projector = first(lag_projection[0]), total(lag_projection[1])
+    return StripSections(
+        y=first(modes.y), chord=first(c), leading_edge=first(modes.leading_edge),
+        shape_dx=first(modes.slope()), chord_ref=first(modes.reference_shape()),
+        normal=total(load_shape * wa[..., None, :]),
+        moment=total(load_shape * (12.0 * wa * (modes.x - xm) / c**2)[..., None, :]),
+        inplane=inplane, lag_basis=basis, lag_projector=projector)
+
+
 class QuasiSteady(AbstractAero):
     r"""Quasi-steady strip-theory aerodynamics: a sum of `terms` (default: `Translational`,
     `Rotational`, `AddedMass`), `004_...txt` eqs. 1.6-1.14.
@@ -643,6 +705,9 @@ class QuasiSteady(AbstractAero):
     # (P, G): Legendre basis at the points (K, m) and the Galerkin projector M^-1 P W (K, m),
     # set by `prepare` (computed on the fly otherwise)
     lag_projection: tuple | None = None
+    #: the strips with the quadrature folded in (`StripSections`), set by `prepare` (the
+    #: modal force is then evaluated per strip; per point otherwise)
+    strips: StripSections | None = None
 
     def __check_init__(self):
         check_leaf("aero.density", self.density)
@@ -719,15 +784,22 @@ class QuasiSteady(AbstractAero):
         return None if r is None else fastest * float(np.max(r))
 
     def prepare(self, modes, kinematics):
-        if not self._galerkin(modes):
-            return self
-        return dataclasses.replace(self, lag_projection=self._projection(modes))
+        out = self
+        if self._galerkin(modes):
+            out = dataclasses.replace(out, lag_projection=self._projection(modes))
+        per_point_states = self.circulation_lag and not self._galerkin(modes)
+        if modes.chord is None or modes.leading_edge is None or per_point_states:
+            return out  # (no strip data: `strip_state` says so; a lag pair per point)
+        return dataclasses.replace(out, strips=strip_sections(
+            modes, self.projection_shape(modes), out.lag_projection))
 
     def _point_states(self, modes, xa):
         """(x_1, x_2[, x_3, x_4]) at the quadrature points from the state vector."""
         g = self._groups
         h = xa.shape[-1] // g
         xs = tuple(xa[..., i * h:(i + 1) * h] for i in range(g))
+        if isinstance(modes, StripSections):  # `modes` are the strips of `prepare`
+            return tuple(x @ modes.lag_basis for x in xs)
         if self._galerkin(modes):
             P, _ = self._projection(modes)
             return tuple(x @ P for x in xs)
@@ -768,13 +840,17 @@ class QuasiSteady(AbstractAero):
         return s, self._lag(modes, s, xa)[2]
 
     def state_rate(self, modes, motion, q, qdot, xa):
+        if self.strips is not None:
+            modes = self.strips
         s = strip_state(modes, motion, q, qdot, self.coupling == "two-way")
         w, rate, eff, xs = self._lag(modes, s, xa)
         b1, b2 = JONES_B
         r = [w - b1 * rate * xs[0], w - b2 * rate * xs[1]]
         if self.separation_lag:  # the two first-order lags of the separation delay
             r += [rate / LB_TP * (eff.vz - xs[2]), rate / LB_TF * (xs[2] - xs[3])]
-        if self._galerkin(modes):
+        if isinstance(modes, StripSections):
+            r = [modes.lag_projector @ ri for ri in r]
+        elif self._galerkin(modes):
             _, G = self._projection(modes)
             r = [G @ ri for ri in r]
         return jnp.concatenate(r, axis=-1)
@@ -807,6 +883,8 @@ class QuasiSteady(AbstractAero):
         return modes.shape
 
     def modal_force(self, modes, motion, q, qdot, xa=None):
+        if self.strips is not None:
+            return self._strip_modal_force(self.strips, motion, q, qdot, xa)
         force = self.projection_shape(modes) @ (modes.area * self.pressure(modes, motion, q,
                                                                              qdot, xa))
         if modes.inplane_shape is not None:  # the suction does work on the in-plane U_k
@@ -814,6 +892,23 @@ class QuasiSteady(AbstractAero):
             if tx is not None:
                 force = force + modes.inplane_shape[:, 0, :] @ (modes.area * tx)
         return force
+
+    def _strip_modal_force(self, st, motion, q, qdot, xa):
+        """`modal_force` per strip (`StripSections`): the same sums, regrouped."""
+        s, sc = self.strip_states(st, motion, q, qdot, xa)
+        force = moment = 0.0
+        for term in self.terms:
+            for f, xcp in term.strip_forces(s, sc, self.density):
+                force = force + f
+                moment = moment + f * (xcp - s.x_mid)
+        out = st.normal @ force + st.moment @ moment
+        if st.inplane is not None:
+            fx = [term.chordwise_force(sc if term.circulatory else s, self.density)
+                  for term in self.terms]
+            fx = [f for f in fx if f is not None]
+            if fx:
+                out = out + st.inplane @ sum(fx)
+        return out
 
     def added_mass_matrix(self, modes):
         """$\\rho\\int m_a(y) W_j(x_m) W_k(x_m)\\,dy$ for the two-way model (None otherwise)."""

@@ -66,6 +66,12 @@ class Modes(eqx.Module):
 
     All four are None for transverse-only modes (cantilever, beam, table), whose modal equation
     is then exactly the transverse one.
+
+    - `strip_points` (static, default 1): the points come in consecutive groups of this many
+      that lie on one strip, i.e. share `y`, `chord`, `leading_edge` and the strip's chord
+      line (`reference_shape`, `slope`). Strip-theory aerodynamics then evaluates its
+      (nonlinear) section forces once per strip instead of once per point
+      (`flapjax.aero.strip_sections`); 1 (every point its own strip) is always correct.
     """
 
     natural_frequency: Float[Array, " n"]
@@ -90,9 +96,24 @@ class Modes(eqx.Module):
     # static: labels that select output rows; they never change inside a compiled function.
     gauge_names: tuple[str, ...] = eqx.field(static=True, default=())
     character: tuple[str, ...] = eqx.field(static=True, default=())
+    strip_points: int = eqx.field(static=True, default=1)
 
     def __check_init__(self):
         check_leaf("modes.natural_frequency", self.natural_frequency)
+        k = self.strip_points
+        if not isinstance(k, int) or isinstance(k, bool) or k < 1 or self.y.shape[-1] % k:
+            raise InputError(f"modes.strip_points must be a positive integer that divides the "
+                             f"{self.y.shape[-1]} quadrature points, got {k!r}")
+        if k > 1:
+            for name in ("y", "chord", "leading_edge"):
+                v = getattr(self, name)
+                v = None if v is None else concrete(v)
+                if v is None:
+                    continue
+                g = v.reshape(v.shape[:-1] + (-1, k))
+                if np.any(g != g[..., :1]):
+                    raise InputError(f"modes.strip_points = {k}: modes.{name} differs between "
+                                     "the points of a strip")
         check_leaf("modes.damping_ratio", self.damping_ratio)
         if self.damping_ratio.shape != self.natural_frequency.shape:
             raise InputError(

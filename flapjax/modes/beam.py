@@ -334,7 +334,7 @@ def _beam_core(wing, count, chord_points, nodes, masks, torsion="st-venant"):
         mass_moment_0=S0, mass_moment_x=Sx, mass_moment_y=Sy,
         tip_shape=tip_shape, gauge_strain=gauge_strain, tip_twist=th_tip,
         shape_dx=shape_dx, chord=chord_pts, leading_edge=le_pts,
-        gauge_names=wing.gauge_names,
+        gauge_names=wing.gauge_names, strip_points=chord_points,
     )
     return modes, d * sgn
 

@@ -766,6 +766,7 @@ def _plate_core_fn(wing, count, s, eta, chord_points, span_points, root, extra, 
         tip_twist=tip_twist, shape_dx=per_pt_n(slope), chord=per_pt(c_s),
         leading_edge=per_pt(le_s), inplane_shape=inplane, inplane_moment=moments[:, :2],
         mass_coupling=B, chord_line=per_pt_n(line0), gauge_names=wing.gauge_names,
+        strip_points=nc * chord_points,
     )
 
 

@@ -1,0 +1,109 @@
+"""Strip-folded quasi-steady forces (`flapjax.aero.StripSections`, issue 14): the section
+forces evaluated once per strip, with the chordwise quadrature folded into matrices, equal
+the per-point evaluation they replace (the previous implementation, `strips=None`) to round-off,
+for beam and plate modes, one- and two-way, both load shapes, the suction's in-plane work and
+the Galerkin lag states; and the periodic orbit is unchanged (slow)."""
+
+import copy
+import dataclasses
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+import pytest
+
+import flapjax as fj
+from flapjax.aero import QuasiSteady
+from flapjax.config import build_model
+from flapjax.config.published import resonant_wing_config
+
+
+def _config(source, **aero):
+    cfg = copy.deepcopy(resonant_wing_config(2, source))
+    if source == "plate":  # a coarse mesh: the test is about the regrouping, not the modes
+        cfg["modes"].update(elements=8, chord_elements=3)
+    cfg["aero"].update(aero)
+    return cfg
+
+
+CASES = {
+    "beam two-way": ("beam", {}),
+    "plate two-way": ("plate", {}),
+    "plate chord-line suction": ("plate", {"load_shape": "chord-line",
+                                           "terms": ["translational", "rotational",
+                                                     "added-mass", "suction"]}),
+    "plate one-way lag": ("plate", {"coupling": "one-way", "circulation_lag": True,
+                                    "terms": ["translational", "rotational", "added-mass",
+                                              "suction"]}),
+    "beam two-way lag": ("beam", {"circulation_lag": True,
+                                  "terms": ["translational", "rotational", "added-mass",
+                                            "suction"]}),
+}
+
+
+#: the default set runs two cases that between them take every branch (plate and beam, the
+#: in-plane suction, the chord-line load shape, the Galerkin lag states); the rest are slow
+FAST = ("plate chord-line suction", "beam two-way lag")
+
+
+@pytest.mark.parametrize("case", [c if c in FAST else pytest.param(c, marks=pytest.mark.slow)
+                                  for c in CASES])
+def test_strip_forces_equal_the_per_point_forces(case):
+    source, aero = CASES[case]
+    m = build_model(_config(source, **aero))
+    prepared = m.aero.prepare(m.modes, m.kinematics)
+    assert prepared.strips is not None
+    assert prepared.strips.y.shape[-1] == m.modes.y.shape[-1] // m.modes.strip_points
+    per_point = dataclasses.replace(prepared, strips=None)
+    n, sa = m.modes.count, m.aero.state_count(m.modes)
+    rng = np.random.default_rng(3)
+    scale = 1e-3 / float(jnp.max(jnp.abs(m.modes.shape)))  # deflections of about 1 mm
+    k = 6
+    t = jnp.linspace(0.0, float(m.period), k + 1)[:-1]
+    q = jnp.asarray(scale * rng.standard_normal((k, n)))
+    qd = jnp.asarray(scale * 2 * np.pi / float(m.period) * rng.standard_normal((k, n)))
+    xa = jnp.asarray(rng.standard_normal((k, sa)))
+
+    @jax.jit
+    def evaluate(aero, modes, kin):
+        def one(t, q, qd, xa):
+            mo = kin.motion(t)
+            x = xa if sa else None
+            rate = aero.state_rate(modes, mo, q, qd, x) if sa else jnp.zeros(0)
+            return aero.modal_force(modes, mo, q, qd, x), rate
+        return jax.vmap(one)(t, q, qd, xa)
+
+    for a, b in zip(evaluate(prepared, m.modes, m.kinematics),
+                    evaluate(per_point, m.modes, m.kinematics), strict=True):
+        if b.size == 0:  # no aerodynamic states
+            continue
+        np.testing.assert_allclose(a, b, rtol=1e-12, atol=1e-12 * float(jnp.max(jnp.abs(b))))
+
+
+def test_strip_points_must_group_the_strips():
+    m = build_model(_config("beam"))
+    assert m.modes.strip_points == 2  # the beam's chord_points
+    with pytest.raises(fj.InputError, match="strip_points"):
+        dataclasses.replace(m.modes, strip_points=3)
+    with pytest.raises(fj.InputError, match="modes.y differs"):
+        dataclasses.replace(m.modes, strip_points=4)  # two strips in each group
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("case", ["plate two-way", "beam two-way lag"])
+def test_orbit_unchanged_by_the_strip_folding(case, monkeypatch):
+    """The periodic orbit and its Floquet multipliers against the previous (per-point)
+    implementation: <= 1e-8 relative (issue 14)."""
+    source, aero = CASES[case]
+    m = build_model(_config(source, **aero))
+    new = fj.steady_state(m, throw=False)
+    prepare = QuasiSteady.prepare
+    monkeypatch.setattr(QuasiSteady, "prepare", lambda self, modes, kin: dataclasses.replace(
+        prepare(self, modes, kin), strips=None))
+    jax.clear_caches()  # the compiled solve of the same model would be reused otherwise
+    old = fj.steady_state(m, throw=False)
+    assert int(new.status) == int(old.status)  # (the coarse plate's orbit is unstable)
+    assert int(new.newton_steps) == int(old.newton_steps)
+    scale = float(jnp.max(jnp.abs(old.z)))
+    np.testing.assert_allclose(new.z, old.z, rtol=0, atol=1e-8 * scale)
+    np.testing.assert_allclose(new.multipliers, old.multipliers, rtol=0, atol=1e-10)
