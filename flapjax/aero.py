@@ -75,6 +75,16 @@ class AbstractAero(eqx.Module):
         """Time derivative of the augmented aerodynamic states (models with states only)."""
         raise NotImplementedError(f"{type(self).__name__} has no aerodynamic states")
 
+    @property
+    def has_force_jacobian(self) -> bool:
+        """`force_jacobian` is available (static): the variational equation then uses it
+        instead of a tangent through the force along every column."""
+        return False
+
+    def force_jacobian(self, modes: Modes, motion: FrameMotion, q, qdot):
+        """(Q, dQ/dq, dQ/dqdot) [(n,), (n, n), (n, n)] where `has_force_jacobian`."""
+        raise NotImplementedError
+
     def state_rate_bound(self, modes: Modes, kinematics) -> float | None:
         """Largest decay rate of the aerodynamic states [1/s] for the automatic step count of
         the solvers (concrete models only), or None (no states, the default)."""
@@ -250,17 +260,29 @@ def strip_state(modes: Modes, motion: FrameMotion, q, qdot, two_way: bool) -> St
     vz = v0[2] + w[0] * y
     pitch = jnp.broadcast_to(w[1], y.shape)
     if two_way:
-        dx = modes.slope()
-        w_ref = qdot @ modes.reference_shape()  # W' of the chord line at x = 0
-        twist = q @ dx
-        twist_rate = qdot @ dx
-        vz = vz + w_ref - twist * vx
-        pitch = pitch - twist_rate
-    speed = jnp.sqrt(vx**2 + vz**2)
-    alpha = jnp.arctan2(jnp.abs(vz), jnp.abs(vx))
+        dvz, dpitch = elastic_section_motion(modes, vx, q, qdot)
+        vz = vz + dvz
+        pitch = pitch + dpitch
     accel = a0[2] + wd[0] * y - wd[1] * xm + w[2] * (w[0] * xm + w[1] * y)
-    return StripState(vx=vx, vz=vz, speed=speed, alpha=alpha, pitch_rate=pitch,
-                      accel_mid=accel, chord=c, x_le=le, x_mid=xm, axis_fraction=le / c)
+    return section_state(vx, vz, pitch, accel, c, le)
+
+
+def elastic_section_motion(modes, vx, q, qdot):
+    r"""The two-way model's elastic part of each section's normal velocity and pitch rate,
+    $(\dot W_{ref} - W_{,x}v_x, -\dot W_{,x})$: the chord line's velocity at x = 0 and its
+    twist, which tilts the chord against the chordwise flow $v_x$ [m/s, rad/s]."""
+    dx = modes.slope()
+    w_ref = qdot @ modes.reference_shape()  # W' of the chord line at x = 0
+    return w_ref - (q @ dx) * vx, -(qdot @ dx)
+
+
+def section_state(vx, vz, pitch, accel, chord, leading_edge) -> StripState:
+    """`StripState` from the section's velocity (vx, vz) [m/s], pitch rate [rad/s], mid-chord
+    normal acceleration [m/s^2], chord and leading-edge x [m]."""
+    return StripState(vx=vx, vz=vz, speed=jnp.sqrt(vx**2 + vz**2),
+                      alpha=jnp.arctan2(jnp.abs(vz), jnp.abs(vx)), pitch_rate=pitch,
+                      accel_mid=accel, chord=chord, x_le=leading_edge,
+                      x_mid=leading_edge - chord / 2, axis_fraction=leading_edge / chord)
 
 
 class AbstractStripTerm(eqx.Module):
@@ -893,21 +915,76 @@ class QuasiSteady(AbstractAero):
                 force = force + modes.inplane_shape[:, 0, :] @ (modes.area * tx)
         return force
 
-    def _strip_modal_force(self, st, motion, q, qdot, xa):
-        """`modal_force` per strip (`StripSections`): the same sums, regrouped."""
-        s, sc = self.strip_states(st, motion, q, qdot, xa)
+    def _strip_parts(self, s, sc):
+        """Per strip: (normal force [N/m], its moment about mid-chord [N], chordwise force
+        [N/m] or None) of all terms."""
         force = moment = 0.0
         for term in self.terms:
             for f, xcp in term.strip_forces(s, sc, self.density):
                 force = force + f
                 moment = moment + f * (xcp - s.x_mid)
+        fx = [term.chordwise_force(sc if term.circulatory else s, self.density)
+              for term in self.terms]
+        fx = [f for f in fx if f is not None]
+        return force, moment, (sum(fx) if fx else None)
+
+    def _fold(self, st, force, moment, fx):
         out = st.normal @ force + st.moment @ moment
+        if st.inplane is not None and fx is not None:
+            out = out + st.inplane @ fx
+        return out
+
+    def _strip_modal_force(self, st, motion, q, qdot, xa):
+        """`modal_force` per strip (`StripSections`): the same sums, regrouped."""
+        s, sc = self.strip_states(st, motion, q, qdot, xa)
+        return self._fold(st, *self._strip_parts(s, sc))
+
+    @property
+    def has_force_jacobian(self):
+        return self.strips is not None and not self.circulation_lag
+
+    def force_jacobian(self, modes, motion, q, qdot):
+        r"""(Q, dQ/dq, dQ/dqdot) per strip, without circulation lag. The state enters a
+        strip's forces only through its normal velocity and pitch rate
+        (`elastic_section_motion`), so the Jacobian is $\partial Q/\partial(q, \dot q) =
+        \sum_s J_{v,s}\,\partial v_{z,s}/\partial(q, \dot q) + J_{p,s}\,\partial\omega_s/
+        \partial(q, \dot q)$ with $J_{v,s}$, $J_{p,s}$ the derivatives of the folded strip
+        forces (`StripSections`) along the two per-strip directions: two tangents of S values
+        instead of one of S values per column of the variational equation (whose primal
+        transcendentals XLA evaluates again in every column's fusion)."""
+        st = self.strips
+        n = q.shape[-1]
+        s0 = strip_state(st, motion, jnp.zeros(n), jnp.zeros(n), False)
+        two_way = self.coupling == "two-way"
+        vz, pitch = s0.vz, s0.pitch_rate
+        if two_way:
+            dvz, dpitch = elastic_section_motion(st, s0.vx, q, qdot)
+            vz, pitch = vz + dvz, pitch + dpitch
+
+        def parts(vz, pitch):
+            s = section_state(s0.vx, vz, pitch, s0.accel_mid, st.chord, st.leading_edge)
+            force, moment, fx = self._strip_parts(s, s)
+            return force, moment, (jnp.zeros_like(force) if fx is None else fx)
+
+        (force, moment, fx), lin = jax.linearize(parts, vz, pitch)
+        one, zero = jnp.ones_like(vz), jnp.zeros_like(vz)
+        dv, dp = lin(one, zero), lin(zero, one)
+        # Materialised once: XLA:CPU would otherwise fuse the strips' transcendentals (f64 sin,
+        # cos, atan2: 15-30 ns each) into every consumer, evaluating them again in each.
+        force, moment, fx, dv, dp = jax.lax.optimization_barrier((force, moment, fx, dv, dp))
+        Q = self._fold(st, force, moment, fx)
+        if not two_way:
+            return Q, jnp.zeros((n, n)), jnp.zeros((n, n))
+        Jv = self._fold_columns(st, *dv)
+        Jp = self._fold_columns(st, *dp)
+        dx, ref = st.slope(), st.reference_shape()
+        return Q, -(Jv * s0.vx) @ dx.T, Jv @ ref.T - Jp @ dx.T
+
+    def _fold_columns(self, st, force, moment, fx):
+        """(n, S): the strip-wise derivative of the folded force."""
+        out = st.normal * force + st.moment * moment
         if st.inplane is not None:
-            fx = [term.chordwise_force(sc if term.circulatory else s, self.density)
-                  for term in self.terms]
-            fx = [f for f in fx if f is not None]
-            if fx:
-                out = out + st.inplane @ sum(fx)
+            out = out + st.inplane * fx
         return out
 
     def added_mass_matrix(self, modes):

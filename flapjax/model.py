@@ -56,6 +56,7 @@ point-mass evaluation of $a$).
 from __future__ import annotations
 
 import equinox as eqx
+import jax
 import jax.numpy as jnp
 import numpy as np
 from jaxtyping import Array, Float
@@ -204,9 +205,16 @@ class ReducedSystem(eqx.Module):
     def acceleration(self, t, q, qdot, xa=None):
         return self._acceleration(self.kinematics.motion(t), q, qdot, self._gravity_z(t), xa)
 
-    def _acceleration(self, mo, q, qdot, gz=None, xa=None):
+    def _aero_force(self, mo, q, qdot, xa, force):
+        if force is not None:  # given (held fixed: the linear part's Jacobian)
+            return force
+        if xa is None:
+            return self.aero.modal_force(self.modes, mo, q, qdot)
+        return self.aero.modal_force(self.modes, mo, q, qdot, xa=xa)
+
+    def _acceleration(self, mo, q, qdot, gz=None, xa=None, force=None):
         if self.moments is not None:
-            return self._acceleration_3d(mo, q, qdot, gz, xa)
+            return self._acceleration_3d(mo, q, qdot, gz, xa, force)
         w, wd = mo.omega, mo.omega_dot
         inertial = -(
             mo.acceleration[2] * self.mass_moment_0
@@ -215,10 +223,7 @@ class ReducedSystem(eqx.Module):
         )
         stiffness = self.natural_frequency**2 - (w[0] ** 2 + w[1] ** 2)
         damping = 2.0 * self.damping_ratio * self.natural_frequency
-        if xa is None:
-            aero = self.aero.modal_force(self.modes, mo, q, qdot)
-        else:
-            aero = self.aero.modal_force(self.modes, mo, q, qdot, xa=xa)
+        aero = self._aero_force(mo, q, qdot, xa, force)
         if gz is not None:
             inertial = inertial + gz * self.mass_moment_0
         acc = -damping * qdot - stiffness * q + inertial + aero
@@ -226,7 +231,7 @@ class ReducedSystem(eqx.Module):
             acc = self.mass_inverse @ acc
         return acc
 
-    def _acceleration_3d(self, mo, q, qdot, g=None, xa=None):
+    def _acceleration_3d(self, mo, q, qdot, g=None, xa=None, force=None):
         # modes with in-plane parts: the general modal equation of the module docstring
         w, wd, a0 = mo.omega, mo.omega_dot, mo.acceleration
         S, B = self.moments, self.modes.mass_coupling
@@ -242,10 +247,7 @@ class ReducedSystem(eqx.Module):
                     + jnp.einsum("i,l,kjil->kj", w, w, B) - (w @ w) * jnp.eye(n))
         gyro = 2.0 * jnp.einsum("m,mkj->kj", w, self.gyroscopic)
         damping = 2.0 * self.damping_ratio * self.natural_frequency
-        if xa is None:
-            aero = self.aero.modal_force(self.modes, mo, q, qdot)
-        else:
-            aero = self.aero.modal_force(self.modes, mo, q, qdot, xa=xa)
+        aero = self._aero_force(mo, q, qdot, xa, force)
         acc = (-damping * qdot - self.natural_frequency**2 * q - coupling @ q - gyro @ qdot
                - rigid + aero)
         if self.mass_inverse is not None:
@@ -276,6 +278,29 @@ class ReducedSystem(eqx.Module):
         mo = self.kinematics.phase_motion(tau)
         return self.period * self._rate_of_parts(mo, q, qdot, xa,
                                                  self._gravity_z(self.period * tau))
+
+    @property
+    def has_jacobian(self) -> bool:
+        """`phase_jacobian` is available (static): no aerodynamic states and an aerodynamic
+        model with `force_jacobian` (quasi-steady strips)."""
+        return self.aero.state_count(self.modes) == 0 and self.aero.has_force_jacobian
+
+    def phase_jacobian(self, tau, z):
+        """(dz/dtau, its Jacobian d(dz/dtau)/dz (2n, 2n)) for `has_jacobian`. The force and
+        its Jacobian come from `force_jacobian`; the rest of the modal equation is linear in
+        (q, qdot) given the force, and its Jacobian is taken with the force held fixed, then
+        the force's added through the same (I + M_a)^-1."""
+        n = self.natural_frequency.shape[-1]
+        q, qdot = z[:n], z[n:]
+        mo = self.kinematics.phase_motion(tau)
+        gz = self._gravity_z(self.period * tau)
+        force, Fq, Fqd = self.aero.force_jacobian(self.modes, mo, q, qdot)
+        acc_of = lambda a, b: self._acceleration(mo, a, b, gz, force=force)  # noqa: E731
+        Aq, Aqd = jax.jacfwd(acc_of, argnums=(0, 1))(q, qdot)
+        if self.mass_inverse is not None:
+            Fq, Fqd = self.mass_inverse @ Fq, self.mass_inverse @ Fqd
+        J = jnp.block([[jnp.zeros((n, n)), jnp.eye(n)], [Aq + Fq, Aqd + Fqd]])
+        return self.period * jnp.concatenate([qdot, acc_of(q, qdot)]), self.period * J
 
     def phase_vector_field(self, tau, z, args=None):
         """dz/dtau = T dz/dt at the phase tau = t/T."""

@@ -128,9 +128,10 @@ def validity_warnings(model, tip_pp, twist_pp=None) -> list[str]:
                    f"({np.degrees(LINEAR_TWIST_LIMIT):.0f} deg): the response is not physical")
     return out
 
-#: the quasi-Newton iteration of models with aerodynamic states (see `_steady_core`) keeps
-#: the (Broyden-updated) monodromy of its last variational pass while the defect falls at least
-#: by this factor per plain pass; a slower step makes the next pass variational.
+#: the quasi-Newton iteration of models with aerodynamic states or quasi-steady strips (see
+#: `_steady_core`) keeps the (Broyden-updated) monodromy of its last variational pass while the
+#: defect falls at least by this factor per plain pass; a slower step makes the next pass
+#: variational.
 CHORD_CONTRACTION = 0.5
 
 #: an orbit is unstable if a Floquet multiplier has modulus above 1 + STABILITY_TOL.
@@ -212,6 +213,9 @@ def _phase_field(tau, z, system):
 
 def _augmented_field(tau, state, system):
     z, Z = state
+    if system.has_jacobian:  # quasi-steady strips: the Jacobian, then one product
+        dz, J = system.phase_jacobian(tau, z)
+        return dz, J @ Z
     dz, jvp_fn = jax.linearize(lambda zz: _phase_field(tau, zz, system), z)
     dZ = jax.vmap(jvp_fn, in_axes=1, out_axes=1)(Z)
     return dz, dZ
@@ -560,16 +564,17 @@ def _steady_core(model, *, steps, solver, adjoint, max_newton, rtol, throw, batc
 
         inf = jnp.full(shape, jnp.inf)
         picked0 = jnp.zeros(shape, dtype=bool)
-        if probe.aero.state_count(probe.modes) == 0:
+        if probe.aero.state_count(probe.modes) == 0 and not probe.aero.has_force_jacobian:
             z_base, res, *_, k = jax.lax.while_loop(
                 cond, body, (z0, inf, z0, z0, inf, picked0, jnp.array(0)))
         else:
-            # Aerodynamic states (circulation lag, two-way): the variational pass costs several
-            # times a plain one (its tangent runs through the nonlinear force over every
-            # column), so the iteration is quasi-Newton: the monodromy of the last variational
-            # pass, updated by Broyden's rank-one formula after each plain pass, while the
-            # defect falls at least by `CHORD_CONTRACTION` per step; otherwise (and after a
-            # rejected step) the next pass is variational again (a Newton step). Same
+            # Aerodynamic states (circulation lag, two-way) or quasi-steady strips: the
+            # variational pass costs several times a plain one (its tangent runs through the
+            # nonlinear force over every column; 5-9x on the resonant wing's strips, with
+            # `force_jacobian`), so the iteration is quasi-Newton: the monodromy of the last
+            # variational pass, updated by Broyden's rank-one formula after each plain pass,
+            # while the defect falls at least by `CHORD_CONTRACTION` per step; otherwise (and
+            # after a rejected step) the next pass is variational again (a Newton step). Same
             # safeguard, same tolerance; the final variational pass below is exact (the orbit's
             # Newton correction, Floquet multipliers and implicit-function gradient).
             def plain(z):

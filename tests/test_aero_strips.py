@@ -107,3 +107,39 @@ def test_orbit_unchanged_by_the_strip_folding(case, monkeypatch):
     scale = float(jnp.max(jnp.abs(old.z)))
     np.testing.assert_allclose(new.z, old.z, rtol=0, atol=1e-8 * scale)
     np.testing.assert_allclose(new.multipliers, old.multipliers, rtol=0, atol=1e-10)
+
+
+@pytest.mark.parametrize("case", [pytest.param("beam two-way", marks=pytest.mark.slow),
+                                  "plate chord-line suction",
+                                  pytest.param("plate two-way", marks=pytest.mark.slow)])
+def test_jacobian_of_the_variational_equation_equals_jacfwd(case):
+    """`ReducedSystem.phase_jacobian` (the force's Jacobian from two per-strip tangents, the
+    linear part's with the force held) against `jax.jacfwd` of the per-point vector field,
+    the previous implementation's tangent, at states of about 1 mm and 6 phases."""
+    source, aero = CASES[case]
+    m = build_model(_config(source, **aero))
+    system = m.reduced()
+    assert system.has_jacobian
+    old = dataclasses.replace(system, aero=dataclasses.replace(system.aero, strips=None))
+    assert not old.has_jacobian
+    rng = np.random.default_rng(5)
+    n = m.modes.count
+    scale = 1e-3 / float(jnp.max(jnp.abs(m.modes.shape)))
+    z = jnp.asarray(scale * np.concatenate([rng.standard_normal((6, n)),
+                                            2 * np.pi / float(m.period)
+                                            * rng.standard_normal((6, n))], axis=1))
+    tau = jnp.linspace(0.0, 1.0, 7)[:-1] + 0.01
+
+    @jax.jit
+    def both(system, old):
+        new = jax.vmap(system.phase_jacobian)(tau, z)
+        ref = jax.vmap(lambda t, zz: (old.phase_vector_field(t, zz),
+                                      jax.jacfwd(old.phase_vector_field, 1)(t, zz)))(tau, z)
+        return new, ref
+
+    (dz, J), (dz0, J0) = both(system, old)
+    np.testing.assert_allclose(dz, dz0, rtol=1e-12, atol=1e-12 * float(jnp.max(jnp.abs(dz0))))
+    np.testing.assert_allclose(J, J0, rtol=1e-10, atol=1e-12 * float(jnp.max(jnp.abs(J0))))
+    _, Fq, Fqd = system.aero.force_jacobian(m.modes, m.kinematics.phase_motion(tau[1]),
+                                            z[1, :n], z[1, n:])
+    assert float(jnp.max(jnp.abs(Fq))) > 0 and float(jnp.max(jnp.abs(Fqd))) > 0  # two-way

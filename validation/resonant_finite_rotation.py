@@ -66,6 +66,10 @@ def finite_rotation():
 
     aero.strip_state = strip_state
     aero.QuasiSteady.pressure = turned_pressure
+    # per point (through the two patched functions), not the folded strips of `prepare`
+    prepare = aero.QuasiSteady.prepare
+    aero.QuasiSteady.prepare = lambda self, modes, kin: dataclasses.replace(
+        prepare(self, modes, kin), strips=None)
 
 
 def main(argv=None):
