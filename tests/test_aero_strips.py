@@ -16,6 +16,7 @@ import flapjax as fj
 from flapjax.aero import QuasiSteady
 from flapjax.config import build_model
 from flapjax.config.published import resonant_wing_config
+from flapjax.presets import PRESETS
 
 
 def _config(source, **aero):
@@ -110,14 +111,18 @@ def test_orbit_unchanged_by_the_strip_folding(case, monkeypatch):
 
 
 @pytest.mark.parametrize("case", [pytest.param("beam two-way", marks=pytest.mark.slow),
-                                  "plate chord-line suction",
+                                  "plate chord-line suction", "rotor",
                                   pytest.param("plate two-way", marks=pytest.mark.slow)])
 def test_jacobian_of_the_variational_equation_equals_jacfwd(case):
     """`ReducedSystem.phase_jacobian` (the force's Jacobian from two per-strip tangents, the
     linear part's with the force held) against `jax.jacfwd` of the per-point vector field,
-    the previous implementation's tangent, at states of about 1 mm and 6 phases."""
-    source, aero = CASES[case]
-    m = build_model(_config(source, **aero))
+    the previous implementation's tangent, at states of about 1 mm and 6 phases. The rotor
+    (`pan2024_dw_a`) has chordwise flow, so the twist term dQ/dq is not zero."""
+    if case == "rotor":
+        m = build_model(PRESETS["pan2024_dw_a"]())
+    else:
+        source, aero = CASES[case]
+        m = build_model(_config(source, **aero))
     system = m.reduced()
     assert system.has_jacobian
     old = dataclasses.replace(system, aero=dataclasses.replace(system.aero, strips=None))
@@ -142,4 +147,6 @@ def test_jacobian_of_the_variational_equation_equals_jacfwd(case):
     np.testing.assert_allclose(J, J0, rtol=1e-10, atol=1e-12 * float(jnp.max(jnp.abs(J0))))
     _, Fq, Fqd = system.aero.force_jacobian(m.modes, m.kinematics.phase_motion(tau[1]),
                                             z[1, :n], z[1, n:])
-    assert float(jnp.max(jnp.abs(Fq))) > 0 and float(jnp.max(jnp.abs(Fqd))) > 0  # two-way
+    assert float(jnp.max(jnp.abs(Fqd))) > 0  # two-way
+    if case == "rotor":
+        assert float(jnp.max(jnp.abs(Fq))) > 0
