@@ -1,6 +1,13 @@
-"""Cost of circulation lag in the periodic solve, and flapjax against the UVLM per case
-(issue 17).
+"""Speed of the quasi-steady periodic solve (issue 14), the cost of circulation lag in it, and
+flapjax against the UVLM per case (issue 17).
 
+0. `--part speed` (issue 14): `resonant_wing_model2` (4 plate modes) and its beam variant with
+   2 and 4 modes, quasi-steady, two-way: the compiled single `steady_state` (compile, best of
+   `--repeats`), a batch of `--batch` frequencies (50-70 Hz) through `steady_state_batch` (per
+   point, against single), the gradient of the mean square tip deflection with respect to the
+   modal damping ratios (value and gradient against the forward solve alone), and in the same
+   run the previous implementation (forces per quadrature point, a tangent along every
+   column, plain Newton): its time and the largest difference of the orbit.
 1. Quasi-steady `steady_state` with and without `circulation_lag` (Jones' two states per
    Legendre function of the span, `lag_functions` K = 2 by default, and one pair per point;
    and K = 2 with the separation delay `separation_lag`, four states per function),
@@ -13,7 +20,8 @@
    the wall time recorded in `validation/uvlm/cases/k0.2_a10.json` by `run_uvlm.py` (same
    machine; say which in reports).
 
-    python benchmarks/qs_steady.py [--repeats 3] [--uvlm] [--json]
+    python benchmarks/qs_steady.py [--part speed|lag|all] [--repeats 3] [--batch 64]
+        [--uvlm] [--json]
 """
 
 import argparse
@@ -23,9 +31,14 @@ import sys
 import time
 from pathlib import Path
 
+import equinox as eqx
 import jax
+import jax.numpy as jnp
+import numpy as np
 
 import flapjax as fj
+import flapjax.solve
+from flapjax.aero import QuasiSteady
 from flapjax.config import build_model
 from flapjax.presets import PRESETS
 
@@ -53,12 +66,102 @@ def with_lag(model, lag_functions, separation_lag=False):
         separation_lag=separation_lag))
 
 
+def _timed(fn, repeats):
+    """(compile + first call [s], best of `repeats` after it [s], last result)."""
+    t0 = time.perf_counter()
+    out = jax.block_until_ready(fn())
+    first = time.perf_counter() - t0
+    times = []
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        out = jax.block_until_ready(fn())
+        times.append(time.perf_counter() - t0)
+    return first, min(times), out
+
+
+def _per_point_previous():
+    """The implementation before the strip folding (issue 14): forces per quadrature point,
+    the variational equation by a tangent along every column, plain Newton. Returns the
+    function that undoes it."""
+    prepare = QuasiSteady.prepare
+    QuasiSteady.prepare = lambda self, modes, kin: dataclasses.replace(
+        prepare(self, modes, kin), strips=None)
+    jax.clear_caches()  # the same model would reuse the compiled solve otherwise
+
+    def undo():
+        QuasiSteady.prepare = prepare
+        jax.clear_caches()
+    return undo
+
+
+def speed(repeats, batch):
+    """Issue 14's quasi-steady cases: single solve (compile, warm), a batch over `batch`
+    frequencies (per point), the gradient of the mean square tip deflection with respect to
+    the modal damping ratios against its forward solve, and the same single solve by the
+    previous implementation in the same run (its time and the largest difference of the
+    orbit)."""
+    cfg2 = PRESETS["resonant_wing_model2-beam"]()
+    cfg2["modes"]["count"] = 2
+    cfg4 = PRESETS["resonant_wing_model2-beam"]()
+    cfg4["modes"]["count"] = 4
+    cases = {"resonant_wing_model2 (4 plate modes)": PRESETS["resonant_wing_model2"](),
+             "resonant_wing_model2-beam (2 beam modes)": cfg2,
+             "resonant_wing_model2-beam (4 beam modes)": cfg4}
+    out = {}
+    for name, cfg in cases.items():
+        print(name, flush=True, file=sys.stderr)
+        m = build_model(cfg)
+        first, warm, sol = _timed(lambda m=m: fj.steady_state(m).z, repeats)
+
+        def tip_ms(zeta, m=m):
+            mm = eqx.tree_at(lambda x: x.modes.damping_ratio, m, zeta)
+            return jnp.mean(fj.steady_state(mm).output("tip") ** 2)
+
+        grad = jax.jit(jax.value_and_grad(tip_ms))
+        fwd = jax.jit(tip_ms)
+        zeta = m.modes.damping_ratio
+        g_first, g_warm, _ = _timed(lambda: grad(zeta), repeats)
+        _, f_warm, _ = _timed(lambda: fwd(zeta), repeats)
+        freqs = np.linspace(50.0, 70.0, batch)
+        models = fj.solve.stack_models([eqx.tree_at(lambda x: x.kinematics.frequency, m,
+                                                    jnp.asarray(f)) for f in freqs])
+        b_first, b_warm, bz = _timed(lambda: fj.steady_state_batch(models).z, 1)
+        undo = _per_point_previous()
+        try:
+            p_first, p_warm, psol = _timed(lambda m=m: fj.steady_state(m).z, repeats)
+        finally:
+            undo()
+        scale = float(jnp.max(jnp.abs(psol)))
+        out[name] = {
+            "single": {"compile_s": first - warm, "s": warm},
+            "batched": {"points": batch, "compile_s": b_first - b_warm, "s": b_warm,
+                        "s_per_point": b_warm / batch, "vs_single": b_warm / batch / warm},
+            "gradient": {"compile_s": g_first - g_warm, "s": g_warm, "forward_s": f_warm,
+                         "ratio": g_warm / f_warm},
+            "previous_implementation": {"s": p_warm, "compile_s": p_first - p_warm,
+                                        "speedup": p_warm / warm,
+                                        "max_rel_diff": float(jnp.max(jnp.abs(sol - psol)))
+                                        / scale},
+        }
+    return out
+
+
 def main():
     p = argparse.ArgumentParser()
     p.add_argument("--repeats", type=int, default=3)
     p.add_argument("--uvlm", action="store_true")
     p.add_argument("--json", action="store_true")
+    p.add_argument("--part", choices=("speed", "lag", "all"), default="all",
+                   help="speed: issue 14's quasi-steady cases; lag: the circulation lag and "
+                        "the UVLM (issue 17)")
+    p.add_argument("--batch", type=int, default=64, help="frequencies in the batch (speed)")
     a = p.parse_args()
+    if a.part in ("speed", "all"):
+        res = {"device": str(jax.devices()[0]), "repeats": a.repeats,
+               "speed": speed(a.repeats, a.batch)}
+        print(json.dumps(res) if a.json else json.dumps(res, indent=1), flush=True)
+    if a.part == "speed":
+        return
     cfg = PRESETS["resonant_wing_model2-beam"]()
     cfg["modes"].update(count=2, elements=10)
     # the lag acts on the attached flow: "suction" (the blend) in the baseline and the lag

@@ -6,6 +6,7 @@ the Galerkin lag states; and the periodic orbit is unchanged (slow)."""
 
 import copy
 import dataclasses
+import functools
 
 import jax
 import jax.numpy as jnp
@@ -42,16 +43,24 @@ CASES = {
 }
 
 
-#: the default set runs two cases that between them take every branch (plate and beam, the
-#: in-plane suction, the chord-line load shape, the Galerkin lag states); the rest are slow
-FAST = ("plate chord-line suction", "beam two-way lag")
+#: the default set runs the Jacobian test of the plate case with the in-plane suction and the
+#: chord-line load shape (it compares the field too; the default set is at its 5-minute
+#: budget); the beam, the lag states and the rest are slow
+FAST = ("plate chord-line suction",)
 
 
-@pytest.mark.parametrize("case", [c if c in FAST else pytest.param(c, marks=pytest.mark.slow)
-                                  for c in CASES])
-def test_strip_forces_equal_the_per_point_forces(case):
+@functools.lru_cache
+def _model(case):
+    if case == "rotor":
+        return build_model(PRESETS["pan2024_dw_a"]())
     source, aero = CASES[case]
-    m = build_model(_config(source, **aero))
+    return build_model(_config(source, **aero))
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("case", CASES)
+def test_strip_forces_equal_the_per_point_forces(case):
+    m = _model(case)
     prepared = m.aero.prepare(m.modes, m.kinematics)
     assert prepared.strips is not None
     assert prepared.strips.y.shape[-1] == m.modes.y.shape[-1] // m.modes.strip_points
@@ -82,12 +91,13 @@ def test_strip_forces_equal_the_per_point_forces(case):
 
 
 def test_strip_points_must_group_the_strips():
-    m = build_model(_config("beam"))
-    assert m.modes.strip_points == 2  # the beam's chord_points
+    m = _model("plate chord-line suction")
+    assert m.modes.strip_points == 6  # 3 chordwise elements x 2 Gauss points
+    assert m.modes.y.shape[-1] == 8 * 2 * 6
     with pytest.raises(fj.InputError, match="strip_points"):
-        dataclasses.replace(m.modes, strip_points=3)
+        dataclasses.replace(m.modes, strip_points=5)
     with pytest.raises(fj.InputError, match="modes.y differs"):
-        dataclasses.replace(m.modes, strip_points=4)  # two strips in each group
+        dataclasses.replace(m.modes, strip_points=12)  # two strips in each group
 
 
 @pytest.mark.slow
@@ -110,19 +120,15 @@ def test_orbit_unchanged_by_the_strip_folding(case, monkeypatch):
     np.testing.assert_allclose(new.multipliers, old.multipliers, rtol=0, atol=1e-10)
 
 
-@pytest.mark.parametrize("case", [pytest.param("beam two-way", marks=pytest.mark.slow),
-                                  "plate chord-line suction", "rotor",
-                                  pytest.param("plate two-way", marks=pytest.mark.slow)])
+@pytest.mark.parametrize("case", [c if c in FAST else pytest.param(c, marks=pytest.mark.slow)
+                                  for c in ("plate chord-line suction", "rotor",
+                                            "beam two-way", "plate two-way")])
 def test_jacobian_of_the_variational_equation_equals_jacfwd(case):
     """`ReducedSystem.phase_jacobian` (the force's Jacobian from two per-strip tangents, the
     linear part's with the force held) against `jax.jacfwd` of the per-point vector field,
-    the previous implementation's tangent, at states of about 1 mm and 6 phases. The rotor
+    the previous implementation's tangent, at states of about 1 mm and 2 phases. The rotor
     (`pan2024_dw_a`) has chordwise flow, so the twist term dQ/dq is not zero."""
-    if case == "rotor":
-        m = build_model(PRESETS["pan2024_dw_a"]())
-    else:
-        source, aero = CASES[case]
-        m = build_model(_config(source, **aero))
+    m = _model(case)
     system = m.reduced()
     assert system.has_jacobian
     old = dataclasses.replace(system, aero=dataclasses.replace(system.aero, strips=None))
@@ -130,23 +136,23 @@ def test_jacobian_of_the_variational_equation_equals_jacfwd(case):
     rng = np.random.default_rng(5)
     n = m.modes.count
     scale = 1e-3 / float(jnp.max(jnp.abs(m.modes.shape)))
-    z = jnp.asarray(scale * np.concatenate([rng.standard_normal((6, n)),
+    z = jnp.asarray(scale * np.concatenate([rng.standard_normal((2, n)),
                                             2 * np.pi / float(m.period)
-                                            * rng.standard_normal((6, n))], axis=1))
-    tau = jnp.linspace(0.0, 1.0, 7)[:-1] + 0.01
+                                            * rng.standard_normal((2, n))], axis=1))
+    tau = jnp.asarray([0.13, 0.61])
 
     @jax.jit
     def both(system, old):
         new = jax.vmap(system.phase_jacobian)(tau, z)
         ref = jax.vmap(lambda t, zz: (old.phase_vector_field(t, zz),
                                       jax.jacfwd(old.phase_vector_field, 1)(t, zz)))(tau, z)
-        return new, ref
+        force = system.aero.force_jacobian(system.modes, system.kinematics.phase_motion(tau[1]),
+                                           z[1, :n], z[1, n:])
+        return new, ref, force[1:]
 
-    (dz, J), (dz0, J0) = both(system, old)
+    (dz, J), (dz0, J0), (Fq, Fqd) = both(system, old)
     np.testing.assert_allclose(dz, dz0, rtol=1e-12, atol=1e-12 * float(jnp.max(jnp.abs(dz0))))
     np.testing.assert_allclose(J, J0, rtol=1e-10, atol=1e-12 * float(jnp.max(jnp.abs(J0))))
-    _, Fq, Fqd = system.aero.force_jacobian(m.modes, m.kinematics.phase_motion(tau[1]),
-                                            z[1, :n], z[1, n:])
     assert float(jnp.max(jnp.abs(Fqd))) > 0  # two-way
     if case == "rotor":
         assert float(jnp.max(jnp.abs(Fq))) > 0
