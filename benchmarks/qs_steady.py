@@ -120,12 +120,12 @@ def speed(repeats, batch):
         grad = jax.jit(jax.value_and_grad(tip_ms))
         fwd = jax.jit(tip_ms)
         zeta = m.modes.damping_ratio
-        g_first, g_warm, _ = _timed(lambda: grad(zeta), repeats)
-        _, f_warm, _ = _timed(lambda: fwd(zeta), repeats)
+        g_first, g_warm, _ = _timed(lambda g=grad, z=zeta: g(z), repeats)
+        _, f_warm, _ = _timed(lambda f=fwd, z=zeta: f(z), repeats)
         freqs = np.linspace(50.0, 70.0, batch)
         models = fj.solve.stack_models([eqx.tree_at(lambda x: x.kinematics.frequency, m,
                                                     jnp.asarray(f)) for f in freqs])
-        b_first, b_warm, bz = _timed(lambda: fj.steady_state_batch(models).z, 1)
+        b_first, b_warm, _ = _timed(lambda b=models: fj.steady_state_batch(b).z, 1)
         undo = _per_point_previous()
         try:
             p_first, p_warm, psol = _timed(lambda m=m: fj.steady_state(m).z, repeats)

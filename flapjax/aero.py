@@ -951,7 +951,8 @@ class QuasiSteady(AbstractAero):
         \partial(q, \dot q)$ with $J_{v,s}$, $J_{p,s}$ the derivatives of the folded strip
         forces (`StripSections`) along the two per-strip directions: two tangents of S values
         instead of one of S values per column of the variational equation (whose primal
-        transcendentals XLA evaluates again in every column's fusion)."""
+        transcendentals, f64 sin, cos and atan2 at 15-30 ns each on CPU, XLA evaluated again
+        in every column's fusion)."""
         st = self.strips
         n = q.shape[-1]
         s0 = strip_state(st, motion, jnp.zeros(n), jnp.zeros(n), False)
@@ -969,9 +970,6 @@ class QuasiSteady(AbstractAero):
         (force, moment, fx), lin = jax.linearize(parts, vz, pitch)
         one, zero = jnp.ones_like(vz), jnp.zeros_like(vz)
         dv, dp = lin(one, zero), lin(zero, one)
-        # Materialised once: XLA:CPU would otherwise fuse the strips' transcendentals (f64 sin,
-        # cos, atan2: 15-30 ns each) into every consumer, evaluating them again in each.
-        force, moment, fx, dv, dp = jax.lax.optimization_barrier((force, moment, fx, dv, dp))
         Q = self._fold(st, force, moment, fx)
         if not two_way:
             return Q, jnp.zeros((n, n)), jnp.zeros((n, n))

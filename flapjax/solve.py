@@ -564,7 +564,7 @@ def _steady_core(model, *, steps, solver, adjoint, max_newton, rtol, throw, batc
 
         inf = jnp.full(shape, jnp.inf)
         picked0 = jnp.zeros(shape, dtype=bool)
-        if probe.aero.state_count(probe.modes) == 0 and not probe.aero.has_force_jacobian:
+        if probe.aero.state_count(probe.modes) == 0 and not systems.has_jacobian:
             z_base, res, *_, k = jax.lax.while_loop(
                 cond, body, (z0, inf, z0, z0, inf, picked0, jnp.array(0)))
         else:
