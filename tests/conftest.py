@@ -76,6 +76,16 @@ SLOW_IN_CI_ONLY = {
     "test_calibrate.py::test_the_fits_own_jacobian_matches_finite_differences",
     "test_solve.py::test_fixed_step_convergence_order[solver1-2]",
     "test_solve.py::test_against_independent_scipy[air-two-way-False]",
+    # session 9: the default set measured 353 s on the CI clone (the machine ran about 1.3x
+    # slower than in session 8). The slow set (CI) runs these. The default set keeps a check of
+    # the same kind for each but the design-file errors: the other case of the parametrised
+    # ones, vmap over frequency (test_solve), the three-parameter sweep product.
+    "test_design.py::test_design_file_errors",
+    "test_solve.py::test_grad_3w_matches_central_differences[zeta]",
+    "test_beam.py::test_vmap_over_thickness_equals_loop",
+    "test_references.py::test_beam_matrices_match_a_numpy_assembly[rod]",
+    "test_kinematics3d.py::test_kinematics_conformance[base-excitation]",
+    "test_sweep.py::test_product_two_params_uneven_chunks",
 }
 
 
