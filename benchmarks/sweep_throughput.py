@@ -45,7 +45,7 @@ def quasi_steady(shape, repeats):
     nf, na = shape
     g = {"kinematics.frequency_hz": np.linspace(40.0, 70.0, nf),
          "kinematics.amplitude_deg": np.linspace(8.0, 12.0, na)}
-    kw = dict(outputs=("harmonics",), progress=False)
+    kw = dict(outputs=("tip_deflection", "floquet"), progress=False)
     sweep(model, g, **kw)  # warm-up: compile
     times = []
     for _ in range(repeats):
