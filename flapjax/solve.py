@@ -128,10 +128,9 @@ def validity_warnings(model, tip_pp, twist_pp=None) -> list[str]:
                    f"({np.degrees(LINEAR_TWIST_LIMIT):.0f} deg): the response is not physical")
     return out
 
-#: the quasi-Newton iteration of models with aerodynamic states or quasi-steady strips (see
-#: `_steady_core`) keeps the (Broyden-updated) monodromy of its last variational pass while the
-#: defect falls at least by this factor per plain pass; a slower step makes the next pass
-#: variational.
+#: the quasi-Newton iteration of models with aerodynamic states (see `_steady_core`) keeps
+#: the (Broyden-updated) monodromy of its last variational pass while the defect falls at least
+#: by this factor per plain pass; a slower step makes the next pass variational.
 CHORD_CONTRACTION = 0.5
 
 #: an orbit is unstable if a Floquet multiplier has modulus above 1 + STABILITY_TOL.
@@ -564,17 +563,18 @@ def _steady_core(model, *, steps, solver, adjoint, max_newton, rtol, throw, batc
 
         inf = jnp.full(shape, jnp.inf)
         picked0 = jnp.zeros(shape, dtype=bool)
-        if probe.aero.state_count(probe.modes) == 0 and not systems.has_jacobian:
+        if probe.aero.state_count(probe.modes) == 0:
             z_base, res, *_, k = jax.lax.while_loop(
                 cond, body, (z0, inf, z0, z0, inf, picked0, jnp.array(0)))
         else:
-            # Aerodynamic states (circulation lag, two-way) or quasi-steady strips: the
-            # variational pass costs several times a plain one (its tangent runs through the
-            # nonlinear force over every column; 5-9x on the resonant wing's strips, with
-            # `force_jacobian`), so the iteration is quasi-Newton: the monodromy of the last
-            # variational pass, updated by Broyden's rank-one formula after each plain pass,
-            # while the defect falls at least by `CHORD_CONTRACTION` per step; otherwise (and
-            # after a rejected step) the next pass is variational again (a Newton step). Same
+            # Aerodynamic states (circulation lag, two-way): the variational pass costs several
+            # times a plain one (its tangent runs through the nonlinear force over every
+            # column), so the iteration is quasi-Newton: the monodromy of the last variational
+            # pass, updated by Broyden's rank-one formula after each plain pass, while the
+            # defect falls at least by `CHORD_CONTRACTION` per step; otherwise (and after a
+            # rejected step) the next pass is variational again (a Newton step). (Quasi-steady
+            # strips without states keep plain Newton: quasi-Newton halved their single solves
+            # but led the free rotor of `passive_rotation_rate` to an unstable orbit.) Same
             # safeguard, same tolerance; the final variational pass below is exact (the orbit's
             # Newton correction, Floquet multipliers and implicit-function gradient).
             def plain(z):

@@ -114,7 +114,7 @@ def test_orbit_unchanged_by_the_strip_folding(case, monkeypatch):
     jax.clear_caches()  # the compiled solve of the same model would be reused otherwise
     old = fj.steady_state(m, throw=False)
     assert int(new.status) == int(old.status)  # (the coarse plate's orbit is unstable)
-    # (the passes differ: quasi-Newton for the strips, Newton before; both converged)
+    # both converged
     assert float(new.residual) < 1e-10 and float(old.residual) < 1e-10
     scale = float(jnp.max(jnp.abs(old.z)))
     np.testing.assert_allclose(new.z, old.z, rtol=0, atol=1e-8 * scale)
