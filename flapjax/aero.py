@@ -251,54 +251,6 @@ def _fast_cos_jvp(primals, tangents):
     return c, -s * tangents[0]
 
 
-# fdlibm's atan (s_atan.c): reduction to |t| < 7/16 about atan(1/2) and atan(1) (hi + lo
-# parts), and its odd polynomial (error below 1 ulp). For the section's angle of attack, the
-# first quadrant only: `fast_atan2(y, x)` for y, x >= 0, from atan(min/max).
-_AT = (3.33333333333329318027e-01, -1.99999999998764832476e-01, 1.42857142725034663711e-01,
-       -1.11111104054623557880e-01, 9.09088713343650656196e-02, -7.69187620504482999495e-02,
-       6.66107313738753120669e-02, -5.83357013379057348645e-02, 4.97687799461593236017e-02,
-       -3.65315727442169155270e-02, 1.62858201153657823623e-02)
-_ATAN_HALF = (4.63647609000806093515e-01, 2.26987774529616870924e-17)
-_ATAN_ONE = (7.85398163397448278999e-01, 3.06161699786838301793e-17)
-_HALF_PI = (1.57079632679489655800e+00, 6.12323399573676603587e-17)
-
-
-def _atan_unit(t):
-    """atan t for 0 <= t <= 1 (fdlibm's reduction and polynomial)."""
-    low, mid = t < 7.0 / 16.0, t < 11.0 / 16.0
-    u = jnp.where(low, t, jnp.where(mid, (2.0 * t - 1.0) / (2.0 + t), (t - 1.0) / (t + 1.0)))
-    z = u * u
-    w = z * z
-    s1 = z * _horner(_AT[0::2], w)
-    s2 = w * _horner(_AT[1::2], w)
-    hi = jnp.where(mid, _ATAN_HALF[0], _ATAN_ONE[0])
-    lo = jnp.where(mid, _ATAN_HALF[1], _ATAN_ONE[1])
-    return jnp.where(low, u - u * (s1 + s2), hi - ((u * (s1 + s2) - lo) - u))
-
-
-def _atan2_first_quadrant(y, x):
-    big, small = jnp.maximum(y, x), jnp.minimum(y, x)
-    a = _atan_unit(small / jnp.where(big > 0, big, 1.0))
-    return jnp.where(y > x, _HALF_PI[0] - (a - _HALF_PI[1]), a)
-
-
-@jax.custom_jvp
-def fast_atan2(y, x):
-    """arctan2(y, x) [rad] for y, x >= 0 (in [0, pi/2]; 0 at the origin), fused and
-    vectorised on CPU (fdlibm's atan; see `_atan_unit`). Its derivative is that of arctan2,
-    and 0 at the origin (where arctan2's is NaN)."""
-    return _atan2_first_quadrant(y, x)
-
-
-@fast_atan2.defjvp
-def _fast_atan2_jvp(primals, tangents):
-    y, x = primals
-    dy, dx = tangents
-    r2 = x * x + y * y
-    d = jnp.where(r2 > 0, (x * dy - y * dx) / jnp.where(r2 > 0, r2, 1.0), 0.0)
-    return _atan2_first_quadrant(y, x), d
-
-
 def dickinson_lift(alpha):
     r"""$C_L(\alpha) = 0.225 + 1.58\sin(2.13\alpha - 7.2)$, alpha in degrees inside
     (`004_...txt` eq. 1.10, the fit of Dickinson et al. 1999); `alpha` in radians."""
@@ -384,7 +336,7 @@ def section_state(vx, vz, pitch, accel, chord, leading_edge) -> StripState:
     """`StripState` from the section's velocity (vx, vz) [m/s], pitch rate [rad/s], mid-chord
     normal acceleration [m/s^2], chord and leading-edge x [m]."""
     return StripState(vx=vx, vz=vz, speed=jnp.sqrt(vx**2 + vz**2),
-                      alpha=fast_atan2(jnp.abs(vz), jnp.abs(vx)), pitch_rate=pitch,
+                      alpha=jnp.arctan2(jnp.abs(vz), jnp.abs(vx)), pitch_rate=pitch,
                       accel_mid=accel, chord=chord, x_le=leading_edge,
                       x_mid=leading_edge - chord / 2, axis_fraction=leading_edge / chord)
 
@@ -951,7 +903,7 @@ class QuasiSteady(AbstractAero):
         we = (1.0 - a1 - a2) * w + rate * (a1 * b1 * x1 + a2 * b2 * x2)
         vz = we - d * s.pitch_rate
         eff = StripState(vx=s.vx, vz=vz, speed=jnp.sqrt(s.vx**2 + vz**2),
-                         alpha=fast_atan2(jnp.abs(vz), jnp.abs(s.vx)),
+                         alpha=jnp.arctan2(jnp.abs(vz), jnp.abs(s.vx)),
                          pitch_rate=s.pitch_rate, accel_mid=s.accel_mid, chord=s.chord,
                          x_le=s.x_le, x_mid=s.x_mid, axis_fraction=s.axis_fraction,
                          separation_alpha=(_angle(xs[3], s.vx) if self.separation_lag

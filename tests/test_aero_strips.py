@@ -170,19 +170,3 @@ def test_fast_sin_cos_match_numpy_to_an_ulp():
                                          jax.grad(fj.aero.fast_cos)(v))))(x[::100])
     np.testing.assert_allclose(ds, np.cos(x[::100]), rtol=0, atol=4.5e-16)
     np.testing.assert_allclose(dc, -np.sin(x[::100]), rtol=0, atol=4.5e-16)
-
-
-def test_fast_atan2_matches_numpy_to_an_ulp():
-    """`fast_atan2` (fdlibm's atan in jnp, the section's angle of attack) against numpy on the
-    first quadrant over ten decades, its derivative against arctan2's, 0 at the origin."""
-    rng = np.random.default_rng(1)
-    y, x = (np.abs(rng.standard_normal(200_000)) * 10.0 ** rng.uniform(-5, 5, 200_000)
-            for _ in range(2))
-    np.testing.assert_allclose(jax.jit(fj.aero.fast_atan2)(y, x), np.arctan2(y, x), rtol=0,
-                               atol=4.5e-16)
-    g = jax.jit(jax.vmap(jax.grad(fj.aero.fast_atan2, argnums=(0, 1))))(y[:1000], x[:1000])
-    r2 = x[:1000] ** 2 + y[:1000] ** 2
-    np.testing.assert_allclose(g[0], x[:1000] / r2, rtol=1e-14)
-    np.testing.assert_allclose(g[1], -y[:1000] / r2, rtol=1e-14)
-    assert float(fj.aero.fast_atan2(0.0, 0.0)) == 0.0
-    assert [float(v) for v in jax.grad(fj.aero.fast_atan2, argnums=(0, 1))(0.0, 0.0)] == [0, 0]
