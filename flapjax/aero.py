@@ -195,74 +195,18 @@ class ProjectedNormalDrag(AbstractAero):
 
 
 # ---- quasi-steady strip theory --------------------------------------------------------------
-# fdlibm's argument reduction by pi/2 (Cody-Waite, two parts) and its minimax kernels on
-# [-pi/4, pi/4] (k_sin.c, k_cos.c: error below 1 ulp there). Written in jnp, XLA:CPU fuses and
-# vectorises them: 0.7 us for 160 values against 3.1 us for `jnp.sin` in a compiled loop on
-# this project's 2-core machine (f64 `sin`/`cos` are not vectorised there). Accurate to a few
-# ulp for |x| < 1e5 (the reduction's second part); the strip coefficients need |x| < 4.
-_PIO2_HI, _PIO2_LO = 1.57079632673412561417e+00, 6.07710050650619224932e-11
-_SIN = (-1.66666666666666324348e-01, 8.33333333332248946124e-03, -1.98412698298579493134e-04,
-        2.75573137070700676789e-06, -2.50507602534068634195e-08, 1.58969099521155010221e-10)
-_COS = (4.16666666666666019037e-02, -1.38888888888741095749e-03, 2.48015872894767294178e-05,
-        -2.75573143513906633035e-07, 2.08757232129817482790e-09, -1.13596475577881948265e-11)
-
-
-def _horner(c, z):
-    out = c[-1]
-    for ci in c[-2::-1]:
-        out = ci + z * out
-    return out
-
-
-def _sincos(x):
-    """(sin x, cos x) by fdlibm's reduction and kernels (see above)."""
-    k = jnp.round(x * (2.0 / jnp.pi))
-    r = (x - k * _PIO2_HI) - k * _PIO2_LO
-    z = r * r
-    s = r + r * z * _horner(_SIN, z)
-    c = 1.0 - 0.5 * z + z * z * _horner(_COS, z)
-    q = jnp.mod(k, 4.0)
-    sin = jnp.where(q == 0, s, jnp.where(q == 1, c, jnp.where(q == 2, -s, -c)))
-    cos = jnp.where(q == 0, c, jnp.where(q == 1, -s, jnp.where(q == 2, -c, s)))
-    return sin, cos
-
-
-@jax.custom_jvp
-def fast_sin(x):
-    """sin x [rad], fused and vectorised on CPU (fdlibm's kernels; see `_sincos`)."""
-    return _sincos(x)[0]
-
-
-@fast_sin.defjvp
-def _fast_sin_jvp(primals, tangents):
-    s, c = _sincos(primals[0])
-    return s, c * tangents[0]
-
-
-@jax.custom_jvp
-def fast_cos(x):
-    """cos x [rad], fused and vectorised on CPU (fdlibm's kernels; see `_sincos`)."""
-    return _sincos(x)[1]
-
-
-@fast_cos.defjvp
-def _fast_cos_jvp(primals, tangents):
-    s, c = _sincos(primals[0])
-    return c, -s * tangents[0]
-
-
 def dickinson_lift(alpha):
     r"""$C_L(\alpha) = 0.225 + 1.58\sin(2.13\alpha - 7.2)$, alpha in degrees inside
     (`004_...txt` eq. 1.10, the fit of Dickinson et al. 1999); `alpha` in radians."""
     a = jnp.rad2deg(alpha)
-    return 0.225 + 1.58 * fast_sin(jnp.deg2rad(2.13 * a - 7.2))
+    return 0.225 + 1.58 * jnp.sin(jnp.deg2rad(2.13 * a - 7.2))
 
 
 def dickinson_drag(alpha):
     r"""$C_D(\alpha) = 1.92 - 1.55\cos(2.04\alpha - 9.82)$, alpha in degrees inside
     (`004_...txt` eq. 1.11); `alpha` in radians."""
     a = jnp.rad2deg(alpha)
-    return 1.92 - 1.55 * fast_cos(jnp.deg2rad(2.04 * a - 9.82))
+    return 1.92 - 1.55 * jnp.cos(jnp.deg2rad(2.04 * a - 9.82))
 
 
 def dickinson_center_of_pressure(alpha):

@@ -157,16 +157,3 @@ def test_jacobian_of_the_variational_equation_equals_jacfwd(case):
     assert float(jnp.max(jnp.abs(Fqd))) > 0  # two-way
     if case == "rotor":
         assert float(jnp.max(jnp.abs(Fq))) > 0
-
-
-def test_fast_sin_cos_match_numpy_to_an_ulp():
-    """`fast_sin`/`fast_cos` (fdlibm's reduction and kernels in jnp, used by the strip
-    coefficients) against numpy's libm, values and derivatives, over 40 periods."""
-    x = np.linspace(-120.0, 120.0, 200_001)
-    s, c = jax.jit(lambda v: (fj.aero.fast_sin(v), fj.aero.fast_cos(v)))(x)
-    np.testing.assert_allclose(s, np.sin(x), rtol=0, atol=4.5e-16)
-    np.testing.assert_allclose(c, np.cos(x), rtol=0, atol=4.5e-16)
-    ds, dc = jax.jit(jax.vmap(lambda v: (jax.grad(fj.aero.fast_sin)(v),
-                                         jax.grad(fj.aero.fast_cos)(v))))(x[::100])
-    np.testing.assert_allclose(ds, np.cos(x[::100]), rtol=0, atol=4.5e-16)
-    np.testing.assert_allclose(dc, -np.sin(x[::100]), rtol=0, atol=4.5e-16)
