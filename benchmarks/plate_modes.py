@@ -15,7 +15,10 @@ per station so that the gradient has one entry per station; 4 modes on the defau
    frequencies and shapes (`top_level_vs_jit_max_rel_diff`).
 2. Warm: the same call with a changed thickness (no recompilation), best of `--repeats`.
 3. Gradient of f1 with respect to the station thicknesses (compiled `jax.grad`), warm, and its
-   ratio to the warm solve (compiled `jax.jit` of the same function).
+   ratio to the warm solve (compiled `jax.jit` of the same function). Beside it, in the same
+   run, the previous gradient: the chain rule through the eigen-solve's Cholesky factors and
+   triangular inverses (`plate._solve` replaced by its undecorated primal, `_solve_parts`),
+   and the largest relative difference of the two gradients.
 4. Baseline in the same run: `scipy.linalg.eigh(K, M)` of the same free-DOF matrices (the full
    5-DOF-per-node system), and the same with `subset_by_index` (4 modes).
 
@@ -128,6 +131,26 @@ def main():
     warm_modes = best(modes_call, th0)
     warm_solve = best(solve, th0)
     warm_grad = best(grad, th0)
+    g_own = np.asarray(grad(th0))
+
+    from flapjax.modes import plate as plate_mod
+
+    own_solve = plate_mod._solve
+
+    def chain_solve(K, M, free, count):
+        lam, Phi, X, _ = plate_mod._solve_parts(K, M, free)
+        return lam[:count], plate_mod._full(Phi[:, :count], X, free)
+
+    plate_mod._solve = chain_solve
+    jax.clear_caches()
+    try:
+        grad_chain = jax.jit(jax.grad(f1))
+        warm_grad_chain = best(grad_chain, th0)
+        g_chain = np.asarray(grad_chain(th0))
+    finally:
+        plate_mod._solve = own_solve
+        jax.clear_caches()
+    grad_diff = float(np.max(np.abs(g_own - g_chain)) / np.max(np.abs(g_chain)))
 
     mesh, K, M, free = plate_matrices(wing, **kw)
     Kf, Mf = (np.asarray(X)[np.ix_(free, free)] for X in (K, M))
@@ -168,6 +191,9 @@ def main():
         "warm_jit_f1_s": round(warm_solve, 4),
         "warm_grad_f1_s": round(warm_grad, 4),
         "grad_over_solve": round(warm_grad / warm_solve, 2),
+        "previous_warm_grad_f1_s": round(warm_grad_chain, 4),
+        "previous_grad_over_solve": round(warm_grad_chain / warm_solve, 2),
+        "grad_vs_previous_max_rel_diff": float(f"{grad_diff:.1e}"),
         "warm_jit_f1_cpu_s": round(cpu[solve], 4),
         "warm_grad_f1_cpu_s": round(cpu[grad], 4),
         "grad_over_solve_cpu": round(cpu[grad] / cpu[solve], 2),

@@ -259,3 +259,45 @@ def test_angled_gauges_match_the_beam_in_bending_and_torsion():
     ps, bs = np.asarray(p.gauge_strain), np.asarray(b.gauge_strain)
     np.testing.assert_allclose(ps[0, [0, 1, 3]], bs[0, [0, 1, 3]], rtol=0.02)
     np.testing.assert_allclose(ps[1], bs[1], rtol=0.02)
+
+
+def test_eigen_derivative_equals_the_chain_rule_and_its_transpose():
+    """`plate._solve`'s own derivative (the generalised eigenproblem's, `_solve_jvp`) against
+    the chain rule through the Cholesky factors and triangular inverses of its primal
+    (`_solve_parts`), along the tangent of (K, M) that a thickness change makes; and reverse mode
+    (the transposed rule) against the forward rule: <V-bar, J t> = <J^T V-bar, t>."""
+    from flapjax.modes import plate as P
+
+    wing = _station_wing(jnp.array([1.0e-3, 0.8e-3, 0.6e-3]))
+    s, eta = P.mesh_lines(wing, 4, 2)
+
+    kept = []
+
+    def km(th):
+        _, K, M, free, _ = P._matrices(_station_wing(th), s, eta, None, "clamped")
+        kept.append(free)  # numpy, made while tracing
+        return K, M
+
+    th = jnp.array([1.0e-3, 0.8e-3, 0.6e-3])
+    dth = jnp.array([1.0e-4, -0.5e-4, 0.3e-4])
+    (K, M), (dK, dM) = jax.jit(lambda a, b: jax.jvp(km, (a,), (b,)))(th, dth)
+    free = kept[0]
+    count = 3
+
+    def chain(K, M):
+        lam, Phi, X, _ = P._solve_parts(K, M, free)
+        return lam[:count], P._full(Phi[:, :count], X, free)
+
+    own = lambda K, M: P._solve(K, M, free, count)
+    jvp = jax.jit(lambda f, *a: jax.jvp(f, a[:2], a[2:]), static_argnums=0)
+    (l1, V1), (dl1, dV1) = jvp(own, K, M, dK, dM)
+    (l2, V2), (dl2, dV2) = jvp(chain, K, M, dK, dM)
+    np.testing.assert_allclose(l1, l2, rtol=1e-13)
+    np.testing.assert_allclose(dl1, dl2, rtol=1e-8)
+    np.testing.assert_allclose(dV1, dV2, rtol=0, atol=1e-7 * float(jnp.abs(dV2).max()))
+    # reverse mode is the transposed rule
+    lbar, Vbar = jnp.array([1.0, -0.3, 0.2]), jnp.sin(jnp.arange(V1.size).reshape(V1.shape))
+    Kbar, Mbar = jax.jit(lambda K, M, ct: jax.vjp(own, K, M)[1](ct))(K, M, (lbar, Vbar))
+    lhs = float(lbar @ dl1 + jnp.sum(Vbar * dV1))
+    rhs = float(jnp.sum(Kbar * dK) + jnp.sum(Mbar * dM))
+    assert rhs == pytest.approx(lhs, rel=1e-10)
