@@ -1,6 +1,7 @@
 """The paper wing of `000_458aeb0ddcb5d5c1.txt` with plate modes and the gauge patch as a
-laminate region (issue 12). Reported numbers (README "Plate wings"): FE f1 34.1 Hz with the
-patch at the clamp, 31.7 Hz without (the paper's ABAQUS model with the patch: 31.5 Hz)."""
+laminate region (issue 12). Reported numbers (README "Plate wings"): FE f1 31.9 Hz with the
+patch at the mid-plane (the preset), 34.1 Hz with it bonded on top, 31.7 Hz without (the
+paper's ABAQUS model with the patch: 31.5 Hz)."""
 
 import numpy as np
 import pytest
@@ -20,7 +21,7 @@ def test_patch_stiffens_the_root_and_lowers_the_gauge_strain():
     plate's and lowers the bending strain the gauge reads; the plain plate's first frequency
     lies within 1 % of the analytic Kirchhoff-plate bounds: between the beam value
     (1.8751^2 sqrt(EI/(mu L^4)) / 2 pi) and the beam value with D = E t^3/(12 (1 - nu^2))."""
-    cfg = schwab2019_config("air", "two-way", "plate")
+    cfg = schwab2019_config("air", "two-way", "plate", patch="top")
     plain = dict(cfg, wing=dict(cfg["wing"], layers=[]))
     m = cfg["modes"]
     patch = plate_modes(build_wing(cfg), 1, elements=m["elements"],
@@ -36,6 +37,21 @@ def test_patch_stiffens_the_root_and_lowers_the_gauge_strain():
     assert f_beam * 0.99 < f_bare < f_plate * 1.01
     assert f_patch > 1.03 * f_bare
     assert abs(float(patch.gauge_strain[0, 0])) < abs(float(bare.gauge_strain[0, 0]))
+
+
+def test_mid_plane_patch_first_frequency_against_the_paper_fe():
+    """The preset's patch at the card's mid-plane: f1 within 3 % of the paper's ABAQUS 31.5 Hz
+    (`000_...txt`, section "Experimental Paper Wing"; issue 12's band), above the plain plate
+    (its own stiffness and mass: a little stiffer net) and well below the bonded patch."""
+    m = schwab2019_config("air", "two-way", "plate")["modes"]
+    f = {}
+    for patch in ("mid", "top"):
+        cfg = schwab2019_config("air", "two-way", "plate", patch=patch)
+        f[patch] = float(plate_modes(build_wing(cfg), 1, elements=m["elements"],
+                                     chord_elements=m["chord_elements"]
+                                     ).natural_frequency[0]) / (2 * np.pi)
+    assert f["mid"] == pytest.approx(31.5, rel=0.03)
+    assert f["top"] > 1.05 * f["mid"]
 
 
 def test_table3_one_and_two_way_agree_at_the_first_harmonic():

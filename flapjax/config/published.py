@@ -27,7 +27,7 @@ POLYIMIDE_DENSITY = 1420.0
 
 
 def schwab2019_config(medium: str = "air", coupling: str = "two-way",
-                      structure: str = "cantilever") -> dict:
+                      structure: str = "cantilever", patch: str = "mid") -> dict:
     """Config dict of the paper wing of Schwab, Reid & Jankauski (2019), `000_...txt`.
 
     Sources and assumptions:
@@ -62,12 +62,21 @@ def schwab2019_config(medium: str = "air", coupling: str = "two-way",
       9 um and stiffens the section by 60 %, which lowers the modal strain at the gauge.
     - `structure="plate"`: flat-shell plate modes (`flapjax.modes.plate`, 24 x 8 elements,
       mesh lines on the patch's edges, clamped root edge) with the gauge patch as a laminate
-      region of the elements it covers (its own A, B, D: the neutral surface moves under the
-      patch only), the card and patch as for the beam. The plate FE gives f1 = 34.1 Hz (the
-      paper's ABAQUS model 31.5 Hz, the plain plate 31.6 Hz): with the patch at the clamp
-      (assumed above) its stiffening of the root raises f1 by 8 %. The gauge reads the
+      region of the elements it covers, the card and patch as for the beam. The gauge reads the
       plate's membrane plus bending strain averaged over the grid. The measured Table 2 value
       replaces f1 for the dynamics, as for the beam.
+    - `patch` (plate only): where the patch's layer sits in the laminate.
+      - `"mid"` (default): at the card's mid-plane, so the patch adds its own bending stiffness
+        $E_g t_g^3/12$ and its mass but not its offset. This is the representation the paper's
+        own numbers imply (inferred, not stated in the text): f1 = 31.9 Hz against its ABAQUS
+        31.5 Hz, and a Table 3 1w strain of 344 / 340 microstrain (two-way / one-way) against
+        its theory's 350 / 351 (which used the FE mode) and the measured 305 (3w: 103 / 153
+        against 69 / 111 and 64.5; the 3w sits on the resonance at 3 x 10 Hz).
+      - `"top"`: bonded on the top surface as Table 1 describes it physically. The offset
+        patch (its own A, B, D: the neutral surface moves under the patch) stiffens the root:
+        f1 = 34.1 Hz, and the modal strain under the gauge halves (Table 3 1w 191 / 188), far
+        from both the paper's theory and the measurement. Presets `schwab2019-*-plate-bonded`.
+      - The plain plate (no patch) gives 31.7 Hz.
     - Aerodynamics: C = 3.0, rho_f = 1.22 kg/m^3 in air and 0 in vacuum (section "Model-Theory
       Comparison"; the chamber at 500 mTorr has 0.05 % of ambient density, neglected).
     """
@@ -78,6 +87,8 @@ def schwab2019_config(medium: str = "air", coupling: str = "two-way",
     if structure not in ("cantilever", "beam", "plate"):
         raise InputError(
             f"structure must be 'cantilever', 'beam' or 'plate', got {structure!r}")
+    if patch not in ("mid", "top"):
+        raise InputError(f"patch must be 'mid' or 'top', got {patch!r}")
     air = medium == "air"
     cfg = {
         "wing": {
@@ -119,6 +130,7 @@ def schwab2019_config(medium: str = "air", coupling: str = "two-way",
         cfg["modes"]["elements"] = 40
     if structure == "plate":
         cfg["modes"].update(source="plate", elements=24, chord_elements=8)
+        cfg["wing"]["layers"][0]["side"] = patch
     return copy.deepcopy(cfg)
 
 
@@ -407,6 +419,11 @@ CONFIGS = {
     "schwab2019-air-plate": lambda: schwab2019_config("air", "two-way", "plate"),
     "schwab2019-air-one-way-plate": lambda: schwab2019_config("air", "one-way", "plate"),
     "schwab2019-vacuum-plate": lambda: schwab2019_config("vacuum", "two-way", "plate"),
+    "schwab2019-air-plate-bonded": lambda: schwab2019_config("air", "two-way", "plate", "top"),
+    "schwab2019-air-one-way-plate-bonded":
+        lambda: schwab2019_config("air", "one-way", "plate", "top"),
+    "schwab2019-vacuum-plate-bonded":
+        lambda: schwab2019_config("vacuum", "two-way", "plate", "top"),
     "mohren2015": mohren2015_config,
     "mohren2015-constant-x": lambda: mohren2015_config("constant", "x"),
     "mohren2015-constant-y": lambda: mohren2015_config("constant", "y"),
@@ -437,9 +454,12 @@ DESCRIPTIONS = {
     "schwab2019-vacuum": "paper wing of 000_...txt in vacuum",
     "schwab2019-air-beam": "paper wing in air, beam FE modes with the gauge patch",
     "schwab2019-vacuum-beam": "paper wing in vacuum, beam FE modes with the gauge patch",
-    "schwab2019-air-plate": "paper wing in air, plate FE modes with the gauge patch laminate",
+    "schwab2019-air-plate": "paper wing in air, plate FE modes, gauge patch at the mid-plane",
     "schwab2019-air-one-way-plate": "paper wing in air, one-way drag, plate FE modes",
-    "schwab2019-vacuum-plate": "paper wing in vacuum, plate FE modes with the gauge patch",
+    "schwab2019-vacuum-plate": "paper wing in vacuum, plate FE modes, gauge patch at mid-plane",
+    "schwab2019-air-plate-bonded": "paper wing in air, plate FE modes, patch bonded on top",
+    "schwab2019-air-one-way-plate-bonded": "paper wing in air, one-way drag, patch on top",
+    "schwab2019-vacuum-plate-bonded": "paper wing in vacuum, plate FE modes, patch on top",
     "mohren2015": "flapping acrylic plate of 004_...txt, two strain probes, no body rotation",
     "mohren2015-constant-x": "004_...txt plate under constant body rotation about thesis X",
     "mohren2015-constant-y": "004_...txt plate under constant body rotation about thesis Y",
