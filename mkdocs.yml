@@ -111,7 +111,7 @@ nav:
       - Kinematics and aerodynamics: notebooks/05_kinematics_and_aero.ipynb
       - Stiffness design: notebooks/06_stiffness_design.ipynb
       - Forward flight and unsteady aerodynamics: notebooks/07_forward_flight.ipynb
-      - Plate wings: notebooks/08_plate_wings.ipynb
+      - Plate wings: notebooks/07_plate_wings.ipynb
   - API reference:
       - The flapjax namespace: api/index.md
       - flapjax.model: api/model.md

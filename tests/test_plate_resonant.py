@@ -8,8 +8,8 @@ leads the flapping by about 95 deg. Model 1: 18.7 gf at 45.9 Hz (measured).
 Measured here (README "Plate wings"): model 2 peaks at 60 Hz with 31.6 gf among the orbits the
 solver reports stable; between 35 and 57.5 Hz the quasi-steady orbits are unstable (a Floquet
 multiplier up to 1.16), and at the peak the chord line of the 50 % section turns to a slope of
-2.1 (an angle of 64.6 deg, half range; fundamental 72.8 deg), leading by 100 deg, far outside
-the small-rotation strip model; the amplitude is not asserted here (README "Plate wings").
+2.1 (an angle of 64.6 deg, half range; fundamental 72.8 deg), leading by 100 deg. The strip
+model is small-rotation there (README "Plate wings" says what that leaves out).
 """
 
 import dataclasses
@@ -66,10 +66,16 @@ def test_thrust_peak_frequency_and_size(sweep):
     assert abs(t_peak / PEAK_GF - 1) <= 0.35
 
 
-def test_feathering_leads_the_flapping_at_the_peak(sweep):
-    """sect. 4: at the peak the feathering leads the flapping by about 95 deg (+-25 deg)."""
+def test_feathering_at_the_peak_amplitude_and_lead(sweep):
+    """sect. 4 (model 2 at 60 Hz, 50 % semi-span): feathering amplitude 58.2 deg, 95.1 deg ahead
+    of the flapping; the issue's bands 58 +- 15 deg and 95 +- 25 deg. The amplitude is the half
+    range of the deformed chord line's angle over the period (the paper reads its amplitude off
+    the time history, Fig. 11b); the lead is that of the fundamentals."""
     ok = [r for r in sweep if r[2] == 0]
     f, _, _, _, m, sol = max(ok, key=lambda r: r[1])
     y50 = 0.030 + 0.5 * 0.110  # 50 % of the 110 mm semi-span from the 30 mm arm
-    _, _, lead = section_fundamentals(*section_angles(m, sol.t, sol.z, y50))
+    flap, feather = section_angles(m, sol.t, sol.z, y50)
+    half_range = 0.5 * (float(np.max(feather)) - float(np.min(feather)))
+    _, _, lead = section_fundamentals(flap, feather)
+    assert abs(np.degrees(half_range) - 58.0) <= 15.0
     assert abs(float(lead) - 95.0) <= 25.0
