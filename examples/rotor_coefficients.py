@@ -15,7 +15,7 @@ from flapjax.kinematics import flapping_rotor
 from flapjax.loads import loads, rotor_coefficients
 from flapjax.presets import PRESETS
 
-cfg = PRESETS["pan2024_dw_a"]()
+cfg = PRESETS["pan2024_dw_a-beam"]()
 cfg["aero"] = {"model": "quasi-steady", "density": 1.22}
 cfg["modes"].update(count=2, elements=16)
 flexible, wing = build_model(cfg), build_wing(cfg)

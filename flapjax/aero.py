@@ -712,7 +712,7 @@ class QuasiSteady(AbstractAero):
     Galerkin pair (virtual work of the strip model). The two agree for beam modes, whose
     sections stay straight. Plate modes camber: with `"surface"` a strip force computed from
     the chord line does work on camber it does not see, so the aerodynamic operator need not
-    dissipate; the rotor wing's film modes (`pan2024_dw_a-plate`) then diverge two-way
+    dissipate; the rotor wing's film modes (`pan2024_dw_a`) then diverge two-way
     (status 2 at 80 to 1280 steps per period), and solve with `"chord-line"` (Floquet
     multiplier 0.02). The added mass (`added_mass_matrix`) is the chord line's in both.
     """

@@ -3,7 +3,7 @@
 A manifest is a TOML file (`flapjax calibrate MANIFEST.toml`):
 
 ```toml
-model = "mohren2015"               # preset name or config TOML (relative to the manifest)
+model = "mohren2015-beam"          # preset name or config TOML (relative to the manifest)
 set = ["aero.model=normal-drag"]   # optional --set overrides of the model config
 steps = 60                         # optional: Adam steps before Gauss-Newton (default 60)
 orders = [1, 3]                    # harmonics fitted (default [1, 3])

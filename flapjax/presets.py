@@ -41,8 +41,10 @@ def schwab2019(medium: str = "air", coupling: str = "two-way", structure: str = 
 schwab2019.__doc__ += "\n" + (schwab2019_config.__doc__ or "")
 
 def mohren2015(rotation: str | None = None, axis: str = "x", frame: str = "inertial",
-              structure: str = "beam"):
-    """The flapping plate of `004_...txt` as a `FlappingWing` (see `mohren2015_config`)."""
+              structure: str = "plate"):
+    """The flapping plate of `004_...txt` as a `FlappingWing` (see `mohren2015_config`): plate
+    modes (`structure="plate"`, the presets `mohren2015*`) or beam modes (`"beam"`,
+    `mohren2015-beam*`)."""
     return build_model(mohren2015_config(rotation, axis, frame, structure))
 
 
@@ -60,10 +62,10 @@ def resonant_wing_model2(structure: str = "plate"):
     return build_model(resonant_wing_config(2, structure))
 
 
-def pan2024_dw_a(structure: str = "beam"):
-    """The wing DW-A of `002_...txt` as a `FlappingWing` (see `pan2024_config`): beam modes
-    (`structure="beam"`, the preset `pan2024_dw_a`) or plate modes of the film with the
-    leading-edge beam and the chordwise sub-beams (`"plate"`, `pan2024_dw_a-plate`)."""
+def pan2024_dw_a(structure: str = "plate"):
+    """The wing DW-A of `002_...txt` as a `FlappingWing` (see `pan2024_config`): plate modes of
+    the film with the leading-edge beam and the chordwise sub-beams (`structure="plate"`, the
+    preset `pan2024_dw_a`) or beam modes (`"beam"`, `pan2024_dw_a-beam`)."""
     return build_model(pan2024_config(structure))
 
 

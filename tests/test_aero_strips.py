@@ -52,7 +52,7 @@ FAST = ("plate chord-line suction",)
 @functools.lru_cache
 def _model(case):
     if case == "rotor":
-        return build_model(PRESETS["pan2024_dw_a"]())
+        return build_model(PRESETS["pan2024_dw_a-beam"]())
     source, aero = CASES[case]
     return build_model(_config(source, **aero))
 

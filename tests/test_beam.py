@@ -179,7 +179,7 @@ def test_mass_moments_equal_area_quadrature():
 
 
 def test_flapjax_mass_normalised_to_1e10():
-    wing = build_wing(PRESETS["pan2024_dw_a"]())
+    wing = build_wing(PRESETS["pan2024_dw_a-beam"]())
     asm_K, asm_M = fj.beam_matrices(wing, 40)
     from flapjax.modes.beam import _beam_core, _gauge_elements, beam_mesh
 
@@ -276,7 +276,7 @@ def test_schwab2019_beam_frequency():
 def test_mohren2015_modes():
     # 004_...txt ch. 4.3: measured 22.5 Hz (bending) and 122.5 Hz (twisting); the thesis'
     # computed eigenfrequencies are "quite a bit lower". Plate mass 1.5e-4 kg (dimensions).
-    cfg = PRESETS["mohren2015"]()
+    cfg = PRESETS["mohren2015-beam"]()
     wing = build_wing(cfg)
     m = build_modes(cfg, wing)
     f = np.asarray(m.natural_frequency) / (2 * np.pi)
@@ -305,7 +305,7 @@ def test_resonant_wing_modes():
 
 def test_pan2024_geometry():
     # 002_...txt sect. 2.1-2.2: semi-span 160 mm, aspect ratio R/c = 2.67, LE beam 3.5 -> 1.5 mm
-    cfg = PRESETS["pan2024_dw_a"]()
+    cfg = PRESETS["pan2024_dw_a-beam"]()
     wing = build_wing(cfg)
     np.testing.assert_allclose(0.160 / float(wing.section(jnp.zeros(1)).chord[0]), 2.67,
                                rtol=0.01)
@@ -393,7 +393,7 @@ def _cli(*args):
 
 @pytest.mark.slow
 def test_cli_modes_json_and_plot(tmp_path):
-    r = _cli("modes", "mohren2015", "--json", "--plot", str(tmp_path / "m.png"))
+    r = _cli("modes", "mohren2015-beam", "--json", "--plot", str(tmp_path / "m.png"))
     assert r.returncode == 0, r.stderr
     out = json.loads(r.stdout)
     assert len(out["natural_frequency_hz"]) == 3

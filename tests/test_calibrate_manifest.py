@@ -32,7 +32,7 @@ BRIDGE = Bridge(bridge="quarter", gain=100.0)  # 19.6 microstrain per count: no 
 
 
 def _config():
-    cfg = load_config("mohren2015")
+    cfg = load_config("mohren2015-beam")
     cfg["aero"] = {"model": "normal-drag", "C": 3.0, "density": 1.22, "coupling": "two-way",
                    "linearised": True}
     cfg["modes"].pop("mass_proportional_damping", None)

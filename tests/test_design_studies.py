@@ -182,7 +182,7 @@ def _direct(written, layer, stations, v, outputs):
 
 
 def test_rotor_strip_converges_and_no_move_improves_it():
-    cfg = PRESETS["pan2024_dw_a"]()
+    cfg = PRESETS["pan2024_dw_a-beam"]()
     cfg["modes"].update(elements=6)
     cfg["aero"]["sign_width"] = 0.25  # notebook 06: a differentiable drag sign
     tol = 1e-4  # notebook 06: the pole of lift per power makes the scaled gradient ~40

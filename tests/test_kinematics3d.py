@@ -161,7 +161,7 @@ def test_bad_kinematics():
 
 @pytest.fixture(scope="module")
 def mohren():
-    return build_model(PRESETS["mohren2015"]())
+    return build_model(PRESETS["mohren2015-beam"]())
 
 
 def _with_kinematics(model, kin):
@@ -213,14 +213,14 @@ def test_gravity_static_deflection():
 def test_config_kinematics_types_and_body_rotation():
     from flapjax.config import apply_set, build_kinematics, to_toml, validate
 
-    cfg = PRESETS["mohren2015-periodic-y"]()
+    cfg = PRESETS["mohren2015-beam-periodic-y"]()
     kin = build_model(cfg).kinematics
     assert isinstance(kin, BodyRotation) and kin.cycles == 10
     np.testing.assert_allclose(kin.axis, [0.0, 1.0, 0.0])
     import tomllib
 
     assert tomllib.loads(to_toml(cfg))["kinematics"]["body_rotation"]["frequency_hz"] == 3.0
-    cfg2 = apply_set(PRESETS["mohren2015"](), "kinematics.body_rotation.rate_hz=3")
+    cfg2 = apply_set(PRESETS["mohren2015-beam"](), "kinematics.body_rotation.rate_hz=3")
     validate(cfg2)
     assert build_kinematics(cfg2["kinematics"]).rate == pytest.approx(6 * np.pi)
     with pytest.raises(fj.ConfigError, match="body_rotation.spin"):
@@ -239,7 +239,7 @@ def test_cli_steady_reports_sidebands():
     import json
     from pathlib import Path
 
-    r = run_cli("steady", "mohren2015-periodic-x", "--json",
+    r = run_cli("steady", "mohren2015-beam-periodic-x", "--json",
                 cwd=Path(__file__).resolve().parents[1])
     assert r.returncode == 0, r.stderr
     out = json.loads(r.stdout)
@@ -260,10 +260,10 @@ def test_mohren_table_5_1_periodic_rotations():
     13 Hz; order-of-magnitude agreement (within a factor 3) is what is asserted."""
     from flapjax.presets import mohren2015
 
-    y = _difference_spectrum(mohren2015("periodic", "y"))
+    y = _difference_spectrum(mohren2015("periodic", "y", structure="beam"))
     assert np.argmax(y) == 3
     assert 1.34e-6 / 3 < y[3] < 1.34e-6 * 3
-    x = _difference_spectrum(mohren2015("periodic", "x"))
+    x = _difference_spectrum(mohren2015("periodic", "x", structure="beam"))
     assert set(np.argsort(x)[::-1][:2]) == {7, 13}
     assert 1.08e-6 / 3 < x[7] < 1.08e-6 * 3 and 1.08e-6 / 3 < x[13] < 1.08e-6 * 3
 
@@ -277,7 +277,7 @@ def test_constant_rotation_gives_no_twist_in_the_modal_model():
     from flapjax.presets import mohren2015
 
     for axis in ("x", "y"):
-        d = _difference_spectrum(mohren2015("constant", axis))
+        d = _difference_spectrum(mohren2015("constant", axis, structure="beam"))
         assert np.max(d) < 1e-11  # round-off: 6e-13, against 1e-6 for periodic rotation
 
 
@@ -290,7 +290,7 @@ def test_constant_rotation_in_the_thesis_frame_table_5_1():
     its analytic model has no response; so does flapjax in this frame (round-off)."""
     from flapjax.presets import mohren2015
 
-    model = mohren2015("constant", "x", frame="wing")
+    model = mohren2015("constant", "x", frame="wing", structure="beam")
     m = model.kinematics.motion(jnp.asarray(0.013))
     phi_d = jax.grad(model.kinematics.flapping.angle)(jnp.asarray(0.013))
     np.testing.assert_allclose(m.omega, [phi_d, 0.0, 6 * np.pi], rtol=1e-12, atol=1e-12)
@@ -305,14 +305,14 @@ def test_constant_rotation_in_the_thesis_frame_table_5_1():
     assert 4.15e-6 / 2 < abs(c[10]) < 4.15e-6 * 2
     back = eqx.tree_at(lambda m: m.kinematics.rate, model, -model.kinematics.rate)
     np.testing.assert_allclose(spectrum(back)[10], -c[10], rtol=1e-6)
-    assert np.max(np.abs(spectrum(mohren2015("constant", "y", frame="wing")))) < 1e-11
+    assert np.max(np.abs(spectrum(mohren2015("constant", "y", frame="wing", structure="beam")))) < 1e-11
 
 
 def test_sweep_refuses_body_rotation_frequencies():
     from flapjax.presets import mohren2015
     from flapjax.sweeps import sweep
 
-    m = mohren2015("periodic", "y")
+    m = mohren2015("periodic", "y", structure="beam")
     for path in ("kinematics.frequency_hz", "kinematics.flapping.frequency"):
         with pytest.raises(fj.ConfigError, match="1/gcd"):
             sweep(m, {path: [2.0, 3.0]})

@@ -148,7 +148,7 @@ def test_passive_rotation_rate_zeroes_the_mean_yaw_moment():
     RW wings at 10.5 Hz (sect. 3.3.3); the coarse quasi-steady model here gives the same order."""
     from flapjax.loads import passive_rotation_rate
 
-    cfg = PRESETS["pan2024_dw_a"]()
+    cfg = PRESETS["pan2024_dw_a-beam"]()
     cfg["modes"].update(elements=6)
     cfg["aero"]["sign_width"] = 0.05
     model, wing = build_model(cfg), build_wing(cfg)

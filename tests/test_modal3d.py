@@ -36,7 +36,7 @@ def _as_general(modes: Modes) -> Modes:
 @pytest.fixture(scope="module")
 def rotating_models():
     """Mohren's plate under constant body rotation (three-axis frame motion), with gravity."""
-    base = mohren2015("constant", axis="x")
+    base = mohren2015("constant", axis="x", structure="beam")
     model = dataclasses.replace(base, gravity=9.81)
     return model, dataclasses.replace(model, modes=_as_general(model.modes))
 
@@ -169,7 +169,7 @@ def test_transverse_only_plate_modes_reduce_exactly():
     inertia of the sections, the in-plane mode) they differ."""
     from flapjax.modes.plate import plate_modes
 
-    model = mohren2015("constant", axis="y")
+    model = mohren2015("constant", axis="y", structure="beam")
     wing = fj.config.build.build_wing(fj.config.published.mohren2015_config("constant", "y"))
     full = plate_modes(wing, 3, elements=8, chord_elements=4, damping_ratio=0.01)
     n = full.count

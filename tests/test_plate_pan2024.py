@@ -1,5 +1,5 @@
 """Chordwise beam stiffeners (`flapjax.modes.stiffener.ChordwiseBeam`) and the plate preset of
-the rotor wing DW-A of `002_587c5dec4a8e472e.txt` (`pan2024_dw_a-plate`)."""
+the rotor wing DW-A of `002_587c5dec4a8e472e.txt` (`pan2024_dw_a`)."""
 
 import copy
 

@@ -117,7 +117,7 @@ def test_twist_enters_the_two_way_angle_of_attack():
     from flapjax.config import build_modes
     from flapjax.presets import PRESETS
 
-    modes = build_modes(PRESETS["mohren2015"]())
+    modes = build_modes(PRESETS["mohren2015-beam"]())
     k = list(modes.character).index("torsion")
     q = jnp.zeros(modes.count).at[k].set(1e-3)
     mo = revolving(np.deg2rad(30), 20.0).motion(jnp.asarray(0.0))

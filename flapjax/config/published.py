@@ -330,7 +330,7 @@ def pan2024_config(structure: str = "beam") -> dict:
     - Two modes (21.7 Hz bending, 89.4 Hz coupled): with the third (136 Hz) the Newton solve of
       the quasi-steady rotor does not converge (open issue).
     - Damping 2 % per mode (not given).
-    - `structure="plate"` (the preset `pan2024_dw_a-plate`): flat-shell plate modes
+    - `structure="plate"` (the preset `pan2024_dw_a`): flat-shell plate modes
       (`flapjax.modes.plate`, 20 x 6 elements, the root edge clamped) of the film with
       - the leading-edge strip as a beam stiffener on the leading-edge mesh line
         (`[modes] beam_layers`; its axis 0.3 mm above the film on a rigid link, at its true
@@ -424,27 +424,26 @@ CONFIGS = {
         lambda: schwab2019_config("air", "one-way", "plate", "top"),
     "schwab2019-vacuum-plate-bonded":
         lambda: schwab2019_config("vacuum", "two-way", "plate", "top"),
-    "mohren2015": mohren2015_config,
-    "mohren2015-constant-x": lambda: mohren2015_config("constant", "x"),
-    "mohren2015-constant-y": lambda: mohren2015_config("constant", "y"),
-    "mohren2015-periodic-x": lambda: mohren2015_config("periodic", "x"),
-    "mohren2015-periodic-y": lambda: mohren2015_config("periodic", "y"),
-    "mohren2015-constant-x-thesis": lambda: mohren2015_config("constant", "x", "wing"),
-    "mohren2015-plate": lambda: mohren2015_config(structure="plate"),
-    "mohren2015-plate-constant-x": lambda: mohren2015_config("constant", "x",
-                                                             structure="plate"),
-    "mohren2015-plate-constant-y": lambda: mohren2015_config("constant", "y",
-                                                             structure="plate"),
-    "mohren2015-plate-periodic-x": lambda: mohren2015_config("periodic", "x",
-                                                             structure="plate"),
-    "mohren2015-plate-periodic-y": lambda: mohren2015_config("periodic", "y",
-                                                             structure="plate"),
+    # the source's wing is a plate: the plain names are plate modes, the beam ones `-beam`
+    "mohren2015": lambda: mohren2015_config(structure="plate"),
+    "mohren2015-constant-x": lambda: mohren2015_config("constant", "x", structure="plate"),
+    "mohren2015-constant-y": lambda: mohren2015_config("constant", "y", structure="plate"),
+    "mohren2015-periodic-x": lambda: mohren2015_config("periodic", "x", structure="plate"),
+    "mohren2015-periodic-y": lambda: mohren2015_config("periodic", "y", structure="plate"),
+    "mohren2015-constant-x-thesis": lambda: mohren2015_config("constant", "x", "wing",
+                                                              structure="plate"),
+    "mohren2015-beam": mohren2015_config,
+    "mohren2015-beam-constant-x": lambda: mohren2015_config("constant", "x"),
+    "mohren2015-beam-constant-y": lambda: mohren2015_config("constant", "y"),
+    "mohren2015-beam-periodic-x": lambda: mohren2015_config("periodic", "x"),
+    "mohren2015-beam-periodic-y": lambda: mohren2015_config("periodic", "y"),
+    "mohren2015-beam-constant-x-thesis": lambda: mohren2015_config("constant", "x", "wing"),
     "resonant_wing_model1": lambda: resonant_wing_config(1, "plate"),
     "resonant_wing_model2": lambda: resonant_wing_config(2, "plate"),
     "resonant_wing_model1-beam": lambda: resonant_wing_config(1),
     "resonant_wing_model2-beam": lambda: resonant_wing_config(2),
-    "pan2024_dw_a": pan2024_config,
-    "pan2024_dw_a-plate": lambda: pan2024_config("plate"),
+    "pan2024_dw_a": lambda: pan2024_config("plate"),
+    "pan2024_dw_a-beam": pan2024_config,
 }
 
 #: one-line description of each preset (`flapjax presets`).
@@ -460,26 +459,30 @@ DESCRIPTIONS = {
     "schwab2019-air-plate-bonded": "paper wing in air, plate FE modes, patch bonded on top",
     "schwab2019-air-one-way-plate-bonded": "paper wing in air, one-way drag, patch on top",
     "schwab2019-vacuum-plate-bonded": "paper wing in vacuum, plate FE modes, patch on top",
-    "mohren2015": "flapping acrylic plate of 004_...txt, two strain probes, no body rotation",
-    "mohren2015-constant-x": "004_...txt plate under constant body rotation about thesis X",
-    "mohren2015-constant-y": "004_...txt plate under constant body rotation about thesis Y",
-    "mohren2015-periodic-x": "004_...txt plate under periodic body rotation about thesis X",
-    "mohren2015-periodic-y": "004_...txt plate under periodic body rotation about thesis Y",
-    "mohren2015-constant-x-thesis": "constant X rotation, body rate fixed in wing axes "
-                                    "(thesis eq. 3.20)",
-    "mohren2015-plate": "004_...txt plate with plate modes (in-plane mode kept), no rotation",
-    "mohren2015-plate-constant-x": "plate modes, constant body rotation about thesis X",
-    "mohren2015-plate-constant-y": "plate modes, constant body rotation about thesis Y",
-    "mohren2015-plate-periodic-x": "plate modes, periodic body rotation about thesis X",
-    "mohren2015-plate-periodic-y": "plate modes, periodic body rotation about thesis Y",
+    "mohren2015": "flapping acrylic plate of 004_...txt, plate modes (in-plane mode kept), "
+                  "two strain probes, no body rotation",
+    "mohren2015-constant-x": "004_...txt plate modes, constant body rotation about thesis X",
+    "mohren2015-constant-y": "004_...txt plate modes, constant body rotation about thesis Y",
+    "mohren2015-periodic-x": "004_...txt plate modes, periodic body rotation about thesis X",
+    "mohren2015-periodic-y": "004_...txt plate modes, periodic body rotation about thesis Y",
+    "mohren2015-constant-x-thesis": "plate modes, constant X rotation, body rate fixed in wing "
+                                    "axes (thesis eq. 3.20)",
+    "mohren2015-beam": "004_...txt plate as beam modes, two strain probes, no body rotation",
+    "mohren2015-beam-constant-x": "beam modes, constant body rotation about thesis X",
+    "mohren2015-beam-constant-y": "beam modes, constant body rotation about thesis Y",
+    "mohren2015-beam-periodic-x": "beam modes, periodic body rotation about thesis X",
+    "mohren2015-beam-periodic-y": "beam modes, periodic body rotation about thesis Y",
+    "mohren2015-beam-constant-x-thesis": "beam modes, constant X rotation, body rate fixed in "
+                                         "wing axes (thesis eq. 3.20)",
     "resonant_wing_model1": "resonant CFRP-rod/EPP wing of 003_...txt, model 1, plate + rod "
                             "modes, quasi-steady air",
     "resonant_wing_model2": "resonant CFRP-rod/EPP wing of 003_...txt, model 2, plate + rod "
                             "modes, quasi-steady air",
     "resonant_wing_model1-beam": "resonant wing model 1 with beam modes (bending + torsion)",
     "resonant_wing_model2-beam": "resonant wing model 2 with beam modes (bending + torsion)",
-    "pan2024_dw_a": "flapping-wing rotor wing DW-A of 002_...txt, quasi-steady air",
-    "pan2024_dw_a-plate": "rotor wing DW-A, plate modes: film + leading-edge beam + chordwise "
-                          "sub-beams",
+    "pan2024_dw_a": "flapping-wing rotor wing DW-A of 002_...txt, plate modes: film + "
+                    "leading-edge beam + chordwise sub-beams, quasi-steady air",
+    "pan2024_dw_a-beam": "rotor wing DW-A with beam modes (the leading-edge beam), quasi-steady "
+                         "air",
 }
 assert set(DESCRIPTIONS) == set(CONFIGS)
