@@ -171,7 +171,7 @@ def _parser() -> argparse.ArgumentParser:
                     help="write the modes as a mode table ([modes] source = beam or plate; read "
                          "back with source = table, flapjax.modes.table)")
     op = sub.add_parser("optimize", help="gradient-based design of the wing's stiffness")
-    op.add_argument("config", help="TOML file or preset name ([modes] source = beam)")
+    op.add_argument("config", help="TOML file or preset name ([modes] source = beam or plate)")
     op.add_argument("--design", required=True, metavar="DESIGN.toml",
                     help="design variables, objective, constraints (flapjax.design.load_design)")
     op.add_argument("--set", action="append", default=[], metavar="PATH=VALUE")

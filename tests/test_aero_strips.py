@@ -128,7 +128,7 @@ def test_jacobian_of_the_variational_equation_equals_jacfwd(case):
     """`ReducedSystem.phase_jacobian` (the force's Jacobian from two per-strip tangents, the
     linear part's with the force held) against `jax.jacfwd` of the per-point vector field,
     the previous implementation's tangent, at states of about 1 mm and 2 phases. The rotor
-    (`pan2024_dw_a`) has chordwise flow, so the twist term dQ/dq is not zero."""
+    (`pan2024_dw_a-beam`) has chordwise flow, so the twist term dQ/dq is not zero."""
     m = _model(case)
     system = m.reduced()
     assert system.has_jacobian

@@ -301,3 +301,68 @@ def test_eigen_derivative_equals_the_chain_rule_and_its_transpose():
     lhs = float(lbar @ dl1 + jnp.sum(Vbar * dV1))
     rhs = float(jnp.sum(Kbar * dK) + jnp.sum(Mbar * dM))
     assert rhs == pytest.approx(lhs, rel=1e-10)
+
+
+def _two_node_problem(lams, rng):
+    """K, M in `plate._solve`'s layout (two nodes: translations t, rotations r) with the
+    generalised eigenvalues `lams` on t; r stiff and light."""
+    t, r = np.r_[0:3, 6:9], np.r_[3:6, 9:12]
+    Mtt = np.eye(6) + 0.2 * (lambda a: a @ a.T)(rng.standard_normal((6, 6)))
+    L = np.linalg.cholesky(Mtt)
+    Q, _ = np.linalg.qr(rng.standard_normal((6, 6)))
+    K, M = np.zeros((12, 12)), np.zeros((12, 12))
+    K[np.ix_(t, t)], M[np.ix_(t, t)] = L @ Q @ np.diag(lams) @ Q.T @ L.T, Mtt
+    K[np.ix_(r, r)], M[np.ix_(r, r)] = 1e3 * np.eye(6), 1e-3 * np.eye(6)
+    sym = lambda a: 0.5 * (a + a.T)  # noqa: E731
+    dK, dM = sym(rng.standard_normal((12, 12))), sym(rng.standard_normal((12, 12))) * 0.1
+    return K, M, dK, dM
+
+
+def _solve_and_tangent(K, M, dK, dM, count):
+    from flapjax.modes import plate as P
+
+    free = np.ones(12, bool)
+    solve = jax.jit(lambda K, M: P._solve(K, M, free, count))
+    jvp = jax.jit(lambda *a: jax.jvp(lambda K, M: P._solve(K, M, free, count), a[:2], a[2:]))
+    return solve, jvp(K, M, dK, dM)
+
+
+def test_eigen_derivative_of_a_degenerate_pair_keeps_the_basis_orthonormal():
+    """A generalised problem with an exactly repeated eigenvalue (1, 2, 2, 5, 7, 9), t and r
+    coupled through K and M: along a random symmetric (dK, dM) the kept modes stay
+    M-orthonormal to first order, and the cluster's projector V_c V_c^T and eigenvalue sum
+    (basis-invariant) match central differences."""
+    K, M, dK, dM = _two_node_problem([1.0, 2.0, 2.0, 5.0, 7.0, 9.0], np.random.default_rng(3))
+    solve, ((lam, V), (dlam, dV)) = _solve_and_tangent(K, M, dK, dM, 4)
+    np.testing.assert_allclose(lam, [1.0, 2.0, 2.0, 5.0], rtol=1e-10)
+    dorth = dV.T @ M @ V + V.T @ dM @ V + V.T @ M @ dV
+    np.testing.assert_allclose(dorth, 0.0, atol=1e-10)
+
+    def invariants(K, M):
+        lam, V = solve(K, M)
+        return np.asarray(V[:, 1:3] @ V[:, 1:3].T), float(lam[1] + lam[2])
+
+    h = 1e-5
+    (Pp, sp), (Pm, sm) = invariants(K + h * dK, M + h * dM), invariants(K - h * dK, M - h * dM)
+    dP = np.asarray(dV[:, 1:3] @ V[:, 1:3].T + V[:, 1:3] @ dV[:, 1:3].T)
+    np.testing.assert_allclose(dP, (Pp - Pm) / (2 * h), atol=1e-6 * np.abs(dP).max())
+    assert float(dlam[1] + dlam[2]) == pytest.approx((sp - sm) / (2 * h), rel=1e-7)
+
+
+def test_eigen_derivative_of_close_modes_below_stiff_ones():
+    """Distinct low modes (1, 1.001, 3) under stiff ones (1e6, 2e6, 3e6), as a film's panel
+    modes sit under a membrane's: the degeneracy test is relative to the pair's own
+    eigenvalues, so the 1e-3 gap keeps its terms (a threshold scaled by the spectrum's largest
+    eigenvalue, 3e-3, dropped them and gave a wrong derivative). Mode 1's projector against
+    central differences."""
+    K, M, dK, dM = _two_node_problem([1.0, 1.001, 3.0, 1e6, 2e6, 3e6],
+                                     np.random.default_rng(5))
+    solve, ((lam, V), (dlam, dV)) = _solve_and_tangent(K, M, 1e-4 * dK, 1e-4 * dM, 3)
+    # along the scaled tangent: 1e-5, inside the 1e-3 gap (truncation ~1e-4) and above the
+    # eigen-solve's absolute noise, eps x 3e6 ~ 7e-10 (noise ~1e-4)
+    h = 1e-1
+    Pp, Pm = (np.asarray(solve(K + s * h * 1e-4 * dK, M + s * h * 1e-4 * dM)[1][:, :1])
+              for s in (1, -1))
+    fd = (Pp @ Pp.T - Pm @ Pm.T) / (2 * h)
+    dP = np.asarray(dV[:, :1] @ V[:, :1].T + V[:, :1] @ dV[:, :1].T)
+    np.testing.assert_allclose(dP, fd, atol=1e-3 * np.abs(fd).max())

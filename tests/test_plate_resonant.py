@@ -6,10 +6,12 @@ Published (sect. 3.2, Fig. 9; sect. 4, Fig. 11): model 2 thrust peaks at 35.9 gf
 leads the flapping by about 95 deg. Model 1: 18.7 gf at 45.9 Hz (measured).
 
 Measured here (README "Plate wings"): model 2 peaks at 60 Hz with 31.6 gf among the orbits the
-solver reports stable; between 35 and 57.5 Hz the quasi-steady orbits are unstable (a Floquet
-multiplier up to 1.16), and at the peak the chord line of the 50 % section turns to a slope of
-2.1 (an angle of 64.6 deg, half range; fundamental 72.8 deg), leading by 100 deg. The strip
-model is small-rotation there (README "Plate wings" says what that leaves out).
+solver reports stable (stable at 20-30, 60 and 65 Hz only); at 35-55 and 70-75 Hz the
+quasi-steady orbits are unstable (Floquet multipliers up to 1.9) and at 80-90 Hz the solve fails, and at the peak the chord line of the 50 % section turns to a slope of
+2.1 (an angle of 64.6 deg, half range; fundamental 72.8 deg), leading by 100 deg. These are
+the linear model's numbers far outside its small-rotation range (the model warns): the wing
+flaps broadside, so a strip's angle of attack stays 90 deg whatever its feathering, and a
+chord line at 65 deg would stretch the chord 2.3x (README "Plate wings").
 """
 
 import dataclasses
@@ -70,7 +72,9 @@ def test_feathering_at_the_peak_amplitude_and_lead(sweep):
     """sect. 4 (model 2 at 60 Hz, 50 % semi-span): feathering amplitude 58.2 deg, 95.1 deg ahead
     of the flapping; the issue's bands 58 +- 15 deg and 95 +- 25 deg. The amplitude is the half
     range of the deformed chord line's angle over the period (the paper reads its amplitude off
-    the time history, Fig. 11b); the lead is that of the fundamentals."""
+    the time history, Fig. 11b); the lead is that of the fundamentals. The fundamental's
+    amplitude, 72.8 deg, lies at the band's edge; both are the linear model's numbers at a
+    chord-line slope of 2.1, outside its small-rotation range (module docstring)."""
     ok = [r for r in sweep if r[2] == 0]
     f, _, _, _, m, sol = max(ok, key=lambda r: r[1])
     y50 = 0.030 + 0.5 * 0.110  # 50 % of the 110 mm semi-span from the 30 mm arm

@@ -45,13 +45,16 @@ def test_mid_plane_patch_first_frequency_against_the_paper_fe():
     (its own stiffness and mass: a little stiffer net) and well below the bonded patch."""
     m = schwab2019_config("air", "two-way", "plate")["modes"]
     f = {}
-    for patch in ("mid", "top"):
-        cfg = schwab2019_config("air", "two-way", "plate", patch=patch)
+    for patch in ("mid", "top", None):
+        cfg = schwab2019_config("air", "two-way", "plate", patch=patch or "mid")
+        if patch is None:
+            cfg["wing"]["layers"] = []
         f[patch] = float(plate_modes(build_wing(cfg), 1, elements=m["elements"],
                                      chord_elements=m["chord_elements"]
                                      ).natural_frequency[0]) / (2 * np.pi)
     assert f["mid"] == pytest.approx(31.5, rel=0.03)
     assert f["top"] > 1.05 * f["mid"]
+    assert f[None] < f["mid"] < 1.02 * f[None]
 
 
 def test_table3_one_and_two_way_agree_at_the_first_harmonic():

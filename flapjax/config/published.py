@@ -67,9 +67,12 @@ def schwab2019_config(medium: str = "air", coupling: str = "two-way",
       replaces f1 for the dynamics, as for the beam.
     - `patch` (plate only): where the patch's layer sits in the laminate.
       - `"mid"` (default): at the card's mid-plane, so the patch adds its own bending stiffness
-        $E_g t_g^3/12$ and its mass but not its offset. This is the representation the paper's
-        own numbers imply (inferred, not stated in the text): f1 = 31.9 Hz against its ABAQUS
-        31.5 Hz, and a Table 3 1w strain of 344 / 340 microstrain (two-way / one-way) against
+        $E_g t_g^3/12$ and its mass but not its offset. The paper says its FE model includes the
+        gauge ("locally stiffens the wing in a way that cannot be neglected"), and its numbers
+        say that gauge stiffened the wing little: the plain plate fits them as well (31.7 Hz,
+        355 / 351 microstrain). The mid-plane patch is the representation that both includes
+        the gauge and fits its numbers (inferred; the text does not say how the gauge was
+        modelled): f1 = 31.9 Hz against its ABAQUS 31.5 Hz, and a Table 3 1w strain of 344 / 340 microstrain (two-way / one-way) against
         its theory's 350 / 351 (which used the FE mode) and the measured 305 (3w: 103 / 153
         against 69 / 111 and 64.5; the 3w sits on the resonance at 3 x 10 Hz).
       - `"top"`: bonded on the top surface as Table 1 describes it physically. The offset

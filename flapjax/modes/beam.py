@@ -24,8 +24,8 @@ by construction. Every step is differentiable in every section property.
 **Repeated eigenvalues.** The derivative of an eigenvector is
 $dv_i = \sum_{j\ne i} v_j\,(v_j^T dA\, v_i)/(\lambda_i - \lambda_j)$, which is undefined when
 two eigenvalues coincide (a bending and a torsion mode crossing while a design changes). Our
-`eigh` drops the terms whose gap is below `DEGENERATE_GAP` times the spectral scale: within a
-degenerate cluster the basis is then held fixed (any rotation of it is an equally valid set of
+`eigh` drops the terms whose gap is below `DEGENERATE_GAP` times the pair's eigenvalues:
+within a degenerate cluster the basis is then held fixed (any rotation of it is an equally valid set of
 modes), and every quantity that depends on the cluster only through its span (the sum of the
 modal responses, the eigenvalues themselves) has the correct derivative; the derivative of one
 vector of an exactly repeated pair is not defined and is not claimed. A warning is issued when
@@ -71,7 +71,9 @@ def _safe_eigh_jvp(primals, tangents):
     vdv = jnp.swapaxes(v, -1, -2) @ da @ v
     dw = jnp.diagonal(vdv, axis1=-2, axis2=-1)
     gap = w[..., None, :] - w[..., :, None]
-    scale = jnp.max(jnp.abs(w), axis=-1, keepdims=True)[..., None]
+    # relative to the pair's own eigenvalues (the spectrum's largest would make distinct low
+    # modes "degenerate" when stiff DOFs sit far above them)
+    scale = jnp.maximum(jnp.abs(w)[..., None, :], jnp.abs(w)[..., :, None])
     ok = jnp.abs(gap) > DEGENERATE_GAP * scale
     F = jnp.where(ok, 1.0 / jnp.where(ok, gap, 1.0), 0.0)
     dv = v @ (F * vdv)

@@ -72,7 +72,8 @@ $L^{-1}K_r L^{-T}$ ($M_r = LL^T$), as `flapjax.modes.beam`: every step is differ
 every station value. Mode vectors $v = T v_t$ satisfy $v^T M v = \delta$. The solve's derivative is
 not the chain rule through the Cholesky factors and triangular inverses (2.7-3.5x the solve in
 reverse mode) but the eigenproblem's own (`_solve_jvp`: the condensation's derivative, then
-Nelson's modal expansion over all eigenpairs), O(n^2) per kept mode, 1.2x the solve.
+the modal expansion over all eigenpairs, Fox & Kapoor 1968), O(n^2) per kept mode, 1.2x the
+solve.
 
 **Modes.** The area quadrature runs along the strips of the mesh: `span_points` Gauss points in
 $\eta$ per element row times `chord_points` Gauss points in $\xi$ per chordwise element (a strip
@@ -606,7 +607,8 @@ def _solve(K, M, free, count):
 
     `free` (numpy bool mask) and `count` are static. The derivative is the generalised
     eigenproblem's own (`_solve_jvp`), not the chain rule through the Cholesky factors and
-    triangular inverses, which cost 2.7x the solve in reverse mode (measured, 894 DOFs)."""
+    triangular inverses, which cost 2.7-3.5x the solve in reverse mode (measured on the resonant
+    wing: 762 free DOFs, 444 after condensation)."""
     lam, Phi, X, _ = _solve_parts(K, M, free)
     return lam[:count], _full(Phi[:, :count], X, free)
 
@@ -625,8 +627,12 @@ def _solve_jvp(free, count, primals, tangents):
     - with $P = \Phi^T dK_r \Phi_c$, $Q = \Phi^T dM_r \Phi_c$ (kept columns $c$):
       $d\lambda_i = P_{ii} - \lambda_i Q_{ii}$ and $d\phi_i = \Phi C_{:i}$,
       $C_{ji} = (P_{ji} - \lambda_i Q_{ji})/(\lambda_i - \lambda_j)$ for $j \ne i$,
-      $C_{ii} = -Q_{ii}/2$ (Nelson's normalisation; pairs within `DEGENERATE_GAP` are dropped,
-      as in `safe_eigh`);
+      $C_{ii} = -Q_{ii}/2$ (the modal expansion of Fox & Kapoor 1968, with the mass
+      normalisation);
+    - a pair whose gap is below `DEGENERATE_GAP` times its own eigenvalues is degenerate: its
+      terms take $C_{ji} = -Q_{ji}/2$, the symmetric split of the normalisation
+      ($C_{ij} + C_{ji} = -Q_{ij}$), so the cluster's basis stays M-orthonormal and its span
+      (and every quantity that depends only on it) has the right derivative;
     - $dv = [d\phi;\; dX\,\phi + X d\phi]$.
 
     Every product is thin (n x n times n x count), so the tangent costs O(n^2 count)."""
@@ -655,12 +661,14 @@ def _solve_jvp(free, count, primals, tangents):
     Q = Phi.T @ dMr_phi
     G = P - lc[None, :] * Q
     gap = lc[None, :] - lam[:, None]  # lambda_i - lambda_j, (t, c)
-    scale = jnp.max(jnp.abs(lam))
+    # relative to the pair's own eigenvalues, not the spectrum's largest (the membrane DOFs'
+    # ~1e13 would make distinct low modes of a film "degenerate")
+    scale = jnp.maximum(jnp.abs(lc)[None, :], jnp.abs(lam)[:, None])
     ok = jnp.abs(gap) > DEGENERATE_GAP * scale
     C = jnp.where(ok, G / jnp.where(ok, gap, 1.0), 0.0)
     idx = np.arange(count)
     diag = np.arange(len(t))[:, None] == idx[None, :]
-    C = jnp.where(diag, -0.5 * Q, C)
+    C = jnp.where(diag | ~ok, -0.5 * Q, C)
     dlam = G[idx, idx]
     dphi = Phi @ C
     dV = (jnp.zeros((len(free), count)).at[t].set(dphi, unique_indices=True)
