@@ -22,8 +22,11 @@ import time
 import equinox as eqx
 import jax
 import jax.numpy as jnp
+import numpy as np
 
 import flapjax as fj
+from flapjax.design import DesignProblem, Objective, Spanwise
+from flapjax.presets import PRESETS
 
 
 def _best(fn, x, repeats):
@@ -53,11 +56,6 @@ def main(argv=None):
 
 
 def design_steps(a):
-    import numpy as np
-
-    from flapjax.design import DesignProblem, Objective, Spanwise
-    from flapjax.presets import PRESETS
-
     cases = {}
     cfg = PRESETS["schwab2019-air-beam"]()
     cfg["modes"].update(elements=10, count=1, damping_ratio=[0.0129])

@@ -133,7 +133,7 @@ def main():
     warm_grad = best(grad, th0)
     g_own = np.asarray(grad(th0))
 
-    from flapjax.modes import plate as plate_mod
+    from flapjax.modes import plate as plate_mod  # after the cold runs, as the imports above
 
     own_solve = plate_mod._solve
 

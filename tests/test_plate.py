@@ -12,6 +12,7 @@ from flapjax.config import build_modes, validate
 from flapjax.config.published import resonant_wing_config
 from flapjax.errors import InputError
 from flapjax.modes import beam_modes, plate_matrices, plate_modes
+from flapjax.modes import plate as P
 from flapjax.wing import Layer, StrainGauge, Wing
 
 
@@ -266,8 +267,6 @@ def test_eigen_derivative_equals_the_chain_rule_and_its_transpose():
     the chain rule through the Cholesky factors and triangular inverses of its primal
     (`_solve_parts`), along the tangent of (K, M) that a thickness change makes; and reverse mode
     (the transposed rule) against the forward rule: <V-bar, J t> = <J^T V-bar, t>."""
-    from flapjax.modes import plate as P
-
     wing = _station_wing(jnp.array([1.0e-3, 0.8e-3, 0.6e-3]))
     s, eta = P.mesh_lines(wing, 4, 2)
 
@@ -319,8 +318,6 @@ def _two_node_problem(lams, rng):
 
 
 def _solve_and_tangent(K, M, dK, dM, count):
-    from flapjax.modes import plate as P
-
     free = np.ones(12, bool)
     solve = jax.jit(lambda K, M: P._solve(K, M, free, count))
     jvp = jax.jit(lambda *a: jax.jvp(lambda K, M: P._solve(K, M, free, count), a[:2], a[2:]))
