@@ -305,7 +305,8 @@ def test_constant_rotation_in_the_thesis_frame_table_5_1():
     assert 4.15e-6 / 2 < abs(c[10]) < 4.15e-6 * 2
     back = eqx.tree_at(lambda m: m.kinematics.rate, model, -model.kinematics.rate)
     np.testing.assert_allclose(spectrum(back)[10], -c[10], rtol=1e-6)
-    assert np.max(np.abs(spectrum(mohren2015("constant", "y", frame="wing", structure="beam")))) < 1e-11
+    wing_frame_y = mohren2015("constant", "y", frame="wing", structure="beam")
+    assert np.max(np.abs(spectrum(wing_frame_y))) < 1e-11
 
 
 def test_sweep_refuses_body_rotation_frequencies():

@@ -7,11 +7,12 @@ leads the flapping by about 95 deg. Model 1: 18.7 gf at 45.9 Hz (measured).
 
 Measured here (README "Plate wings"): model 2 peaks at 60 Hz with 31.6 gf among the orbits the
 solver reports stable (stable at 20-30, 60 and 65 Hz only); at 35-55 and 70-75 Hz the
-quasi-steady orbits are unstable (Floquet multipliers up to 1.9) and at 80-90 Hz the solve fails, and at the peak the chord line of the 50 % section turns to a slope of
-2.1 (an angle of 64.6 deg, half range; fundamental 72.8 deg), leading by 100 deg. These are
-the linear model's numbers far outside its small-rotation range (the model warns): the wing
-flaps broadside, so a strip's angle of attack stays 90 deg whatever its feathering, and a
-chord line at 65 deg would stretch the chord 2.3x (README "Plate wings").
+quasi-steady orbits are unstable (Floquet multipliers up to 1.9) and at 80-90 Hz the solve
+fails; at the peak the chord line of the 50 % section turns to a slope of 2.1 (an angle of
+64.6 deg, half range; fundamental 72.8 deg), leading by 100 deg. These are the linear
+model's numbers far outside its small-rotation range (the model warns): the wing flaps
+broadside, so a strip's angle of attack stays 90 deg whatever its feathering, and a chord
+line at 65 deg would stretch the chord 2.3x (README "Plate wings").
 """
 
 import dataclasses

@@ -72,9 +72,10 @@ def schwab2019_config(medium: str = "air", coupling: str = "two-way",
         say that gauge stiffened the wing little: the plain plate fits them as well (31.7 Hz,
         355 / 351 microstrain). The mid-plane patch is the representation that both includes
         the gauge and fits its numbers (inferred; the text does not say how the gauge was
-        modelled): f1 = 31.9 Hz against its ABAQUS 31.5 Hz, and a Table 3 1w strain of 344 / 340 microstrain (two-way / one-way) against
-        its theory's 350 / 351 (which used the FE mode) and the measured 305 (3w: 103 / 153
-        against 69 / 111 and 64.5; the 3w sits on the resonance at 3 x 10 Hz).
+        modelled): f1 = 31.9 Hz against its ABAQUS 31.5 Hz, and a Table 3 1w strain of
+        344 / 340 microstrain (two-way / one-way) against its theory's 350 / 351 (which used
+        the FE mode) and the measured 305 (3w: 103 / 153 against 69 / 111 and 64.5; the 3w
+        sits on the resonance at 3 x 10 Hz).
       - `"top"`: bonded on the top surface as Table 1 describes it physically. The offset
         patch (its own A, B, D: the neutral surface moves under the patch) stiffens the root:
         f1 = 34.1 Hz, and the modal strain under the gauge halves (Table 3 1w 191 / 188), far

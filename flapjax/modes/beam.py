@@ -25,11 +25,11 @@ by construction. Every step is differentiable in every section property.
 $dv_i = \sum_{j\ne i} v_j\,(v_j^T dA\, v_i)/(\lambda_i - \lambda_j)$, which is undefined when
 two eigenvalues coincide (a bending and a torsion mode crossing while a design changes). Our
 `eigh` drops the terms whose gap is below `DEGENERATE_GAP` times the pair's eigenvalues:
-within a degenerate cluster the basis is then held fixed (any rotation of it is an equally valid set of
-modes), and every quantity that depends on the cluster only through its span (the sum of the
-modal responses, the eigenvalues themselves) has the correct derivative; the derivative of one
-vector of an exactly repeated pair is not defined and is not claimed. A warning is issued when
-two of the retained modes are within `DEGENERATE_GAP` of each other.
+within a degenerate cluster the basis is then held fixed (any rotation of it is an equally
+valid set of modes), and every quantity that depends on the cluster only through its span
+(the sum of the modal responses, the eigenvalues themselves) has the correct derivative; the
+derivative of one vector of an exactly repeated pair is not defined and is not claimed. A
+warning is issued when two of the retained modes are within `DEGENERATE_GAP` of each other.
 """
 
 from __future__ import annotations
