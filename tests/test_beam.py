@@ -3,15 +3,18 @@
 import json
 from pathlib import Path
 
+import equinox as eqx
 import jax
 import jax.numpy as jnp
 import numpy as np
 import pytest
 import scipy.linalg
 from conftest import run_cli
+from scipy.optimize import brentq
 
 import flapjax as fj
 from flapjax.config import build_modes, build_wing
+from flapjax.modes.beam import _beam_core, _gauge_elements, beam_mesh
 from flapjax.presets import PRESETS
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -67,8 +70,6 @@ def test_uniform_beam_equals_analytic_model():
 
 
 def eqx_replace_modes(model, modes):
-    import equinox as eqx
-
     return eqx.tree_at(lambda m: m.modes, model, modes)
 
 
@@ -181,7 +182,6 @@ def test_mass_moments_equal_area_quadrature():
 def test_flapjax_mass_normalised_to_1e10():
     wing = build_wing(PRESETS["pan2024_dw_a-beam"]())
     asm_K, asm_M = fj.beam_matrices(wing, 40)
-    from flapjax.modes.beam import _beam_core, _gauge_elements, beam_mesh
 
     nodes = beam_mesh(wing, 40)
     _, d = _beam_core(wing, 3, 2, tuple(float(v) for v in nodes), _gauge_elements(wing, nodes))
@@ -339,7 +339,6 @@ def _vlasov_first_torsion(GJ, EG, Ip, L, guess):
     """First root of the clamped (warping restrained) - free Vlasov bar,
     E Gamma theta'''' - GJ theta'' = w^2 I_p theta, theta(0) = theta'(0) = 0,
     theta''(L) = 0, GJ theta'(L) - E Gamma theta'''(L) = 0 (independent of flapjax)."""
-    from scipy.optimize import brentq
 
     def det(w):
         r = np.sqrt(GJ**2 + 4 * EG * w**2 * Ip)

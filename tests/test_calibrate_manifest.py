@@ -12,6 +12,7 @@ test measured 22.5 Hz, so its harmonics cannot be matched by C and zeta; see the
 
 import json
 import math
+import os
 from pathlib import Path
 
 import equinox as eqx
@@ -217,8 +218,6 @@ def test_bad_manifests_get_one_line_errors_naming_the_key(tmp_path, capsys, text
 
 
 def test_manifest_file_checks(tmp_path, capsys):
-    import os
-
     p = tmp_path / "fifo.toml"
     os.mkfifo(p)  # refused before opening (opening a FIFO blocks)
     assert cli.main(["calibrate", str(p)]) == 2

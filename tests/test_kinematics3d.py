@@ -1,5 +1,9 @@
 """Three-dimensional kinematics, body rotation, base excitation, gravity and twist."""
 
+import json
+import tomllib
+from pathlib import Path
+
 import equinox as eqx
 import jax
 import jax.numpy as jnp
@@ -8,7 +12,7 @@ import pytest
 from conftest import run_cli
 
 import flapjax as fj
-from flapjax.config import apply_set, build_model, load_config
+from flapjax.config import apply_set, build_kinematics, build_model, load_config, to_toml, validate
 from flapjax.kinematics import (
     BaseExcitation,
     BodyRotation,
@@ -20,9 +24,9 @@ from flapjax.kinematics import (
     TriangularStroke,
     flapping_rotor,
 )
-from flapjax.presets import PRESETS
+from flapjax.presets import PRESETS, mohren2015
 from flapjax.solve import _check_steps, auto_steps
-from flapjax.sweeps import SWEEP_MAX_OMEGA_STEP, SWEEP_STEPS
+from flapjax.sweeps import SWEEP_MAX_OMEGA_STEP, SWEEP_STEPS, sweep
 
 D = np.deg2rad
 KINEMATICS = {
@@ -211,13 +215,10 @@ def test_gravity_static_deflection():
 
 
 def test_config_kinematics_types_and_body_rotation():
-    from flapjax.config import apply_set, build_kinematics, to_toml, validate
-
     cfg = PRESETS["mohren2015-beam-periodic-y"]()
     kin = build_model(cfg).kinematics
     assert isinstance(kin, BodyRotation) and kin.cycles == 10
     np.testing.assert_allclose(kin.axis, [0.0, 1.0, 0.0])
-    import tomllib
 
     assert tomllib.loads(to_toml(cfg))["kinematics"]["body_rotation"]["frequency_hz"] == 3.0
     cfg2 = apply_set(PRESETS["mohren2015-beam"](), "kinematics.body_rotation.rate_hz=3")
@@ -236,9 +237,6 @@ def test_config_kinematics_types_and_body_rotation():
 
 @pytest.mark.slow
 def test_cli_steady_reports_sidebands():
-    import json
-    from pathlib import Path
-
     r = run_cli("steady", "mohren2015-beam-periodic-x", "--json",
                 cwd=Path(__file__).resolve().parents[1])
     assert r.returncode == 0, r.stderr
@@ -258,7 +256,6 @@ def test_mohren_table_5_1_periodic_rotations():
     difference at f_r (1.34e-6), periodic Omega_X at f_f +- f_r (1.08e-6). flapjax (plate
     torsion, the thesis' axes mapped by MOHREN2015_AXES): 3.3e-6 at f_r and 4.4e-7 at 7 and
     13 Hz; order-of-magnitude agreement (within a factor 3) is what is asserted."""
-    from flapjax.presets import mohren2015
 
     y = _difference_spectrum(mohren2015("periodic", "y", structure="beam"))
     assert np.argmax(y) == 3
@@ -274,7 +271,6 @@ def test_constant_rotation_gives_no_twist_in_the_modal_model():
     the modal model has no left-right difference at f_f (Table 5.1: 4.15e-6 analytic, 7.30e-6
     FE), see docs/validation.md ("Inertial sensing"). The bending strain still changes
     (centrifugal softening)."""
-    from flapjax.presets import mohren2015
 
     for axis in ("x", "y"):
         d = _difference_spectrum(mohren2015("constant", axis, structure="beam"))
@@ -288,7 +284,6 @@ def test_constant_rotation_in_the_thesis_frame_table_5_1():
     flapjax gives 5.6e-6 at 10 Hz, asserted within a factor 2 of the analytic value, with the
     sign flipping with the rotation direction. For constant Omega_Y the thesis (ch. 5.1) states
     its analytic model has no response; so does flapjax in this frame (round-off)."""
-    from flapjax.presets import mohren2015
 
     model = mohren2015("constant", "x", frame="wing", structure="beam")
     m = model.kinematics.motion(jnp.asarray(0.013))
@@ -310,9 +305,6 @@ def test_constant_rotation_in_the_thesis_frame_table_5_1():
 
 
 def test_sweep_refuses_body_rotation_frequencies():
-    from flapjax.presets import mohren2015
-    from flapjax.sweeps import sweep
-
     m = mohren2015("periodic", "y", structure="beam")
     for path in ("kinematics.frequency_hz", "kinematics.flapping.frequency"):
         with pytest.raises(fj.ConfigError, match="1/gcd"):

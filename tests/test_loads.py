@@ -6,9 +6,16 @@ import numpy as np
 import pytest
 
 import flapjax as fj
-from flapjax.aero import Rotational, Translational
+from flapjax.aero import Rotational, StripState, Translational
 from flapjax.config import build_model, build_wing
-from flapjax.loads import loads, motor_match, rotor_coefficients, section_motion
+from flapjax.kinematics import Harmonic, StrokeDeviationPitch
+from flapjax.loads import (
+    loads,
+    motor_match,
+    passive_rotation_rate,
+    rotor_coefficients,
+    section_motion,
+)
 from flapjax.presets import PRESETS
 
 
@@ -58,7 +65,6 @@ def test_face_on_flapping_has_no_thrust_and_zero_mean_normal_force(paper):
 def test_section_motion_of_a_rigid_pitching_wing(paper):
     """Rigid wing (vacuum, stiff): flapping amplitude = stroke amplitude, feathering = pitch
     amplitude, and a cosine pitch on a sine stroke leads it by 90 deg."""
-    from flapjax.kinematics import Harmonic, StrokeDeviationPitch
 
     model, _ = paper
     kin = StrokeDeviationPitch(frequency=1.0, stroke=Harmonic(np.deg2rad(30)),
@@ -127,7 +133,6 @@ def test_resonant_wing_thrust_peaks_near_first_natural_frequency():
 def test_sign_width_smooths_only_near_zero_normal_velocity():
     """tanh(v_z / w) replaces sgn(v_z) of eq. 1.9: equal to it to 1e-12 where |v_z| >> w, and
     odd and continuous through v_z = 0."""
-    from flapjax.aero import StripState
 
     vz = jnp.array([-2.0, -1e-3, 0.0, 1e-3, 2.0])
     s = StripState(vx=jnp.ones(5), vz=vz, speed=jnp.sqrt(1 + vz**2),
@@ -146,7 +151,6 @@ def test_passive_rotation_rate_zeroes_the_mean_yaw_moment():
     """A free rotor settles where <M . a> = 0 (002_...txt): flapjax's Brent search on steady
     states, checked by a steady solve at the returned rate. The paper measures 45 rad/s for the
     RW wings at 10.5 Hz (sect. 3.3.3); the coarse quasi-steady model here gives the same order."""
-    from flapjax.loads import passive_rotation_rate
 
     cfg = PRESETS["pan2024_dw_a-beam"]()
     cfg["modes"].update(elements=6)

@@ -20,6 +20,7 @@ import pytest
 import flapjax as fj
 from flapjax.kinematics import FrameMotion
 from flapjax.modes import Modes
+from flapjax.modes.plate import plate_modes
 from flapjax.presets import mohren2015, resonant_wing_model2
 
 
@@ -167,7 +168,6 @@ def test_transverse_only_plate_modes_reduce_exactly():
     """Plate modes whose fields are transverse only (U = V = 0: B_zz = the W mass matrix, the
     rest zero) give the transverse equation to round-off; with their in-plane parts (rotary
     inertia of the sections, the in-plane mode) they differ."""
-    from flapjax.modes.plate import plate_modes
 
     model = mohren2015("constant", axis="y", structure="beam")
     wing = fj.config.build.build_wing(fj.config.published.mohren2015_config("constant", "y"))

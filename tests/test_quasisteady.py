@@ -15,8 +15,11 @@ from flapjax.aero import (
     Translational,
     dickinson_drag,
     dickinson_lift,
+    strip_state,
 )
+from flapjax.config import build_modes
 from flapjax.kinematics import BodyRotation, Harmonic, StrokeDeviationPitch
+from flapjax.presets import PRESETS
 
 BETA1 = 1.875104068711961
 RHO, C, L, M = 1.22, 0.02, 0.05, 0.21e-3
@@ -113,9 +116,6 @@ def test_quasisteady_steady_state_and_gradient(paper):
 
 def test_twist_enters_the_two_way_angle_of_attack():
     """A beam wing with a twist mode: the two-way strip state sees the elastic twist."""
-    from flapjax.aero import strip_state
-    from flapjax.config import build_modes
-    from flapjax.presets import PRESETS
 
     modes = build_modes(PRESETS["mohren2015-beam"]())
     k = list(modes.character).index("torsion")
