@@ -644,6 +644,26 @@ def strip_sections(modes: Modes, load_shape: Array, lag_projection=None) -> Stri
         inplane=inplane, lag_basis=basis, lag_projector=projector)
 
 
+def jacobian_tensors(st: StripSections) -> tuple[Float[Array, "nn f"], Float[Array, "nn 2f"]]:
+    r"""The constant matrix that maps the per-strip derivatives of the strip forces to the
+    modal force's Jacobian, $[\partial Q/\partial q; \partial Q/\partial\dot q]$ flattened
+    (2 n^2,), in one product (`QuasiSteady.force_jacobian`).
+
+    With $J_{v,ks} = \sum_f C^f_{ks}\,\partial F^f_s/\partial v_z$ and $J_{p,ks}$ alike
+    along the pitch rate ($C^f$ = `normal`, `moment`, `inplane` for the force, its moment and
+    the chordwise force), $\partial Q_k/\partial q_j = -\sum_s J_{v,ks} v_{x,s} W_{,x,js}$ and
+    $\partial Q_k/\partial\dot q_j = \sum_s J_{v,ks} W_{ref,js} - J_{p,ks} W_{,x,js}$
+    (`elastic_section_motion`). Columns: $(v_x\,\partial_v F^f, \partial_v F^f,
+    \partial_p F^f)$ for each f, rows as the flattened (q, qdot) blocks."""
+    folds = [st.normal, st.moment] + ([st.inplane] if st.inplane is not None else [])
+    dx, ref = st.slope(), st.reference_shape()
+    n = dx.shape[0]
+    outer = lambda c, b: (c[:, None, :] * b[None, :, :]).reshape(n * n, -1)  # noqa: E731
+    a = jnp.concatenate([outer(c, dx) for c in folds], axis=1)
+    b = jnp.concatenate([outer(c, ref) for c in folds], axis=1)
+    return -a, jnp.concatenate([b, -a], axis=1)
+
+
 class QuasiSteady(AbstractAero):
     r"""Quasi-steady strip-theory aerodynamics: a sum of `terms` (default: `Translational`,
     `Rotational`, `AddedMass`), `004_...txt` eqs. 1.6-1.14.
@@ -969,21 +989,18 @@ class QuasiSteady(AbstractAero):
 
         (force, moment, fx), lin = jax.linearize(parts, vz, pitch)
         one, zero = jnp.ones_like(vz), jnp.zeros_like(vz)
-        dv, dp = lin(one, zero), lin(zero, one)
         Q = self._fold(st, force, moment, fx)
         if not two_way:
             return Q, jnp.zeros((n, n)), jnp.zeros((n, n))
-        Jv = self._fold_columns(st, *dv)
-        Jp = self._fold_columns(st, *dp)
-        dx, ref = st.slope(), st.reference_shape()
-        return Q, -(Jv * s0.vx) @ dx.T, Jv @ ref.T - Jp @ dx.T
-
-    def _fold_columns(self, st, force, moment, fx):
-        """(n, S): the strip-wise derivative of the folded force."""
-        out = st.normal * force + st.moment * moment
-        if st.inplane is not None:
-            out = out + st.inplane * fx
-        return out
+        dv, dp = lin(one, zero), lin(zero, one)
+        # Both Jacobians in one product with the strips' constant tensors (`jacobian_tensors`):
+        # a broadcast product (n, S) * (S,) would be fused with the strips' transcendentals,
+        # which XLA then evaluates once per mode (n times over: measured, 5x the stage)
+        k = len(dv) if st.inplane is not None else 2
+        a, b = jacobian_tensors(st)
+        Fq = a @ jnp.concatenate([d * s0.vx for d in dv[:k]])
+        Fqd = b @ jnp.concatenate([*dv[:k], *dp[:k]])
+        return Q, Fq.reshape(n, n), Fqd.reshape(n, n)
 
     def added_mass_matrix(self, modes):
         """$\\rho\\int m_a(y) W_j(x_m) W_k(x_m)\\,dy$ for the two-way model (None otherwise)."""

@@ -473,9 +473,20 @@ def _finish(model, z_base, traj, Z, newton_steps, newton_ok, *, steps, throw):
     """Orbit, multipliers and status of one lane from an augmented pass (see module doc)."""
     eye = jnp.eye(z_base.shape[-1])
     Phi, M = traj[-1], Z[-1]
-    delta = _solve(eye - M, Phi - z_base)
-    z = traj[:-1] + Z[:-1] @ delta
-    if model.aero.linear_in_state or model.aero.states_decoupled:
+    affine = model.aero.linear_in_state or model.aero.states_decoupled
+    Zs, Ms = Z, M
+    if not affine:
+        # After Newton, z_base is the fixed point (to its tolerance), and the orbit's derivative
+        # is the implicit function theorem's: dz_0 = (I - M)^-1 dPhi, dz_k = dtraj_k + Z_k dz_0.
+        # The tangents of Z and M multiply the residual Phi - z_base, so they are dropped: the
+        # orbit's gradient then runs back through the trajectory alone, not through the
+        # variational equation (whose reverse pass needs the field's second derivatives). The
+        # multipliers below keep theirs (design constraints on stability). An affine model
+        # starts at z_base = 0, far from the orbit: there the whole correction is kept.
+        Zs, Ms = jax.lax.stop_gradient((Z, M))
+    delta = _solve(eye - Ms, Phi - z_base)
+    z = traj[:-1] + Zs[:-1] @ delta
+    if affine:
         residual = jnp.zeros(())  # the affine step is exact; delta is the whole answer
     else:
         residual = jnp.linalg.norm(delta) / (jnp.linalg.norm(z[0]) + 1e-300)
