@@ -7,7 +7,9 @@ flapjax against the UVLM per case (issue 17).
    point, against single), the gradient of the mean square tip deflection with respect to the
    modal damping ratios (value and gradient against the forward solve alone), and in the same
    run the previous implementation (forces per quadrature point, a tangent along every
-   column, plain Newton): its time and the largest difference of the orbit.
+   column, plain Newton): its time and the largest difference of the orbit. The baseline of
+   the 4-mode plate case (`--no-scipy` leaves it out): the same model written in numpy
+   (`qs_numpy.py`) and integrated from rest by scipy's `solve_ivp` to periodicity.
 1. Quasi-steady `steady_state` with and without `circulation_lag` (Jones' two states per
    Legendre function of the span, `lag_functions` K = 2 by default, and one pair per point;
    and K = 2 with the separation delay `separation_lag`, four states per function),
@@ -47,6 +49,7 @@ sys.path.insert(0, str(ROOT / "validation"))
 sys.path.insert(0, str(ROOT / "validation" / "uvlm"))
 
 from plate import plate_config  # noqa: E402
+from qs_numpy import data_of, periodic_orbit  # noqa: E402
 
 
 def best(model, repeats):
@@ -94,7 +97,22 @@ def _per_point_previous():
     return undo
 
 
-def speed(repeats, batch):
+def scipy_baseline(model, flapjax_single_s, flapjax_batched_s, flapjax_orbit):
+    """The same model by the numpy implementation of `qs_numpy.py`, integrated from rest by
+    scipy's DOP853 (rtol 1e-8) period after period until the state repeats to 1e-7: its wall
+    time against flapjax's compiled single and batched solves (per point), and the largest
+    difference of the two orbits (relative to the largest state)."""
+    r = periodic_orbit(data_of(model), tol=1e-7, rtol=1e-8, samples=flapjax_orbit.shape[0])
+    scale = float(np.max(np.abs(flapjax_orbit)))
+    return {"s": r["s"], "periods": r["periods"], "rhs_evaluations": r["evaluations"],
+            "converged": r["converged"],
+            "flapjax_single_speedup": r["s"] / flapjax_single_s,
+            "flapjax_batched_speedup": r["s"] / flapjax_batched_s,
+            "orbit_max_rel_diff": float(np.max(np.abs(r["z"] - np.asarray(flapjax_orbit))))
+            / scale}
+
+
+def speed(repeats, batch, scipy=True):
     """Issue 14's quasi-steady cases: single solve (compile, warm), a batch over `batch`
     frequencies (per point), the gradient of the mean square tip deflection with respect to
     the modal damping ratios against its forward solve, and the same single solve by the
@@ -132,6 +150,9 @@ def speed(repeats, batch):
         finally:
             undo()
         scale = float(jnp.max(jnp.abs(psol)))
+        if scipy and name.startswith("resonant_wing_model2 ("):  # minutes: the issue's case
+            print("  scipy baseline (minutes)", flush=True, file=sys.stderr)
+            out[name + ", scipy baseline"] = scipy_baseline(m, warm, b_warm / batch, sol)
         out[name] = {
             "single": {"compile_s": first - warm, "s": warm},
             "batched": {"points": batch, "compile_s": b_first - b_warm, "s": b_warm,
@@ -155,10 +176,12 @@ def main():
                    help="speed: issue 14's quasi-steady cases; lag: the circulation lag and "
                         "the UVLM (issue 17)")
     p.add_argument("--batch", type=int, default=64, help="frequencies in the batch (speed)")
+    p.add_argument("--no-scipy", action="store_true",
+                   help="leave out the scipy baseline (speed; about 2-4 minutes)")
     a = p.parse_args()
     if a.part in ("speed", "all"):
         res = {"device": str(jax.devices()[0]), "repeats": a.repeats,
-               "speed": speed(a.repeats, a.batch)}
+               "speed": speed(a.repeats, a.batch, scipy=not a.no_scipy)}
         print(json.dumps(res) if a.json else json.dumps(res, indent=1), flush=True)
     if a.part == "speed":
         return
