@@ -60,6 +60,21 @@ def test_against_independent_scipy(medium, coupling, linearised):
     np.testing.assert_allclose(sol.z[0], z0, rtol=1e-6, atol=1e-12)
 
 
+def test_newton_stop_on_the_predicted_correction_keeps_the_orbit(air2):
+    """Newton stops when the correction the next pass would make is predicted below rtol
+    (the final pass makes it). Against the same solve run for two more Newton passes with
+    rtol = 0 (every pass taken): the orbits agree to round-off, the multipliers too."""
+    model = eqx.tree_at(lambda m: m.aero, air2, fj.NormalDrag(3.0, 1.22, linearised=False))
+    sol = fj.steady_state(model)
+    k = int(sol.newton_steps)
+    more = fj.steady_state(model, max_newton=k + 1, rtol=0.0, throw=False)
+    assert int(more.newton_steps) == k + 2
+    scale = float(jnp.max(jnp.abs(more.z)))
+    assert float(jnp.max(jnp.abs(sol.z - more.z))) < 1e-14 * scale
+    np.testing.assert_allclose(sol.multipliers, more.multipliers, rtol=1e-12)
+    assert int(sol.status) == 0 and float(sol.residual) < 1e-12
+
+
 def test_nonlinear_newton_converges(air2):
     model = eqx.tree_at(lambda m: m.aero, air2, fj.NormalDrag(3.0, 1.22, linearised=False))
     sol = fj.steady_state(model)
