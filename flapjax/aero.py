@@ -993,14 +993,28 @@ class QuasiSteady(AbstractAero):
         if not two_way:
             return Q, jnp.zeros((n, n)), jnp.zeros((n, n))
         dv, dp = lin(one, zero), lin(zero, one)
-        # Both Jacobians in one product with the strips' constant tensors (`jacobian_tensors`):
-        # a broadcast product (n, S) * (S,) would be fused with the strips' transcendentals,
-        # which XLA then evaluates once per mode (n times over: measured, 5x the stage)
+        dx, ref = st.slope(), st.reference_shape()
+        if n <= 2:
+            # (n, S) products: XLA fuses the strips' transcendentals into each and evaluates
+            # them n times over, which is cheaper than the concatenation below for n <= 2
+            Jv = self._fold_columns(st, *dv)
+            Jp = self._fold_columns(st, *dp)
+            return Q, -(Jv * s0.vx) @ dx.T, Jv @ ref.T - Jp @ dx.T
+        # Both Jacobians by two products with the strips' constant tensors
+        # (`jacobian_tensors`); measured per variational pass: plate, 4 modes 10.5 -> 7.7 ms;
+        # beam, 4 modes 5 % faster; beam, 2 modes 15 -> 27 ms, hence the branch above
         k = len(dv) if st.inplane is not None else 2
         a, b = jacobian_tensors(st)
         Fq = a @ jnp.concatenate([d * s0.vx for d in dv[:k]])
         Fqd = b @ jnp.concatenate([*dv[:k], *dp[:k]])
         return Q, Fq.reshape(n, n), Fqd.reshape(n, n)
+
+    def _fold_columns(self, st, force, moment, fx):
+        """(n, S): the strip-wise derivative of the folded force."""
+        out = st.normal * force + st.moment * moment
+        if st.inplane is not None:
+            out = out + st.inplane * fx
+        return out
 
     def added_mass_matrix(self, modes):
         """$\\rho\\int m_a(y) W_j(x_m) W_k(x_m)\\,dy$ for the two-way model (None otherwise)."""
