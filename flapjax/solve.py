@@ -45,6 +45,7 @@ from __future__ import annotations
 
 import dataclasses
 import enum
+import functools
 import math
 from fractions import Fraction
 
@@ -135,6 +136,10 @@ CHORD_CONTRACTION = 0.5
 
 #: an orbit is unstable if a Floquet multiplier has modulus above 1 + STABILITY_TOL.
 STABILITY_TOL = 1e-6
+#: the final pass's relative Newton correction (`SteadyState.residual`) of a converged orbit is
+#: at most RESIDUAL_FACTOR rtol + RESIDUAL_FLOOR (Newton stops on an estimate of it)
+RESIDUAL_FACTOR = 100.0
+RESIDUAL_FLOOR = 1e-14
 
 
 def default_solver():
@@ -496,9 +501,9 @@ def _finish(model, z_base, traj, Z, newton_steps, newton_ok, *, steps, rtol, thr
     # neutral, not unstable.
     stable = jnp.max(jnp.abs(mult)) < 1.0 + STABILITY_TOL
     finite = jnp.all(jnp.isfinite(z)) & jnp.all(jnp.isfinite(mult))
-    # the final pass's Newton correction (applied above) must be small enough that the
-    # corrected orbit is converged to ~rtol (quadratic convergence; see `newton_update`)
-    ok = finite & newton_ok & (residual <= math.sqrt(rtol))
+    # the final pass's Newton correction (applied above) must be near the tolerance: the loop
+    # stopped on an estimate of it (`newton_update`)
+    ok = finite & newton_ok & (residual <= RESIDUAL_FACTOR * rtol + RESIDUAL_FLOOR)
     status = jnp.where(ok, jnp.where(stable, RESULTS.ok, RESULTS.unstable), RESULTS.failed)
     if throw:
         z = eqx.error_if(z, ~ok, "flapjax.steady_state: " + RESULTS.failed.message)
@@ -508,6 +513,41 @@ def _finish(model, z_base, traj, Z, newton_steps, newton_ok, *, steps, rtol, thr
         model=model, t=t, z=z, multipliers=mult, stable=stable,
         newton_steps=jnp.asarray(newton_steps), residual=residual, status=status,
     )
+
+
+def _plain_period(systems, z, *, steps, solver, adjoint, batched):
+    """Phi(z): one period of the state alone (lanes along the first axis when batched)."""
+    y0 = z.T if batched else z
+    field = _batched(_phase_field) if batched else _phase_field
+    (zT,) = _integrate(field, y0, systems, steps=steps, periods=1, solver=solver,
+                       adjoint=adjoint, save_steps=False)
+    return zT.T if batched else zT
+
+
+@functools.partial(jax.custom_jvp, nondiff_argnums=(0, 1, 2, 3))
+def _ift_start(steps, solver, adjoint, batched, z_base, M, systems):
+    """`z_base` (the Newton fixed point, computed on stopped systems), with the derivative
+    of the fixed point z* = Phi(z*; theta): dz* = (I - M)^-1 dPhi/dtheta (`M` the last
+    monodromy of Newton, or None: a variational pass of its own). The final pass's correction
+    makes the orbit's derivative exact whatever the error of `M`, which enters the
+    multipliers' derivative only (tested against central differences). Undifferentiated it
+    costs nothing; differentiated, one plain pass (and the variational one for None)."""
+    return z_base
+
+
+@_ift_start.defjvp
+def _ift_start_jvp(steps, solver, adjoint, batched, primals, tangents):
+    z_base, M, systems = primals
+    _, dsys = jax.jvp(lambda s: _plain_period(s, z_base, steps=steps, solver=solver,
+                                              adjoint=adjoint, batched=batched),
+                      (systems,), (tangents[2],))
+    if M is None:
+        (_,), (M,) = _augmented_period(jax.lax.stop_gradient(systems), z_base, steps=steps,
+                                       solver=solver, adjoint=adjoint, save_steps=False,
+                                       batched=batched)
+    eye = jnp.eye(z_base.shape[-1])
+    solve = jax.vmap(_solve) if batched else _solve
+    return z_base, solve(eye - M, dsys)
 
 
 def _steady(model, *, steps_per_period, solver, adjoint, max_newton, rtol, throw, batched):
@@ -554,12 +594,15 @@ def _steady_core(model, *, steps, solver, adjoint, max_newton, rtol, throw, batc
             # converged: the relative Newton correction that the *next* pass would make is
             # below rtol, or, for a rejected iterate at round-off level, its defect is. The next
             # correction is estimated as this one times the defect's last contraction rate
-            # d / d_prev (conservative: Newton's rate falls as it converges); the final
-            # variational pass (`_finish`) makes that correction, exactly, and reports it as
-            # `residual`, which must then be below sqrt(rtol). This saves the last Newton pass,
-            # whose correction was at round-off (the answers agree to 1e-15: tested).
+            # d / d_prev (Newton's rate falls as it converges); the final variational pass
+            # (`_finish`) makes that correction, exactly, and reports it as `residual`, which
+            # must then be below `RESIDUAL_FACTOR` rtol (the estimate is not a bound). This
+            # saves the last Newton pass, whose correction was at round-off (the answers agree
+            # to 1e-15: tested).
             corr = jnp.linalg.norm(z_newton - z) / (jnp.linalg.norm(z_newton) + 1e-300)
-            known = jnp.isfinite(d_prev) & (d_prev > 0)
+            # (no estimate after the safeguard's fixed-point step: its contraction says
+            # nothing of Newton's, which the safeguard just found unreliable there)
+            known = jnp.isfinite(d_prev) & (d_prev > 0) & ~picked
             rate = jnp.where(known, jnp.minimum(1.0, d / jnp.where(known, d_prev, 1.0)), 1.0)
             res = jnp.where(accept, corr * rate, d)
             keep = lambda a, b: jnp.where(accept, a, b)  # noqa: E731
@@ -576,16 +619,17 @@ def _steady_core(model, *, steps, solver, adjoint, max_newton, rtol, throw, batc
             return zT, MT
 
         def body(c):
-            z, _, z_prev, zT_prev, d_prev, picked, k = c
+            z, _, z_prev, zT_prev, d_prev, picked, _, k = c
             zT, MT = period(z)
             out = lift(newton_update)(z, zT, MT, z_prev, zT_prev, d_prev, picked)
-            return (*out, k + 1)
+            return (*out, MT, k + 1)
 
         inf = jnp.full(shape, jnp.inf)
         picked0 = jnp.zeros(shape, dtype=bool)
         if probe.aero.state_count(probe.modes) == 0:
-            z_base, res, *_, k = jax.lax.while_loop(
-                cond, body, (z0, inf, z0, z0, inf, picked0, jnp.array(0)))
+            M0 = jnp.broadcast_to(jnp.eye(n2), shape + (n2, n2))
+            z_base, res, *_, M_last, k = jax.lax.while_loop(
+                cond, body, (z0, inf, z0, z0, inf, picked0, M0, jnp.array(0)))
         else:
             # Aerodynamic states (circulation lag, two-way): the variational pass costs several
             # times a plain one (its tangent runs through the nonlinear force over every
@@ -598,11 +642,8 @@ def _steady_core(model, *, steps, solver, adjoint, max_newton, rtol, throw, batc
             # safeguard, same tolerance; the final variational pass below is exact (the orbit's
             # Newton correction, Floquet multipliers and implicit-function gradient).
             def plain(z):
-                y0 = z.T if batched else z
-                field = _batched(_phase_field) if batched else _phase_field
-                (zT,) = _integrate(field, y0, frozen, steps=steps, periods=1, solver=solver,
-                                   adjoint=adjoint, save_steps=False)
-                return zT.T if batched else zT
+                return _plain_period(frozen, z, steps=steps, solver=solver, adjoint=adjoint,
+                                     batched=batched)
 
             # `max_newton` bounds the variational passes, and all passes together at 4x it.
             def chord_body(c):
@@ -622,11 +663,19 @@ def _steady_core(model, *, steps, solver, adjoint, max_newton, rtol, throw, batc
                         & jnp.any(inner[1] > rtol))
 
             M0 = jnp.broadcast_to(jnp.eye(n2), shape + (n2, n2))
-            (z_base, res, *_, k), *_ = jax.lax.while_loop(
+            (z_base, res, *_, k), M_last, *_ = jax.lax.while_loop(
                 chord_cond, chord_body,
                 ((z0, inf, z0, z0, inf, picked0, jnp.array(0)), M0,
                  jnp.ones(shape, dtype=bool), jnp.array(0)))
         newton_steps = jnp.broadcast_to(k + 1, shape)
+        # the orbit's start with the implicit function theorem's derivative (its value is
+        # z_base): the final pass then carries it into the monodromy, whose derivative (the
+        # multipliers') needs dM/dz dz*/dtheta as well as dM/dtheta
+        # (the quasi-Newton iteration's last monodromy is a Broyden estimate: the rule then
+        # takes the exact one from a variational pass of its own)
+        exact = probe.aero.state_count(probe.modes) == 0
+        z_base = _ift_start(aug["steps"], solver, adjoint, batched, z_base,
+                            jax.lax.stop_gradient(M_last) if exact else None, systems)
         newton_ok = res <= rtol
 
     if triangular:
@@ -684,8 +733,11 @@ def steady_state(
     - `adjoint`: None (default): the tableau of `solver` unrolled in `lax.scan`, differentiable
       in both modes. A diffrax adjoint: `diffrax.diffeqsolve` with that adjoint
       (`RecursiveCheckpointAdjoint()` for `jax.grad`, `ForwardMode()` for `jax.jacfwd`).
-    - `max_newton`, `rtol`: Newton iteration limit and tolerance on the relative correction
-      (nonlinear models only; affine models need one exact step).
+    - `max_newton`, `rtol`: Newton iteration limit and tolerance (nonlinear models only;
+      affine models need one exact step): Newton stops when the relative correction of the
+      next pass, estimated from the last correction and the defect's contraction, is below
+      `rtol`; the final pass makes that correction (`residual`), which must be below
+      100 rtol + 1e-14 for `status` ok.
     - `throw`: raise (via `eqx.error_if`) if the solve failed or the orbit is unstable. With
       `throw=False` read `status` instead (what sweeps do).
 

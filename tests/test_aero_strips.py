@@ -53,6 +53,10 @@ FAST = ("plate chord-line suction",)
 def _model(case):
     if case == "rotor":
         return build_model(PRESETS["pan2024_dw_a-beam"]())
+    if case == "rotor, 3 modes":  # n > 2: the Jacobian by `aero.jacobian_tensors`
+        cfg = PRESETS["pan2024_dw_a-beam"]()
+        cfg["modes"]["count"] = 3
+        return build_model(cfg)
     source, aero = CASES[case]
     return build_model(_config(source, **aero))
 
@@ -123,7 +127,8 @@ def test_orbit_unchanged_by_the_strip_folding(case, monkeypatch):
 
 @pytest.mark.parametrize("case", [c if c in FAST else pytest.param(c, marks=pytest.mark.slow)
                                   for c in ("plate chord-line suction", "rotor",
-                                            "beam two-way", "plate two-way")])
+                                            "rotor, 3 modes", "beam two-way",
+                                            "plate two-way")])
 def test_jacobian_of_the_variational_equation_equals_jacfwd(case):
     """`ReducedSystem.phase_jacobian` (the force's Jacobian from two per-strip tangents, the
     linear part's with the force held) against `jax.jacfwd` of the per-point vector field,
@@ -155,5 +160,5 @@ def test_jacobian_of_the_variational_equation_equals_jacfwd(case):
     np.testing.assert_allclose(dz, dz0, rtol=1e-12, atol=1e-12 * float(jnp.max(jnp.abs(dz0))))
     np.testing.assert_allclose(J, J0, rtol=1e-10, atol=1e-12 * float(jnp.max(jnp.abs(J0))))
     assert float(jnp.max(jnp.abs(Fqd))) > 0  # two-way
-    if case == "rotor":
+    if case.startswith("rotor"):
         assert float(jnp.max(jnp.abs(Fq))) > 0

@@ -75,6 +75,33 @@ def test_newton_stop_on_the_predicted_correction_keeps_the_orbit(air2):
     assert int(sol.status) == 0 and float(sol.residual) < 1e-12
 
 
+def test_floquet_multiplier_gradient_includes_the_orbit_shift(air2):
+    """d max|mu| / d zeta of the exact-drag orbit against central differences of the whole
+    solve: the monodromy depends on the orbit, so its derivative needs dM/dz dz*/dzeta as well
+    as dM/dzeta (without it: 1.6e-3 off, found in review). Both modes of differentiation."""
+    model = eqx.tree_at(lambda m: m.aero, air2, fj.NormalDrag(3.0, 1.22, linearised=False))
+
+    def mu(zeta):
+        m = eqx.tree_at(lambda x: x.modes.damping_ratio, model, zeta)
+        return jnp.max(jnp.abs(fj.steady_state(m).multipliers))
+
+    z0 = model.modes.damping_ratio
+    h = 1e-6 * z0
+    fd = (mu(z0 + h) - mu(z0 - h)) / (2 * h[0])
+    np.testing.assert_allclose(jax.grad(mu)(z0)[0], fd, rtol=1e-7)
+    np.testing.assert_allclose(jax.jacfwd(mu)(z0)[0], fd, rtol=1e-7)
+
+
+def test_rtol_as_a_numpy_scalar(air2):
+    """`rtol` from numpy or JAX (a traced leaf of the compiled solve) works like a float."""
+    model = eqx.tree_at(lambda m: m.aero, air2, fj.NormalDrag(3.0, 1.22, linearised=False))
+    ref = fj.steady_state(model)
+    for rtol in (np.float64(1e-12), jnp.asarray(1e-12)):
+        sol = fj.steady_state(model, rtol=rtol)
+        assert int(sol.status) == 0
+        np.testing.assert_allclose(sol.z, ref.z, rtol=0, atol=1e-14 * float(jnp.max(ref.z)))
+
+
 def test_nonlinear_newton_converges(air2):
     model = eqx.tree_at(lambda m: m.aero, air2, fj.NormalDrag(3.0, 1.22, linearised=False))
     sol = fj.steady_state(model)
