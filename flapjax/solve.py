@@ -407,6 +407,10 @@ class SteadyState(eqx.Module):
     - `t`: sample times $t_j = jT/N$, j = 0..N-1 [s].
     - `z`: states $(q, \\dot q)$ at `t`, shape (N, 2n).
     - `multipliers`: Floquet multipliers (eigenvalues of the monodromy matrix), shape (2n,).
+      Their derivative is taken at the fixed orbit (after Newton, the orbit's own dependence on
+      the parameters is left out); `orbit_multipliers()`, `floquet_max_abs` and `floquet`
+      carry the whole derivative.
+    - `monodromy`: the monodromy matrix M of the final pass, shape (2n, 2n).
     - `stable`: every multiplier has modulus below 1 + `STABILITY_TOL` (1e-6).
     - `newton_steps`, `residual`: Newton iterations used and the last relative correction.
     - `status`: a `RESULTS` value (0 ok, 1 unstable, 2 failed; `RESULTS(int(status)).message`).
@@ -422,13 +426,34 @@ class SteadyState(eqx.Module):
     newton_steps: Int[Array, ""]
     residual: Float[Array, ""]
     status: Int[Array, ""]
+    monodromy: Float[Array, "s s"] | None = None
+    # static: (steps, solver, adjoint) of the final pass after Newton (None: affine models,
+    # whose monodromy does not depend on the orbit)
+    shift: tuple | None = eqx.field(static=True, default=None)
     # static: whether every leaf carries a leading batch axis (from steady_state_batch); it
     # selects how outputs are evaluated.
     batched: bool = eqx.field(static=True, default=False)
 
     @property
     def floquet_max_abs(self) -> Array:
-        return jnp.max(jnp.abs(self.multipliers), axis=-1)
+        """Largest multiplier modulus, with the whole derivative (`orbit_multipliers`)."""
+        return jnp.max(jnp.abs(self.orbit_multipliers()), axis=-1)
+
+    def orbit_multipliers(self) -> Array:
+        """`multipliers`, with the whole derivative: after Newton the monodromy depends on the
+        orbit, which depends on the parameters, dM = dM/dtheta + dM/dz dz*/dtheta (without the
+        second term: 1.6e-3 off on the exact drag, 149 % with circulation lag). Costs nothing
+        undifferentiated; differentiated, the derivative of one variational pass."""
+        if self.shift is None or self.monodromy is None:
+            return self.multipliers
+        steps, solver, adjoint = self.shift
+
+        def lane(model, M, z0):
+            return _eigvals(_shifted_monodromy(steps, solver, adjoint, M, z0, model.reduced()))
+
+        if self.batched:
+            return eqx.filter_vmap(lane)(self.model, self.monodromy, self.z[:, 0])
+        return lane(self.model, self.monodromy, self.z[0])
 
     def output(self, sensor: str) -> Array:
         """Time series of a sensor over one period: gauge strain [microstrain] or 'tip' [m]."""
@@ -474,7 +499,8 @@ def _eigvals(M):
     return jnp.linalg.eigvals(M)
 
 
-def _finish(model, z_base, traj, Z, newton_steps, newton_ok, *, steps, rtol, throw):
+def _finish(model, z_base, traj, Z, newton_steps, newton_ok, *, steps, rtol, throw,
+            shift=None):
     """Orbit, multipliers and status of one lane from an augmented pass (see module doc)."""
     eye = jnp.eye(z_base.shape[-1])
     Phi, M = traj[-1], Z[-1]
@@ -495,7 +521,7 @@ def _finish(model, z_base, traj, Z, newton_steps, newton_ok, *, steps, rtol, thr
         residual = jnp.zeros(())  # the affine step is exact; delta is the whole answer
     else:
         residual = jnp.linalg.norm(delta) / (jnp.linalg.norm(z[0]) + 1e-300)
-    mult = _eigvals(M)  # differentiable: the `floquet` output and its design constraints
+    mult = _eigvals(M)  # derivative at the fixed orbit; `orbit_multipliers`: the whole one
     # A conservative (undamped) orbit has |mu| = 1 exactly; the integration error of |mu| is
     # 1e-10..1e-8 at the default steps, so growth below STABILITY_TOL per period counts as
     # neutral, not unstable.
@@ -510,7 +536,8 @@ def _finish(model, z_base, traj, Z, newton_steps, newton_ok, *, steps, rtol, thr
         z = eqx.error_if(z, ~stable, "flapjax.steady_state: " + RESULTS.unstable.message)
     t = model.period * jnp.arange(steps, dtype=jnp.float64) / steps
     return SteadyState(
-        model=model, t=t, z=z, multipliers=mult, stable=stable,
+        model=model, t=t, z=z, multipliers=mult, stable=stable, monodromy=M,
+        shift=None if shift is None else (steps, shift["solver"], shift["adjoint"]),
         newton_steps=jnp.asarray(newton_steps), residual=residual, status=status,
     )
 
@@ -524,30 +551,27 @@ def _plain_period(systems, z, *, steps, solver, adjoint, batched):
     return zT.T if batched else zT
 
 
-@functools.partial(jax.custom_jvp, nondiff_argnums=(0, 1, 2, 3))
-def _ift_start(steps, solver, adjoint, batched, z_base, M, systems):
-    """`z_base` (the Newton fixed point, computed on stopped systems), with the derivative
-    of the fixed point z* = Phi(z*; theta): dz* = (I - M)^-1 dPhi/dtheta (`M` the last
-    monodromy of Newton, or None: a variational pass of its own). The final pass's correction
-    makes the orbit's derivative exact whatever the error of `M`, which enters the
-    multipliers' derivative only (tested against central differences). Undifferentiated it
-    costs nothing; differentiated, one plain pass (and the variational one for None)."""
-    return z_base
+@functools.partial(jax.custom_jvp, nondiff_argnums=(0, 1, 2))
+def _shifted_monodromy(steps, solver, adjoint, M, z0, system):
+    """`M`, the monodromy of the final pass from the Newton root (one lane), with the whole
+    derivative dM = dM/dtheta + dM/dz dz0: the root comes from stopped parameters, so the final
+    pass gives the first term only. `z0` is the orbit's start, whose tangent is the fixed
+    point's (implicit function theorem); the rule adds the derivative of a variational pass
+    along it. `SteadyState.orbit_multipliers` calls it, so the cost (tracing and compiling that
+    derivative) is paid only where the multipliers' derivative is wanted."""
+    return M
 
 
-@_ift_start.defjvp
-def _ift_start_jvp(steps, solver, adjoint, batched, primals, tangents):
-    z_base, M, systems = primals
-    _, dsys = jax.jvp(lambda s: _plain_period(s, z_base, steps=steps, solver=solver,
-                                              adjoint=adjoint, batched=batched),
-                      (systems,), (tangents[2],))
-    if M is None:
-        (_,), (M,) = _augmented_period(jax.lax.stop_gradient(systems), z_base, steps=steps,
-                                       solver=solver, adjoint=adjoint, save_steps=False,
-                                       batched=batched)
-    eye = jnp.eye(z_base.shape[-1])
-    solve = jax.vmap(_solve) if batched else _solve
-    return z_base, solve(eye - M, dsys)
+@_shifted_monodromy.defjvp
+def _shifted_monodromy_jvp(steps, solver, adjoint, primals, tangents):
+    M, z0, system = primals
+    dM, dz0, _ = tangents
+    frozen = jax.lax.stop_gradient(system)
+    _, dM_shift = jax.jvp(
+        lambda z: _augmented_period(frozen, z, steps=steps, solver=solver, adjoint=adjoint,
+                                    save_steps=False, batched=False)[1][0],
+        (jax.lax.stop_gradient(z0),), (dz0,))
+    return M, dM + dM_shift
 
 
 def _steady(model, *, steps_per_period, solver, adjoint, max_newton, rtol, throw, batched):
@@ -619,17 +643,16 @@ def _steady_core(model, *, steps, solver, adjoint, max_newton, rtol, throw, batc
             return zT, MT
 
         def body(c):
-            z, _, z_prev, zT_prev, d_prev, picked, _, k = c
+            z, _, z_prev, zT_prev, d_prev, picked, k = c
             zT, MT = period(z)
             out = lift(newton_update)(z, zT, MT, z_prev, zT_prev, d_prev, picked)
-            return (*out, MT, k + 1)
+            return (*out, k + 1)
 
         inf = jnp.full(shape, jnp.inf)
         picked0 = jnp.zeros(shape, dtype=bool)
         if probe.aero.state_count(probe.modes) == 0:
-            M0 = jnp.broadcast_to(jnp.eye(n2), shape + (n2, n2))
-            z_base, res, *_, M_last, k = jax.lax.while_loop(
-                cond, body, (z0, inf, z0, z0, inf, picked0, M0, jnp.array(0)))
+            z_base, res, *_, k = jax.lax.while_loop(
+                cond, body, (z0, inf, z0, z0, inf, picked0, jnp.array(0)))
         else:
             # Aerodynamic states (circulation lag, two-way): the variational pass costs several
             # times a plain one (its tangent runs through the nonlinear force over every
@@ -663,19 +686,11 @@ def _steady_core(model, *, steps, solver, adjoint, max_newton, rtol, throw, batc
                         & jnp.any(inner[1] > rtol))
 
             M0 = jnp.broadcast_to(jnp.eye(n2), shape + (n2, n2))
-            (z_base, res, *_, k), M_last, *_ = jax.lax.while_loop(
+            (z_base, res, *_, k), *_ = jax.lax.while_loop(
                 chord_cond, chord_body,
                 ((z0, inf, z0, z0, inf, picked0, jnp.array(0)), M0,
                  jnp.ones(shape, dtype=bool), jnp.array(0)))
         newton_steps = jnp.broadcast_to(k + 1, shape)
-        # the orbit's start with the implicit function theorem's derivative (its value is
-        # z_base): the final pass then carries it into the monodromy, whose derivative (the
-        # multipliers') needs dM/dz dz*/dtheta as well as dM/dtheta
-        # (the quasi-Newton iteration's last monodromy is a Broyden estimate: the rule then
-        # takes the exact one from a variational pass of its own)
-        exact = probe.aero.state_count(probe.modes) == 0
-        z_base = _ift_start(aug["steps"], solver, adjoint, batched, z_base,
-                            jax.lax.stop_gradient(M_last) if exact else None, systems)
         newton_ok = res <= rtol
 
     if triangular:
@@ -683,9 +698,12 @@ def _steady_core(model, *, steps, solver, adjoint, max_newton, rtol, throw, batc
     else:
         traj, Z = _batch_first(batched, *_augmented_period(
             systems, z_base, adjoint=adjoint, save_steps=True, **aug))
+    # after Newton the multipliers' whole derivative needs the orbit's shift
+    # (`SteadyState.orbit_multipliers`)
+    shift = (None if probe.aero.linear_in_state or triangular
+             else dict(solver=solver, adjoint=adjoint))
     finish = lambda m, zb, tr, ZZ, ns, ok: _finish(  # noqa: E731
-        m, zb, tr, ZZ, ns, ok, steps=steps, rtol=rtol, throw=throw
-    )
+        m, zb, tr, ZZ, ns, ok, steps=steps, rtol=rtol, throw=throw, shift=shift)
     sol = lift(finish)(model, z_base, traj, Z, newton_steps, newton_ok)
     return dataclasses.replace(sol, batched=True) if batched else sol
 
@@ -775,7 +793,7 @@ def steady_state_batch(
 def floquet(model: FlappingWing, **kwargs) -> Complex[Array, " s"]:
     """Floquet multipliers of the periodic orbit (eigenvalues of the monodromy matrix)."""
     kwargs.setdefault("throw", False)
-    return steady_state(model, **kwargs).multipliers
+    return steady_state(model, **kwargs).orbit_multipliers()
 
 
 class Transient(eqx.Module):

@@ -76,20 +76,24 @@ def test_newton_stop_on_the_predicted_correction_keeps_the_orbit(air2):
 
 
 def test_floquet_multiplier_gradient_includes_the_orbit_shift(air2):
-    """d max|mu| / d zeta of the exact-drag orbit against central differences of the whole
-    solve: the monodromy depends on the orbit, so its derivative needs dM/dz dz*/dzeta as well
-    as dM/dzeta (without it: 1.6e-3 off, found in review). Both modes of differentiation."""
+    """d max|mu| / d zeta (`floquet_max_abs`, through `orbit_multipliers`) of the exact-drag
+    orbit against central differences of the whole solve: the monodromy depends on the orbit,
+    so its derivative needs dM/dz dz*/dzeta as well as dM/dzeta (without it: 1.6e-3 off, found
+    in review). Both modes of differentiation; a batch of two lanes gives the same values."""
     model = eqx.tree_at(lambda m: m.aero, air2, fj.NormalDrag(3.0, 1.22, linearised=False))
 
     def mu(zeta):
         m = eqx.tree_at(lambda x: x.modes.damping_ratio, model, zeta)
-        return jnp.max(jnp.abs(fj.steady_state(m).multipliers))
+        return fj.steady_state(m).floquet_max_abs
 
     z0 = model.modes.damping_ratio
     h = 1e-6 * z0
     fd = (mu(z0 + h) - mu(z0 - h)) / (2 * h[0])
     np.testing.assert_allclose(jax.grad(mu)(z0)[0], fd, rtol=1e-7)
     np.testing.assert_allclose(jax.jacfwd(mu)(z0)[0], fd, rtol=1e-7)
+    batch = fj.solve.stack_models([model, model])
+    np.testing.assert_allclose(fj.steady_state_batch(batch).floquet_max_abs,
+                               [mu(z0)] * 2, rtol=1e-12)
 
 
 def test_rtol_as_a_numpy_scalar(air2):
