@@ -512,7 +512,7 @@ def _finish(model, z_base, traj, Z, newton_steps, newton_ok, *, steps, rtol, thr
         # The tangents of Z and M multiply the residual Phi - z_base, so they are dropped: the
         # orbit's gradient then runs back through the trajectory alone, not through the
         # variational equation (whose reverse pass needs the field's second derivatives). The
-        # multipliers below keep theirs (design constraints on stability). An affine model
+        # multipliers' whole derivative: `SteadyState.orbit_multipliers`. An affine model
         # starts at z_base = 0, far from the orbit: there the whole correction is kept.
         Zs, Ms = jax.lax.stop_gradient((Z, M))
     delta = _solve(eye - Ms, Phi - z_base)
