@@ -1,7 +1,7 @@
 """Posterior of a calibration by NUTS (flapjax.posterior, issue 13 item 4).
 
 The model is the real solver on the paper wing (1 mode, two-way drag), made cheap by few rows
-(5 frequencies x 1w, 3w) and 64 steps per period; the synthetic data come from the same solver
+(5 frequencies x 1w, 3w) and 32 steps per period; the synthetic data come from the same solver
 at the same resolution, so the only error is the noise that the test draws.
 """
 
@@ -19,7 +19,7 @@ from flapjax.posterior import make_sampler, posterior, summarise  # noqa: E402
 
 TRUE_C, TRUE_ZETA = 2.2, 0.02
 FREQS = np.linspace(6.0, 14.0, 5)
-SPP = 64
+SPP = 32
 NOISE = 0.02  # relative std of every row
 
 
@@ -76,11 +76,13 @@ def _gauss_newton(fit, measured, iterations=4):
     def res(u, y):
         return (fit.predict_fn(u) - y) / sig
 
+    def step(u, y):
+        J = jax.jacfwd(res)(u, y)
+        return u - jnp.linalg.solve(J.T @ J, J.T @ res(u, y))
+
     def one(y):
-        u = jnp.asarray(fit.u)
-        for _ in range(iterations):
-            J = jax.jacfwd(res)(u, y)
-            u = u - jnp.linalg.solve(J.T @ J, J.T @ res(u, y))
+        # one traced step (a loop, not unrolled: a quarter of the compile)
+        u = jax.lax.fori_loop(0, iterations, lambda _, u: step(u, y), jnp.asarray(fit.u))
         J = jax.jacfwd(res)(u, y)
         cov = jnp.linalg.inv(J.T @ J)
         theta = jnp.stack([p.to_physical(u[k]) for k, p in enumerate(spec)])
