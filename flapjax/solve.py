@@ -298,9 +298,8 @@ def _integrate(field, y0, system, *, steps, periods, solver, adjoint, save_steps
 
     Returns the saved states with time first: (N periods + 1, ...) or (1, ...).
     """
-    tableau = getattr(solver, "tableau", None)
-    explicit = isinstance(tableau, diffrax.ButcherTableau) and tableau.a_diagonal is None
-    if adjoint is None and explicit:
+    tableau = _explicit_tableau(solver, adjoint)
+    if tableau is not None:
         return _unrolled_rk(field, y0, system, steps=steps, periods=periods,
                             tableau=tableau, save_steps=save_steps)
     n = int(periods) * steps
@@ -325,6 +324,106 @@ def _integrate(field, y0, system, *, steps, periods, solver, adjoint, save_steps
 
 def _unrolled_rk(field, y0, system, *, steps, periods, tableau, save_steps):
     """Fixed-step explicit Runge-Kutta with the stages of `tableau` unrolled, in `lax.scan`."""
+    step = _rk_step(field, system, tableau=tableau, steps=steps)
+
+    def body(y, k):
+        y1 = step(k * (1.0 / steps), y)  # tau_k, exactly as k h
+        return y1, (y1 if save_steps else None)
+
+    n = int(periods) * steps
+    yT, ys = jax.lax.scan(body, y0, jnp.arange(n, dtype=jnp.float64))
+    if save_steps:
+        return jax.tree.map(lambda y_, s: jnp.concatenate([y_[None], s]), y0, ys)
+    return jax.tree.map(lambda y_: y_[None], yT)
+
+
+#: the parallel pass of an affine model (`_affine_period`) holds N s (s + 1) numbers per
+#: intermediate; above this many (32 MiB) the sequential pass is used instead
+PARALLEL_MAX_ELEMENTS = 2**22
+
+
+def _explicit_tableau(solver, adjoint):
+    """The solver's Butcher tableau where the unrolled path applies, else None."""
+    tableau = getattr(solver, "tableau", None)
+    explicit = isinstance(tableau, diffrax.ButcherTableau) and tableau.a_diagonal is None
+    return tableau if adjoint is None and explicit else None
+
+
+def _affine_period(system, n2, *, steps, tableau):
+    r"""(traj, Z) of one period of an affine model (one lane), as `_augmented_period` from
+    $z = 0$ with $Z = I$ (shapes (N+1, s) and (N+1, s, s)), without a sequential pass of the
+    vector field.
+
+    For a vector field affine in the state, each explicit Runge-Kutta step is an affine map
+    $z_{k+1} = S_k z_k + s_k$ (the same stages, evaluated at $z_k = 0$ with tangent columns
+    $I$). The N maps are independent, so they are computed at once (vectorised over the steps:
+    every stage of the method is one evaluation of the vector field over N phases), and only
+    their running compositions, $Z_k = S_{k-1}\cdots S_0$ and $\varphi_k(0)$, are sequential:
+    a loop of (s, s) products with nothing else in it (`_compositions`). Equal to the
+    sequential pass to round-off (tested). Measured against the sequential pass, same
+    process: the single-mode paper wing's steady solve 103 -> 28 us and its `jax.grad` 490 ->
+    90 us (the derivative runs through vectorised code, not N steps of the vector field);
+    the six-state vacuum beam of `mohren2015` (1720 steps) 10.4 -> 3.3 ms, its plate (38880
+    steps) 507 -> 206 ms; compile no slower. (A parallel prefix, `associative_scan`, ran no
+    faster and compiled 2x slower.) Used for single solves; a batch keeps the sequential
+    pass with the lanes last (`_batched`), faster there (measured, 20 lanes)."""
+    step = _rk_step(_augmented_field, system, tableau=tableau, steps=steps)
+    taus = jnp.arange(steps, dtype=jnp.float64) * (1.0 / steps)
+    s, S = jax.vmap(lambda tau: step(tau, (jnp.zeros(n2), jnp.eye(n2))))(taus)
+
+    Z, traj = _compositions(S, s)
+    return (jnp.concatenate([jnp.zeros((1, n2)), traj]),
+            jnp.concatenate([jnp.eye(n2)[None], Z]))
+
+
+def _recurrence(S, F):
+    """X_k = S_k X_{k-1} + F_k from X_{-1} = 0 (k = 0..N-1): S (N, n, n), F (N, n, m).
+
+    One loop whose body is a product of tiny matrices written as a broadcast sum, so that XLA
+    fuses it (a dot per product costs more per step). Linear in F: reverse mode transposes it
+    into one backward loop of the same kind."""
+
+    def body(X, maps):
+        Sk, Fk = maps
+        X = jnp.sum(Sk[:, :, None] * X[None, :, :], axis=1) + Fk
+        return X, X
+
+    return jax.lax.scan(body, jnp.zeros(F.shape[1:]), (S, F))[1]
+
+
+@jax.custom_jvp
+def _compositions(S, s):
+    """Running compositions of the affine maps z -> S_k z + s_k (k = 0..N-1) from (I, 0):
+    (Z_k, t_k) = (S_k ... S_0, the image of 0), shapes (N, n, n), (N, n).
+
+    The tangent is the same recurrence forced by the tangents of the maps,
+    dZ_k = S_k dZ_{k-1} + dS_k Z_{k-1} and dt_k = S_k dt_{k-1} + dS_k t_{k-1} + ds_k, with the
+    forcing computed for all k at once (`_compositions_jvp`): the derivative of the loop is then
+    one loop like the value's (measured on the single-mode wing's 128 steps: the forward-mode
+    derivative of the loop 74 -> 21 us against `jax.jvp` of the loop itself)."""
+    n = s.shape[-1]
+    # X = [Z | t] with the forcing [S_0 | s_0] at k = 0 and [0 | s_k] after
+    X = _recurrence(S, jnp.concatenate([S.at[1:].set(0.0), s[..., None]], axis=-1))
+    return X[..., :n], X[..., n]
+
+
+@_compositions.defjvp
+def _compositions_jvp(primals, tangents):
+    S, s = primals
+    dS, ds = tangents
+    Z, t = _compositions(S, s)
+    n = s.shape[-1]
+    Zp = jnp.concatenate([jnp.eye(n)[None], Z[:-1]])  # Z_{k-1}
+    tp = jnp.concatenate([jnp.zeros((1, n)), t[:-1]])
+    F = jnp.sum(dS[..., :, :, None] * jnp.concatenate([Zp, tp[..., None]], -1)[..., None, :, :],
+                axis=-2)
+    X = _recurrence(S, F.at[..., n].add(ds))
+    return (Z, t), (X[..., :n], X[..., n])
+
+
+def _rk_step(field, system, *, tableau, steps):
+    """One step `(tau, y) -> y1` of the explicit Runge-Kutta method of `tableau`, stages
+    unrolled, step 1/`steps`."""
     c = [0.0, *(float(x) for x in np.asarray(tableau.c))]
     a = [[float(x) for x in np.asarray(row)] for row in tableau.a_lower]
     b = [float(x) for x in np.asarray(tableau.b_sol)]
@@ -339,8 +438,7 @@ def _unrolled_rk(field, y0, system, *, steps, periods, tableau, save_steps):
                                                             zip(terms, kk, strict=True)),
                             y, *[k for _, k in terms]) if terms else y
 
-    def step(y, k):
-        tau = k * h
+    def step(tau, y):
         ks = []
         for i in range(len(b)):
             if not used[i]:
@@ -348,14 +446,9 @@ def _unrolled_rk(field, y0, system, *, steps, periods, tableau, save_steps):
                 continue
             yi = y if i == 0 else combine(y, a[i - 1], ks)
             ks.append(field(tau + c[i] * h, yi, system))
-        y1 = combine(y, b, ks)
-        return y1, (y1 if save_steps else None)
+        return combine(y, b, ks)
 
-    n = int(periods) * steps
-    yT, ys = jax.lax.scan(step, y0, jnp.arange(n, dtype=jnp.float64))
-    if save_steps:
-        return jax.tree.map(lambda y_, s: jnp.concatenate([y_[None], s]), y0, ys)
-    return jax.tree.map(lambda y_: y_[None], yT)
+    return step
 
 
 def _batched(field):
@@ -500,13 +593,21 @@ def _eigvals(M):
 
 
 def _finish(model, z_base, traj, Z, newton_steps, newton_ok, *, steps, rtol, throw,
-            shift=None):
+            shift=None, orbit_pass=None):
     """Orbit, multipliers and status of one lane from an augmented pass (see module doc)."""
     eye = jnp.eye(z_base.shape[-1])
     Phi, M = traj[-1], Z[-1]
     affine = model.aero.linear_in_state or model.aero.states_decoupled
     Zs, Ms = Z, M
-    if not affine:
+    if affine and orbit_pass is not None:
+        # Affine in the state, from z_base = 0: the orbit's value is the exact step, and its
+        # derivative is the implicit function theorem's along a plain pass from the orbit's
+        # start (`_affine_orbit`), so that a gradient runs back through one state column,
+        # not through the variational equation's 2n more.
+        traj_s, Zs, Ms = jax.lax.stop_gradient((traj, Z, M))
+        z = traj_s[:-1] + Zs[:-1] @ _solve(eye - Ms, traj_s[-1])
+        z = _affine_orbit(*orbit_pass, z, Zs, Ms, model.reduced())
+    elif not affine:
         # After Newton, z_base is the fixed point (to its tolerance), and the orbit's derivative
         # is the implicit function theorem's: dz_0 = (I - M)^-1 dPhi, dz_k = dtraj_k + Z_k dz_0.
         # The tangents of Z and M multiply the residual Phi - z_base, so they are dropped: the
@@ -515,8 +616,9 @@ def _finish(model, z_base, traj, Z, newton_steps, newton_ok, *, steps, rtol, thr
         # multipliers' whole derivative: `SteadyState.orbit_multipliers`. An affine model
         # starts at z_base = 0, far from the orbit: there the whole correction is kept.
         Zs, Ms = jax.lax.stop_gradient((Z, M))
-    delta = _solve(eye - Ms, Phi - z_base)
-    z = traj[:-1] + Zs[:-1] @ delta
+    if not (affine and orbit_pass is not None):
+        delta = _solve(eye - Ms, Phi - z_base)
+        z = traj[:-1] + Zs[:-1] @ delta
     if affine:
         residual = jnp.zeros(())  # the affine step is exact; delta is the whole answer
     else:
@@ -549,6 +651,34 @@ def _plain_period(systems, z, *, steps, solver, adjoint, batched):
     (zT,) = _integrate(field, y0, systems, steps=steps, periods=1, solver=solver,
                        adjoint=adjoint, save_steps=False)
     return zT.T if batched else zT
+
+
+@functools.partial(jax.custom_jvp, nondiff_argnums=(0, 1, 2))
+def _affine_orbit(steps, solver, adjoint, z, Z, M, system):
+    r"""`z`, the periodic orbit (N, s) of a model affine in the state (one lane), with the
+    implicit function theorem's derivative along a plain pass from its start $z_0$:
+    $dz_k = \partial_\theta \varphi_k(z_0) + Z_k\,dz_0$, $dz_0 = (I - M)^{-1}
+    \partial_\theta\Phi(z_0)$, with $\varphi_k$ the flow to step k ($\Phi = \varphi_N$) and
+    `Z`, `M` the variational pass's tangent maps. Exact for an affine model (its $Z$ and $M$ do
+    not depend on the state). The value is `z` itself; the tangents of `z`, `Z`, `M` are
+    ignored (the caller stops them). Reverse mode then differentiates one column of state
+    through the period instead of the variational pass's 1 + 2n."""
+    return z
+
+
+@_affine_orbit.defjvp
+def _affine_orbit_jvp(steps, solver, adjoint, primals, tangents):
+    z, Z, M, system = primals
+    dsystem = tangents[3]
+    z0 = jax.lax.stop_gradient(z[0])
+
+    def trajectory(s):
+        return _integrate(_phase_field, z0, s, steps=steps, periods=1, solver=solver,
+                          adjoint=adjoint, save_steps=True)
+
+    _, dtraj = jax.jvp(trajectory, (system,), (dsystem,))
+    dz0 = _solve(jnp.eye(z.shape[-1]) - M, dtraj[-1])
+    return z, dtraj[:-1] + Z[:-1] @ dz0
 
 
 @functools.partial(jax.custom_jvp, nondiff_argnums=(0, 1, 2))
@@ -693,8 +823,13 @@ def _steady_core(model, *, steps, solver, adjoint, max_newton, rtol, throw, batc
         newton_steps = jnp.broadcast_to(k + 1, shape)
         newton_ok = res <= rtol
 
+    tableau = _explicit_tableau(solver, adjoint)
+    parallel = (probe.aero.linear_in_state and not triangular and tableau is not None
+                and not batched and steps * n2 * (n2 + 1) <= PARALLEL_MAX_ELEMENTS)
     if triangular:
         z_base, traj, Z = _triangular_period(systems, n2, shape, adjoint=adjoint, **aug)
+    elif parallel:
+        traj, Z = lift(lambda s: _affine_period(s, n2, steps=steps, tableau=tableau))(systems)
     else:
         traj, Z = _batch_first(batched, *_augmented_period(
             systems, z_base, adjoint=adjoint, save_steps=True, **aug))
@@ -702,8 +837,12 @@ def _steady_core(model, *, steps, solver, adjoint, max_newton, rtol, throw, batc
     # (`SteadyState.orbit_multipliers`)
     shift = (None if probe.aero.linear_in_state or triangular
              else dict(solver=solver, adjoint=adjoint))
+    # (the parallel pass is differentiated as it is: its reverse mode has no sequential loop)
+    orbit_pass = ((steps, solver, adjoint) if probe.aero.linear_in_state and not triangular
+                  and not parallel else None)
     finish = lambda m, zb, tr, ZZ, ns, ok: _finish(  # noqa: E731
-        m, zb, tr, ZZ, ns, ok, steps=steps, rtol=rtol, throw=throw, shift=shift)
+        m, zb, tr, ZZ, ns, ok, steps=steps, rtol=rtol, throw=throw, shift=shift,
+        orbit_pass=orbit_pass)
     sol = lift(finish)(model, z_base, traj, Z, newton_steps, newton_ok)
     return dataclasses.replace(sol, batched=True) if batched else sol
 

@@ -1,3 +1,5 @@
+import functools
+
 import diffrax
 import equinox as eqx
 import jax
@@ -169,6 +171,112 @@ def test_grad_3w_matches_central_differences(air2, name):
     fd = (f(jnp.asarray(x0 + h)) - f(jnp.asarray(x0 - h))) / (2 * h)
     np.testing.assert_allclose(g, fd, rtol=1e-5)
     assert g != 0
+
+
+@pytest.mark.parametrize("case", ["air2", pytest.param("vac", marks=pytest.mark.slow),
+                                  pytest.param("mohren_beam", marks=pytest.mark.slow)])
+def test_parallel_affine_pass_equals_the_sequential_pass(case, request):
+    """`solve._affine_period` (every step's affine map at once, then their compositions)
+    against the sequential augmented pass from z = 0, Z = I: the value, its tangent along the
+    model's own leaves (`jax.jvp`) and a cotangent pulled back (`jax.vjp`), which checks the
+    custom derivative of `_compositions` against AD through the sequential loop."""
+    from flapjax import solve as S
+
+    if case == "mohren_beam":  # six states, no air, 1720 steps (the inertial-sensing wing)
+        model = fj.presets.mohren2015("periodic", "y", structure="beam")
+    else:
+        model = request.getfixturevalue(case)
+    steps, n2 = S.auto_steps(model), model.state_size
+    tableau = diffrax.Tsit5().tableau
+
+    def parallel(system):
+        return S._affine_period(system, n2, steps=steps, tableau=tableau)
+
+    def sequential(system):
+        return S._augmented_period(system, jnp.zeros(n2), steps=steps, solver=diffrax.Tsit5(),
+                                   adjoint=None, save_steps=True, batched=False)
+
+    system = model.reduced()
+    tangent = jax.tree.map(lambda x: 0.1 * x, system)
+    rng = np.random.default_rng(1)
+    ct = (jnp.asarray(rng.normal(size=(steps + 1, n2))),
+          jnp.asarray(rng.normal(size=(steps + 1, n2, n2))))
+
+    @functools.partial(jax.jit, static_argnums=0)
+    def derivatives(f, s):
+        value, vjp = jax.vjp(f, s)
+        return value, jax.jvp(f, (s,), (tangent,))[1], vjp(ct)[0]
+
+    p, dp, gp = derivatives(parallel, system)
+    q, dq, gq = derivatives(sequential, system)
+    for a, b in zip(jax.tree.leaves((p, dp)), jax.tree.leaves((q, dq)), strict=True):
+        np.testing.assert_allclose(a, b, rtol=1e-11, atol=1e-13 * float(jnp.max(jnp.abs(b))))
+    leaves_p, leaves_q = jax.tree.leaves(gp), jax.tree.leaves(gq)
+    scale = max(float(jnp.max(jnp.abs(x))) for x in leaves_q)
+    for a, b in zip(leaves_p, leaves_q, strict=True):
+        np.testing.assert_allclose(a, b, rtol=1e-10, atol=1e-12 * scale)
+
+
+def _reference_affine_h13(model, steps=128):
+    """1w, 3w gauge strain of an affine model's orbit by plain AD through the discrete flow
+    map: M = jacfwd of the one-period map, z0 = (I - M)^-1 Phi(0), the orbit a pass from z0
+    (no implicit-function rule, no variational pass)."""
+    from flapjax import solve as S
+    from flapjax.signal import peak_to_peak
+
+    system = model.reduced()
+
+    def flow(z0):
+        return S._integrate(S._phase_field, z0, system, steps=steps, periods=1,
+                            solver=diffrax.Tsit5(), adjoint=None, save_steps=True)
+
+    zero = jnp.zeros(model.state_size)
+    M = jax.jacfwd(lambda z: flow(z)[-1])(zero)
+    z0 = jnp.linalg.solve(jnp.eye(zero.size) - M, flow(zero)[-1])
+    return peak_to_peak(model.output("gauge", flow(z0)[:-1]), (1, 3))
+
+
+def test_affine_orbit_gradient_equals_plain_ad_through_the_flow_map(air2):
+    """The affine orbit's derivative (`solve._affine_orbit`: the implicit function theorem
+    along a plain pass, one state column in reverse mode) against plain AD of the periodic
+    orbit written from the flow map, for every float leaf of the model at once (aerodynamic,
+    modal, kinematic, geometric), by jax.grad."""
+    assert air2.aero.linear_in_state
+    loss = lambda h: h[0] + 3.0 * h[1]  # noqa: E731
+    steps = 128
+    grad = eqx.filter_jit(eqx.filter_grad(
+        lambda m: loss(fj.steady_state(m, steps_per_period=steps).harmonics("gauge", (1, 3)))))
+    ref = eqx.filter_jit(eqx.filter_grad(lambda m: loss(_reference_affine_h13(m, steps))))
+    g, r = grad(air2), ref(air2)
+    leaves_g, leaves_r = jax.tree.leaves(g), jax.tree.leaves(r)
+    assert len(leaves_g) == len(leaves_r) > 10
+    scale = max(float(jnp.max(jnp.abs(x))) for x in leaves_r)
+    for a, b in zip(leaves_g, leaves_r, strict=True):
+        np.testing.assert_allclose(a, b, rtol=1e-9, atol=1e-12 * scale)
+
+
+@pytest.mark.slow
+def test_affine_orbit_forward_mode_and_batch_equal_plain_ad(air2):
+    """As above, along frequency and C by jacfwd and jacrev, and for a batch."""
+    steps = 128
+    f = lambda x: h13(with_(air2, frequency=x[0], C=x[1]))  # noqa: E731
+    fr = lambda x: _reference_affine_h13(with_(air2, frequency=x[0], C=x[1]), steps)  # noqa: E731
+    x = jnp.array([9.7, 3.0])
+    jr = jax.jit(jax.jacfwd(fr))(x)
+    np.testing.assert_allclose(jax.jit(jax.jacfwd(f))(x), jr, rtol=1e-9)
+    np.testing.assert_allclose(jax.jit(jax.jacrev(f))(x), jr, rtol=1e-9)
+    # a batch: the gradient of the batch's total against the sum of lane gradients
+    freqs = jnp.array([6.0, 10.5, 13.0])
+
+    def total(c):
+        batch = eqx.filter_vmap(lambda fq: with_(air2, frequency=fq, C=c))(freqs)
+        return jnp.sum(fj.steady_state_batch(batch, steps_per_period=steps).harmonics(
+            "gauge", (1, 3))[:, 1])
+
+    lane = jax.jit(jax.grad(lambda c, fq: _reference_affine_h13(
+        with_(air2, frequency=fq, C=c), steps)[1]))
+    lanes = sum(lane(jnp.asarray(3.0), fq) for fq in freqs)
+    np.testing.assert_allclose(jax.jit(jax.grad(total))(jnp.asarray(3.0)), lanes, rtol=1e-9)
 
 
 @pytest.mark.slow
