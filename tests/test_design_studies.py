@@ -97,7 +97,10 @@ def test_paper_wing_reaches_the_verified_optimum_and_no_move_improves_it(paper):
     worse = 0
     for w in _moves(res.values, 50e-6, 500e-6, _mass_weights()):
         Jw, fw, mw = paper_direct(w)
-        if fw >= 25.0 and mw <= max(mass, m0):
+        # the moves along the mass constraint keep the mass to the finite-difference accuracy
+        # of `_mass_weights` (~1e-11 relative), so feasibility is judged to 1e-9, not to the
+        # last bit (which round-off in the optimum then decides)
+        if fw >= 25.0 and mw <= max(mass, m0) * (1 + 1e-9):
             assert Jw >= J - TOL * abs(res.baseline_objective), (w, Jw, J)
             worse += 1
     assert worse >= 6  # the test tested something: feasible moves along the mass constraint
