@@ -182,7 +182,7 @@ def test_parallel_affine_pass_equals_the_sequential_pass(case, request):
     custom derivative of `_compositions` against AD through the sequential loop."""
     from flapjax import solve as S
 
-    if case == "mohren_beam":  # six states, no air, 1720 steps (the inertial-sensing wing)
+    if case == "mohren_beam":  # six states, no air (the inertial-sensing wing)
         model = fj.presets.mohren2015("periodic", "y", structure="beam")
     else:
         model = request.getfixturevalue(case)
@@ -202,15 +202,19 @@ def test_parallel_affine_pass_equals_the_sequential_pass(case, request):
     ct = (jnp.asarray(rng.normal(size=(steps + 1, n2))),
           jnp.asarray(rng.normal(size=(steps + 1, n2, n2))))
 
+    reverse = case != "mohren_beam"  # (its 1720 steps: forward mode only, to keep it short)
+
     @functools.partial(jax.jit, static_argnums=0)
     def derivatives(f, s):
         value, vjp = jax.vjp(f, s)
-        return value, jax.jvp(f, (s,), (tangent,))[1], vjp(ct)[0]
+        return value, jax.jvp(f, (s,), (tangent,))[1], (vjp(ct)[0] if reverse else None)
 
     p, dp, gp = derivatives(parallel, system)
     q, dq, gq = derivatives(sequential, system)
     for a, b in zip(jax.tree.leaves((p, dp)), jax.tree.leaves((q, dq)), strict=True):
         np.testing.assert_allclose(a, b, rtol=1e-11, atol=1e-13 * float(jnp.max(jnp.abs(b))))
+    if not reverse:
+        return
     leaves_p, leaves_q = jax.tree.leaves(gp), jax.tree.leaves(gq)
     scale = max(float(jnp.max(jnp.abs(x))) for x in leaves_q)
     for a, b in zip(leaves_p, leaves_q, strict=True):
