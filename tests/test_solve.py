@@ -173,8 +173,8 @@ def test_grad_3w_matches_central_differences(air2, name):
     assert g != 0
 
 
-@pytest.mark.parametrize("case", ["air2", pytest.param("vac", marks=pytest.mark.slow),
-                                  pytest.param("mohren_beam", marks=pytest.mark.slow)])
+@pytest.mark.slow  # (the default set checks the same pass end to end: values, gradients)
+@pytest.mark.parametrize("case", ["air2", "vac", "mohren_beam"])
 def test_parallel_affine_pass_equals_the_sequential_pass(case, request):
     """`solve._affine_period` (every step's affine map at once, then their compositions)
     against the sequential augmented pass from z = 0, Z = I: the value, its tangent along the
