@@ -14,7 +14,11 @@ state $z_b$ is $\delta = (I - M)^{-1}(\Phi(z_b) - z_b)$ and the orbit is
 $z(t) = z(t; z_b) + Z(t)\,\delta$.
 
 - Models affine in the state (vacuum, linearised or one-way drag): with $z_b = 0$ this is exact,
-  one augmented pass gives the orbit, and it is an explicit differentiable formula.
+  one augmented pass gives the orbit, and it is an explicit differentiable formula. A single
+  solve takes that pass without integrating step after step: every Runge-Kutta step is an
+  affine map, all N of them are computed at once and only composed in sequence
+  (`_affine_period`); a batch integrates its lanes together (`_batched`) and differentiates
+  the orbit by the implicit function theorem along a plain pass (`_affine_orbit`).
 - Nonlinear models (exact two-way drag, quasi-steady): Newton iterations (with
   `stop_gradient`, never differentiated) converge $z_b \to z^*$, safeguarded: where a Newton
   step did not reduce the defect $|\Phi(z) - z|$ (a nonsmooth vector field, such as the
@@ -837,7 +841,8 @@ def _steady_core(model, *, steps, solver, adjoint, max_newton, rtol, throw, batc
     # (`SteadyState.orbit_multipliers`)
     shift = (None if probe.aero.linear_in_state or triangular
              else dict(solver=solver, adjoint=adjoint))
-    # (the parallel pass is differentiated as it is: its reverse mode has no sequential loop)
+    # (the parallel pass is differentiated as it is: its derivative runs through vectorised
+    # code and one loop of tiny products, `_compositions`)
     orbit_pass = ((steps, solver, adjoint) if probe.aero.linear_in_state and not triangular
                   and not parallel else None)
     finish = lambda m, zb, tr, ZZ, ns, ok: _finish(  # noqa: E731
