@@ -425,15 +425,11 @@ def _compositions_jvp(primals, tangents):
     return (Z, t), (X[..., :n], X[..., n])
 
 
-def _rk_step(field, system, *, tableau, steps):
+def _rk_step(field, system, *, tableau, steps, stages=False):
     """One step `(tau, y) -> y1` of the explicit Runge-Kutta method of `tableau`, stages
-    unrolled, step 1/`steps`."""
-    c = [0.0, *(float(x) for x in np.asarray(tableau.c))]
-    a = [[float(x) for x in np.asarray(row)] for row in tableau.a_lower]
-    b = [float(x) for x in np.asarray(tableau.b_sol)]
-    # stages whose derivative is used by the solution or by a later stage (an FSAL stage that
-    # only feeds the error estimate is skipped)
-    used = [bool(b[i]) or any(len(row) > i and row[i] for row in a) for i in range(len(b))]
+    unrolled, step 1/`steps`. With `stages`, `(tau, y) -> (y1, Y)`: Y the inputs of the used
+    stages stacked on a leading axis (`_stage_nodes` gives their phases)."""
+    c, a, b, used = _tableau_lists(tableau)
     h = 1.0 / steps
 
     def combine(y, coeffs, ks):
@@ -443,16 +439,129 @@ def _rk_step(field, system, *, tableau, steps):
                             y, *[k for _, k in terms]) if terms else y
 
     def step(tau, y):
-        ks = []
+        ks, ys = [], []
         for i in range(len(b)):
             if not used[i]:
                 ks.append(None)
                 continue
             yi = y if i == 0 else combine(y, a[i - 1], ks)
+            ys.append(yi)
             ks.append(field(tau + c[i] * h, yi, system))
-        return combine(y, b, ks)
+        y1 = combine(y, b, ks)
+        return (y1, jnp.stack(ys)) if stages else y1
 
     return step
+
+
+def _tableau_lists(tableau):
+    """(c, a, b, used) of an explicit tableau as Python floats: c with the first stage's 0, a
+    the rows below the diagonal, `used[i]` whether stage i's derivative feeds the solution or
+    a later stage (an FSAL stage that only feeds the error estimate is not)."""
+    c = [0.0, *(float(x) for x in np.asarray(tableau.c))]
+    a = [[float(x) for x in np.asarray(row)] for row in tableau.a_lower]
+    b = [float(x) for x in np.asarray(tableau.b_sol)]
+    used = [bool(b[i]) or any(len(row) > i and row[i] for row in a) for i in range(len(b))]
+    return c, a, b, used
+
+
+def _stage_nodes(tableau, steps):
+    """The phases (N, stages) of the used stages of every step, as `_rk_step` evaluates them:
+    tau_k + c_i h with tau_k = k (1/N)."""
+    c, _, _, used = _tableau_lists(tableau)
+    h = 1.0 / steps
+    offsets = jnp.asarray([ci * h for ci, u in zip(c, used, strict=True) if u])
+    return (jnp.arange(steps, dtype=jnp.float64) * (1.0 / steps))[:, None] + offsets
+
+
+def _stage_jacobians(system, taus, Y):
+    """The vector field's Jacobian d(dz/dtau)/dz (m, s, s) at the phases `taus` (m,) and states
+    `Y` (m, s) of one lane, vectorised over all of them."""
+    if system.has_jacobian:
+        return jax.vmap(lambda t, y: system.phase_jacobian(t, y)[1])(taus, Y)
+    return jax.vmap(jax.jacfwd(lambda t, y: _phase_field(t, y, system), argnums=1))(taus, Y)
+
+
+def _step_maps(J, tableau, steps):
+    """The tangent maps S_k (N, s, s) of the N steps from the Jacobians J (N, stages, s, s) at
+    their used stages: K_i = J_i (I + h sum_l a_il K_l), S_k = I + h sum_i b_i K_i, the
+    Runge-Kutta step's derivative (the variational equation integrated by the same stages)."""
+    _, a, b, used = _tableau_lists(tableau)
+    h = 1.0 / steps
+    eye = jnp.eye(J.shape[-1])
+
+    def combine(coeffs, ks):
+        terms = [w * k for w, k in zip(coeffs, ks, strict=False) if w and k is not None]
+        return eye + h * sum(terms) if terms else None
+
+    ks, j = [], 0
+    for i in range(len(b)):
+        if not used[i]:
+            ks.append(None)
+            continue
+        X = combine(a[i - 1], ks) if i else None
+        ks.append(J[:, j] if X is None else J[:, j] @ X)
+        j += 1
+    return combine(b, ks)
+
+
+def _product(S):
+    """S_{N-1} ... S_0 of S (N, s, s), by a balanced tree of batched products."""
+    while S.shape[0] > 1:
+        even = S.shape[0] - S.shape[0] % 2
+        P = S[1:even:2] @ S[0:even:2]
+        S = jnp.concatenate([P, S[even:]]) if even < S.shape[0] else P
+    return S[0]
+
+
+def _parallel_variational(systems, z, *, steps, tableau, batched, save_steps=False):
+    r"""One period of (z, Z) from (z, I), as `_augmented_period`, with the tangent taken off
+    the sequential loop.
+
+    A plain pass (the state alone, lanes last when `batched`) saves the input of every used
+    stage; the vector field's Jacobian at all of them is then one vectorised evaluation
+    (`_stage_jacobians`), each step's tangent map follows from its stages (`_step_maps`), and
+    the monodromy is their product (`_product`), or with `save_steps` their running
+    compositions (`_compositions`). This is the Jacobian of the discrete flow map, as the
+    sequential pass's, to round-off (tested). The loop then holds the state's arithmetic only,
+    bound by its cost per operation on small arrays, and the tangent's arithmetic runs on
+    arrays over all stages at once. Measured in one process against the sequential pass, one
+    lane: `resonant_wing_model2` (4 plate modes, 40 strips, 128 steps) one variational pass
+    14-22 -> 5.5-8 ms (the plain pass with the stages 2.8 ms, the 768 stage Jacobians 4 ms),
+    its steady solve 140 -> 39 ms and the gradient of its mean square tip deflection 101 -> 34
+    ms; its 4-mode beam (160 strips, 280 steps) 369 -> 195 ms; the 2-mode beam 136 -> 127 ms
+    (its stage Jacobians cost 5x its field: XLA:CPU evaluates the strips' sines and cosines
+    again in every consumer of their derivatives). A batch (`batched`, tested) is slower this
+    way than by the sequential pass with the lanes last, so `_steady_core` uses it for single
+    solves only.
+
+    Returns $(\Phi(z), M)$, shapes (s,), (s, s), or with `save_steps` the trajectory and
+    tangent maps (N+1, s), (N+1, s, s); for a batch the batch axis is first."""
+    field = _batched(_phase_field) if batched else _phase_field
+    step = _rk_step(field, systems, tableau=tableau, steps=steps, stages=True)
+    y0 = z.T if batched else z
+
+    def body(y, k):
+        y1, Y = step(k * (1.0 / steps), y)  # tau_k, exactly as k h
+        return y1, (Y, y1 if save_steps else None)
+
+    zT, (Y, ys) = jax.lax.scan(body, y0, jnp.arange(steps, dtype=jnp.float64))
+    taus = _stage_nodes(tableau, steps).reshape(-1)
+
+    def lane(system, Y):  # Y (N, stages, s): the step maps, then their product(s)
+        J = _stage_jacobians(system, taus, Y.reshape(-1, Y.shape[-1]))
+        S = _step_maps(J.reshape(Y.shape + Y.shape[-1:]), tableau, steps)
+        if not save_steps:
+            return _product(S)
+        Z, _ = _compositions(S, jnp.zeros(S.shape[:-1]))
+        return jnp.concatenate([jnp.eye(S.shape[-1])[None], Z])
+
+    lanes = (lambda f: jax.vmap(f)(systems, jnp.moveaxis(Y, -1, 0))) if batched else (
+        lambda f: f(systems, Y))
+    Z = lanes(lane)
+    if not save_steps:
+        return (zT.T if batched else zT), Z
+    traj = jnp.concatenate([y0[None], ys])
+    return (jnp.moveaxis(traj, -1, 0) if batched else traj), Z
 
 
 def _batched(field):
@@ -731,6 +840,16 @@ def _steady_core(model, *, steps, solver, adjoint, max_newton, rtol, throw, batc
     aug = dict(steps=steps, solver=solver, batched=batched)
 
     triangular = probe.aero.states_decoupled
+    tableau = _explicit_tableau(solver, adjoint)
+    # quasi-steady strips, one lane: the variational passes' tangent off the sequential loop
+    # (`_parallel_variational`), bounded in memory as the affine pass below (the stage
+    # Jacobians hold N stages s^2 numbers). A batch keeps the sequential pass with the lanes
+    # last: measured over 64 frequencies, per point, 2 beam modes 132 -> 168 ms (160 strips:
+    # the stage Jacobians' arithmetic dominates), 4 plate modes 66 -> 43 ms, 4 beam modes 210
+    # -> 184 ms but its compile 6.5 -> 16 s.
+    stage_parallel = (tableau is not None and systems.has_jacobian and not batched
+                      and steps * len(_stage_nodes(tableau, 1)[0]) * n2 * n2
+                      <= PARALLEL_MAX_ELEMENTS)
     if probe.aero.linear_in_state or triangular:
         z_base = z0
         newton_steps = jnp.ones(shape, dtype=int)
@@ -771,6 +890,9 @@ def _steady_core(model, *, steps, solver, adjoint, max_newton, rtol, throw, batc
             return (k < max_newton) & jnp.any(res > rtol)
 
         def period(z):
+            if stage_parallel:
+                return _parallel_variational(frozen, z, steps=steps, tableau=tableau,
+                                             batched=batched)
             (zT,), (MT,) = _augmented_period(
                 frozen, z, adjoint=adjoint, save_steps=False, **aug
             )
@@ -827,13 +949,15 @@ def _steady_core(model, *, steps, solver, adjoint, max_newton, rtol, throw, batc
         newton_steps = jnp.broadcast_to(k + 1, shape)
         newton_ok = res <= rtol
 
-    tableau = _explicit_tableau(solver, adjoint)
     parallel = (probe.aero.linear_in_state and not triangular and tableau is not None
                 and not batched and steps * n2 * (n2 + 1) <= PARALLEL_MAX_ELEMENTS)
     if triangular:
         z_base, traj, Z = _triangular_period(systems, n2, shape, adjoint=adjoint, **aug)
     elif parallel:
         traj, Z = lift(lambda s: _affine_period(s, n2, steps=steps, tableau=tableau))(systems)
+    elif stage_parallel:
+        traj, Z = _parallel_variational(systems, z_base, steps=steps, tableau=tableau,
+                                        batched=batched, save_steps=True)
     else:
         traj, Z = _batch_first(batched, *_augmented_period(
             systems, z_base, adjoint=adjoint, save_steps=True, **aug))

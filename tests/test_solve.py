@@ -221,6 +221,66 @@ def test_parallel_affine_pass_equals_the_sequential_pass(case, request):
         np.testing.assert_allclose(a, b, rtol=1e-10, atol=1e-12 * scale)
 
 
+@functools.lru_cache
+def _small_quasisteady():
+    """The resonant wing's beam (2 modes, 6 elements), quasi-steady two-way: a small model
+    with `has_jacobian`."""
+    from flapjax.config import build_model
+    from flapjax.config.published import resonant_wing_config
+
+    cfg = resonant_wing_config(2, "beam")
+    cfg["modes"].update(count=2, elements=6)
+    return build_model(cfg)
+
+
+@pytest.mark.parametrize("batched", [False, pytest.param(True, marks=pytest.mark.slow)])
+def test_parallel_variational_pass_equals_the_sequential_pass(batched):
+    """`solve._parallel_variational` (a plain pass saving the stages, the Jacobians at all of
+    them at once, the steps' tangent maps and their product or running compositions) against
+    the sequential variational pass (`_augmented_period`) of a quasi-steady two-way model,
+    from a state near its orbit: Phi and M (the Newton passes), the trajectory and its
+    tangent maps (the final pass), one lane and a batch of two frequencies, and the final
+    pass's tangent along the model's own leaves (`jax.jvp`: the orbit's and the monodromy's
+    derivative)."""
+    from flapjax import solve as S
+
+    model = _small_quasisteady()
+    if batched:
+        model = S.stack_models([with_(model, frequency=f) for f in (40.0, 52.0)])
+    steps, n2 = 64, _small_quasisteady().state_size
+    tableau = diffrax.Tsit5().tableau
+    one = _small_quasisteady()
+    # about 1 mm of deflection, its rates at the flapping frequency
+    scale = 1e-3 / float(jnp.max(jnp.abs(one.modes.shape)))
+    rate = 2 * np.pi / float(one.period)
+    z = jnp.asarray(scale * np.random.default_rng(3).standard_normal((2, n2) if batched else n2)
+                    * np.repeat([1.0, rate], n2 // 2))
+
+    def parallel(system, save):
+        return S._parallel_variational(system, z, steps=steps, tableau=tableau,
+                                       batched=batched, save_steps=save)
+
+    def sequential(system, save):
+        out = S._augmented_period(system, z, steps=steps, solver=diffrax.Tsit5(), adjoint=None,
+                                  save_steps=save, batched=batched)
+        out = S._batch_first(batched, *out)
+        return out if save else jax.tree.map(lambda a: a[:, 0] if batched else a[0], out)
+
+    lift = eqx.filter_vmap if batched else (lambda f: f)
+    system = lift(lambda m: m.reduced())(model)
+    assert system.has_jacobian
+    tangent = jax.tree.map(lambda x: 0.1 * x, system)
+
+    @functools.partial(jax.jit, static_argnums=0)
+    def run(f, s):
+        return f(s, False), jax.jvp(lambda ss: f(ss, True), (s,), (tangent,))
+
+    for a, b in zip(jax.tree.leaves(run(parallel, system)),
+                    jax.tree.leaves(run(sequential, system)), strict=True):
+        assert a.shape == b.shape
+        np.testing.assert_allclose(a, b, rtol=1e-10, atol=1e-12 * float(jnp.max(jnp.abs(b))))
+
+
 def _reference_affine_h13(model, steps=128):
     """1w, 3w gauge strain of an affine model's orbit by plain AD through the discrete flow
     map: M = jacfwd of the one-period map, z0 = (I - M)^-1 Phi(0), the orbit a pass from z0
