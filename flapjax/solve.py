@@ -24,7 +24,9 @@ $z(t) = z(t; z_b) + Z(t)\,\delta$.
   step did not reduce the defect $|\Phi(z) - z|$ (a nonsmooth vector field, such as the
   sign changes of the quasi-steady forces, can make Newton cycle) the next step is the
   fixed-point step $z \leftarrow \Phi(z)$, which contracts by the largest Floquet multiplier
-  for a stable orbit; one final augmented pass from $z^*$ gives the orbit.
+  for a stable orbit; one final augmented pass from $z^*$ gives the orbit. For quasi-steady
+  strips (single solves) every variational pass is a plain pass that saves its stages, with the
+  Jacobians at all stages evaluated at once afterwards (`_parallel_variational`).
   Because $\Phi(z^*) - z^* \approx 0$, the derivative of $z^* + \delta$ with respect to any
   parameter $\theta$ is $(I - M)^{-1}\partial\Phi/\partial\theta$: the implicit function theorem,
   not an unrolled Newton loop.
@@ -827,10 +829,51 @@ def _steady(model, *, steps_per_period, solver, adjoint, max_newton, rtol, throw
                         max_newton=max_newton, rtol=rtol, throw=throw, batched=batched)
 
 
+def _stage_parallel(system, solver, adjoint, steps) -> bool:
+    """A single lane of `system` (a `ReducedSystem`) takes its variational passes by
+    `_parallel_variational`: quasi-steady strips (`has_jacobian`), an explicit tableau on the
+    default path, and the stage Jacobians (N stages s^2 numbers) within
+    `PARALLEL_MAX_ELEMENTS`."""
+    tableau = _explicit_tableau(solver, adjoint)
+    if tableau is None or not system.has_jacobian:
+        return False
+    n2 = system.natural_frequency.shape[-1] * 2
+    return steps * len(_stage_nodes(tableau, 1)[0]) * n2 * n2 <= PARALLEL_MAX_ELEMENTS
+
+
+def _mapped_lanes(model, **kwargs):
+    """`_steady_core` of a batch as a loop over its lanes (`jax.lax.map`), each solved as a
+    single model; the result carries the batch axis first, as the batched solve's."""
+    dynamic, static = eqx.partition(model, eqx.is_array)
+    out_static = []
+
+    def lane(d):
+        sol = _steady_body(eqx.combine(d, static), batched=False, **kwargs)
+        out, st = eqx.partition(sol, eqx.is_array)
+        out_static.append(st)
+        return out
+
+    out = jax.lax.map(lane, dynamic)
+    return dataclasses.replace(eqx.combine(out, out_static[0]), batched=True)
+
+
 @eqx.filter_jit
 def _steady_core(model, *, steps, solver, adjoint, max_newton, rtol, throw, batched):
     # One compiled function per model structure and settings: without the jit the Newton
     # `while_loop` closes over new Python functions on every call and recompiles each time.
+    kwargs = dict(steps=steps, solver=solver, adjoint=adjoint, max_newton=max_newton,
+                  rtol=rtol, throw=throw)
+    if batched and _stage_parallel(_unbatch_probe(model).reduced(), solver, adjoint, steps):
+        # Quasi-steady strips: a batch is a loop over single solves, each with the parallel
+        # variational pass. Measured over 64 frequencies (50-70 Hz), per point, same process:
+        # 4 plate modes 64 -> 30 ms, 2 beam modes 129 -> 95 ms against the batched sequential
+        # pass (its lanes' Newton loop runs until the slowest lane converges, and every pass is
+        # variational with the tangent in the loop); compile 10.5 -> 7.7 s, 7.4 -> 4.5 s.
+        return _mapped_lanes(model, **kwargs)
+    return _steady_body(model, batched=batched, **kwargs)
+
+
+def _steady_body(model, *, steps, solver, adjoint, max_newton, rtol, throw, batched):
     probe = _unbatch_probe(model) if batched else model
     lift = eqx.filter_vmap if batched else (lambda f: f)
     systems = lift(lambda m: m.reduced())(model)
@@ -842,14 +885,11 @@ def _steady_core(model, *, steps, solver, adjoint, max_newton, rtol, throw, batc
     triangular = probe.aero.states_decoupled
     tableau = _explicit_tableau(solver, adjoint)
     # quasi-steady strips, one lane: the variational passes' tangent off the sequential loop
-    # (`_parallel_variational`), bounded in memory as the affine pass below (the stage
-    # Jacobians hold N stages s^2 numbers). A batch keeps the sequential pass with the lanes
-    # last: measured over 64 frequencies, per point, 2 beam modes 132 -> 168 ms (160 strips:
-    # the stage Jacobians' arithmetic dominates), 4 plate modes 66 -> 43 ms, 4 beam modes 210
-    # -> 184 ms but its compile 6.5 -> 16 s.
-    stage_parallel = (tableau is not None and systems.has_jacobian and not batched
-                      and steps * len(_stage_nodes(tableau, 1)[0]) * n2 * n2
-                      <= PARALLEL_MAX_ELEMENTS)
+    # (`_parallel_variational`). (Its batched form, lanes last with the stage Jacobians
+    # vectorised over lanes too, measured slower than mapping single lanes, `_mapped_lanes`:
+    # over 64 frequencies per point, 2 beam modes 168 ms against the sequential pass's 132
+    # (160 strips: the stage Jacobians' arithmetic dominates), 4 beam modes compiled in 16 s.)
+    stage_parallel = not batched and _stage_parallel(systems, solver, adjoint, steps)
     if probe.aero.linear_in_state or triangular:
         z_base = z0
         newton_steps = jnp.ones(shape, dtype=int)

@@ -233,15 +233,17 @@ def _small_quasisteady():
     return build_model(cfg)
 
 
-@pytest.mark.parametrize("batched", [False, pytest.param(True, marks=pytest.mark.slow)])
-def test_parallel_variational_pass_equals_the_sequential_pass(batched):
+@pytest.mark.parametrize("batched, tangent", [
+    (False, False), pytest.param(False, True, marks=pytest.mark.slow),
+    pytest.param(True, True, marks=pytest.mark.slow)])
+def test_parallel_variational_pass_equals_the_sequential_pass(batched, tangent):
     """`solve._parallel_variational` (a plain pass saving the stages, the Jacobians at all of
     them at once, the steps' tangent maps and their product or running compositions) against
     the sequential variational pass (`_augmented_period`) of a quasi-steady two-way model,
     from a state near its orbit: Phi and M (the Newton passes), the trajectory and its
     tangent maps (the final pass), one lane and a batch of two frequencies, and the final
     pass's tangent along the model's own leaves (`jax.jvp`: the orbit's and the monodromy's
-    derivative)."""
+    derivative; slow, with the batch)."""
     from flapjax import solve as S
 
     model = _small_quasisteady()
@@ -269,16 +271,37 @@ def test_parallel_variational_pass_equals_the_sequential_pass(batched):
     lift = eqx.filter_vmap if batched else (lambda f: f)
     system = lift(lambda m: m.reduced())(model)
     assert system.has_jacobian
-    tangent = jax.tree.map(lambda x: 0.1 * x, system)
+    tangents = jax.tree.map(lambda x: 0.1 * x, system)
 
     @functools.partial(jax.jit, static_argnums=0)
     def run(f, s):
-        return f(s, False), jax.jvp(lambda ss: f(ss, True), (s,), (tangent,))
+        if not tangent:
+            return f(s, False), f(s, True)
+        return f(s, False), jax.jvp(lambda ss: f(ss, True), (s,), (tangents,))
 
     for a, b in zip(jax.tree.leaves(run(parallel, system)),
                     jax.tree.leaves(run(sequential, system)), strict=True):
         assert a.shape == b.shape
         np.testing.assert_allclose(a, b, rtol=1e-10, atol=1e-12 * float(jnp.max(jnp.abs(b))))
+
+
+def test_quasisteady_batch_equals_single_solves():
+    """A batch of quasi-steady models (`steady_state_batch`, a loop over single solves with
+    the parallel variational pass) against single solves, lane by lane: the orbit, the
+    multipliers, the Newton count, and the batch's per-lane attributes."""
+    model = _small_quasisteady()
+    freqs = (40.0, 52.0, 61.0)
+    batch = fj.steady_state_batch(fj.stack_models([with_(model, frequency=f) for f in freqs]),
+                                  steps_per_period=64)
+    assert batch.batched and batch.z.shape[0] == 3 and batch.status.shape == (3,)
+    for k, f in enumerate(freqs):
+        one = fj.steady_state(with_(model, frequency=f), steps_per_period=64, throw=False)
+        np.testing.assert_allclose(batch.z[k], one.z, rtol=0,
+                                   atol=1e-13 * float(jnp.max(jnp.abs(one.z))))
+        np.testing.assert_allclose(batch.multipliers[k], one.multipliers, rtol=0, atol=1e-13)
+        assert int(batch.newton_steps[k]) == int(one.newton_steps)
+        assert int(batch.status[k]) == int(one.status)
+        np.testing.assert_allclose(batch.output("tip")[k], one.output("tip"), rtol=1e-12)
 
 
 def _reference_affine_h13(model, steps=128):
