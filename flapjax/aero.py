@@ -12,7 +12,10 @@ assumed uniform along the chord, as in the paper).
 from __future__ import annotations
 
 import abc
+import contextlib
+import contextvars
 import dataclasses
+import functools
 import math
 from collections.abc import Callable
 from typing import ClassVar, Literal
@@ -195,6 +198,76 @@ class ProjectedNormalDrag(AbstractAero):
 
 
 # ---- quasi-steady strip theory --------------------------------------------------------------
+#: set (at trace time) while a Jacobian is evaluated vectorised over many stages at once
+#: (`solve._stage_jacobians`): `angle_functions` then materialises the strips' coefficients
+#: and their slopes before the derivative uses them
+_MATERIALISE = contextvars.ContextVar("flapjax_materialise_angle_functions", default=False)
+
+
+@contextlib.contextmanager
+def materialised_angle_functions():
+    """Within this context (at trace time), the derivative of `angle_functions` computes the
+    functions and their slopes behind a fusion boundary, once per strip and stage."""
+    token = _MATERIALISE.set(True)
+    try:
+        yield
+    finally:
+        _MATERIALISE.reset(token)
+
+
+@functools.partial(jax.custom_jvp, nondiff_argnums=(0,))
+def _materialised(fn, x):
+    """`fn(x)` (a pytree of arrays) computed behind a fusion boundary: inside a while loop
+    whose single trip XLA cannot count at compile time (one trip unless the first element of
+    `x` is NaN; then none, and the result is NaN), so its results are written to memory once
+    and every consumer reads them there. Its derivative is `fn`'s, without the loop (which
+    reverse mode could not transpose)."""
+    first = x.ravel()[0]
+    trips = jnp.where(first == first, 1, 0)
+    nans = jax.tree.map(lambda a: jnp.full(a.shape, jnp.nan, a.dtype), jax.eval_shape(fn, x))
+
+    def body(c):
+        return c[0] + 1, fn(x)
+
+    return jax.lax.while_loop(lambda c: c[0] < trips, body, (jnp.asarray(0), nans))[1]
+
+
+@_materialised.defjvp
+def _materialised_jvp(fn, primals, tangents):
+    return _materialised(fn, *primals), jax.jvp(fn, primals, tangents)[1]
+
+
+def angle_functions(fns, alpha):
+    """`tuple(f(alpha) for f in fns)`: functions of the strips' angle of attack (lift and drag
+    coefficients, centre of pressure), elementwise, with the derivative rule of
+    `_angle_functions` (the context's flag is read where the forces are traced, and passed on
+    as a static argument so that every trace of the rule sees its own)."""
+    return _angle_functions(tuple(fns), _MATERIALISE.get(), alpha)
+
+
+@functools.partial(jax.custom_jvp, nondiff_argnums=(0, 1))
+def _angle_functions(fns, materialise, alpha):
+    return tuple(f(alpha) for f in fns)
+
+
+@_angle_functions.defjvp
+def _angle_functions_jvp(fns, materialise, primals, tangents):
+    # Under `materialised_angle_functions` the values and slopes are computed once behind a
+    # fusion boundary: otherwise XLA:CPU fuses the sines and cosines into every consumer of the
+    # derivative and evaluates them there again (counted in the compiled Jacobian of the
+    # two-mode resonant beam, vectorised over 768 stages: 7 sines and 7 cosines per strip
+    # where the value needs one of each). Inside a time loop the boundary costs more than it
+    # saves (a loop per stage), so it is used only where the Jacobian is vectorised.
+    (alpha,), (dalpha,) = primals, tangents
+
+    def evaluate(a):
+        pairs = [jax.jvp(f, (a,), (jnp.ones_like(a),)) for f in fns]
+        return tuple(v for v, _ in pairs), tuple(d for _, d in pairs)
+
+    values, slopes = _materialised(evaluate, alpha) if materialise else evaluate(alpha)
+    return values, tuple(d * dalpha for d in slopes)
+
+
 def dickinson_lift(alpha):
     r"""$C_L(\alpha) = 0.225 + 1.58\sin(2.13\alpha - 7.2)$, alpha in degrees inside
     (`004_...txt` eq. 1.10, the fit of Dickinson et al. 1999); `alpha` in radians."""
@@ -419,8 +492,9 @@ class Translational(AbstractStripTerm):
 
     def _separated(self, s, density):
         """Eq. 1.9 with eqs. 1.10-1.11: (force per unit span, centre of pressure)."""
-        cn = jnp.sqrt(self.lift(s.alpha) ** 2 + self.drag(s.alpha) ** 2)
-        xcp = s.x_le - self.center_of_pressure(s.alpha) * s.chord
+        cl, cd, xc = angle_functions((self.lift, self.drag, self.center_of_pressure), s.alpha)
+        cn = jnp.sqrt(cl**2 + cd**2)
+        xcp = s.x_le - xc * s.chord
         return -self._sign(s.vz) * 0.5 * density * s.chord * s.speed**2 * cn, xcp
 
     def _attached(self, s, density):

@@ -64,6 +64,7 @@ from jaxtyping import Array, Bool, Complex, Float, Int
 
 from . import limits
 from ._checks import concrete
+from .aero import materialised_angle_functions
 from .errors import InputError
 from .model import FlappingWing
 from .signal import peak_to_peak
@@ -479,7 +480,8 @@ def _stage_jacobians(system, taus, Y):
     """The vector field's Jacobian d(dz/dtau)/dz (m, s, s) at the phases `taus` (m,) and states
     `Y` (m, s) of one lane, vectorised over all of them."""
     if system.has_jacobian:
-        return jax.vmap(lambda t, y: system.phase_jacobian(t, y)[1])(taus, Y)
+        with materialised_angle_functions():
+            return jax.vmap(lambda t, y: system.phase_jacobian(t, y)[1])(taus, Y)
     return jax.vmap(jax.jacfwd(lambda t, y: _phase_field(t, y, system), argnums=1))(taus, Y)
 
 
