@@ -478,11 +478,10 @@ def _stage_nodes(tableau, steps):
 
 def _stage_jacobians(system, taus, Y):
     """The vector field's Jacobian d(dz/dtau)/dz (m, s, s) at the phases `taus` (m,) and states
-    `Y` (m, s) of one lane, vectorised over all of them."""
-    if system.has_jacobian:
-        with materialised_angle_functions():
-            return jax.vmap(lambda t, y: system.phase_jacobian(t, y)[1])(taus, Y)
-    return jax.vmap(jax.jacfwd(lambda t, y: _phase_field(t, y, system), argnums=1))(taus, Y)
+    `Y` (m, s) of one lane (a system with `has_jacobian`), vectorised over all of them, with
+    the strips' angle functions behind a fusion boundary (`aero.angle_functions`)."""
+    with materialised_angle_functions():
+        return jax.vmap(lambda t, y: system.phase_jacobian(t, y)[1])(taus, Y)
 
 
 def _step_maps(J, tableau, steps):
@@ -532,11 +531,11 @@ def _parallel_variational(systems, z, *, steps, tableau, batched, save_steps=Fal
     lane: `resonant_wing_model2` (4 plate modes, 40 strips, 128 steps) one variational pass
     14-22 -> 5.5-8 ms (the plain pass with the stages 2.8 ms, the 768 stage Jacobians 4 ms),
     its steady solve 140 -> 39 ms and the gradient of its mean square tip deflection 101 -> 34
-    ms; its 4-mode beam (160 strips, 280 steps) 369 -> 195 ms; the 2-mode beam 136 -> 127 ms
-    (its stage Jacobians cost 5x its field: XLA:CPU evaluates the strips' sines and cosines
-    again in every consumer of their derivatives). A batch (`batched`, tested) is slower this
-    way than by the sequential pass with the lanes last, so `_steady_core` uses it for single
-    solves only.
+    ms; its 4-mode beam (160 strips, 280 steps) 369 -> 195 ms; the 2-mode beam 136 -> 127 ms,
+    then 70 -> 40 ms with the fusion boundary of `aero.angle_functions` (XLA:CPU had
+    evaluated the strips' sines and cosines again in every consumer of their derivatives).
+    The batched form (`batched`, lanes last, tested) was slower than a loop over single lanes
+    (`_mapped_lanes`), so `_steady_core` uses it for single lanes only.
 
     Returns $(\Phi(z), M)$, shapes (s,), (s, s), or with `save_steps` the trajectory and
     tangent maps (N+1, s), (N+1, s, s); for a batch the batch axis is first."""
