@@ -933,7 +933,7 @@ def _steady_body(model, *, steps, solver, adjoint, max_newton, rtol, throw, batc
         def period(z):
             if stage_parallel:
                 return _parallel_variational(frozen, z, steps=steps, tableau=tableau,
-                                             batched=batched)
+                                             batched=False)
             (zT,), (MT,) = _augmented_period(
                 frozen, z, adjoint=adjoint, save_steps=False, **aug
             )
@@ -998,7 +998,7 @@ def _steady_body(model, *, steps, solver, adjoint, max_newton, rtol, throw, batc
         traj, Z = lift(lambda s: _affine_period(s, n2, steps=steps, tableau=tableau))(systems)
     elif stage_parallel:
         traj, Z = _parallel_variational(systems, z_base, steps=steps, tableau=tableau,
-                                        batched=batched, save_steps=True)
+                                        batched=False, save_steps=True)
     else:
         traj, Z = _batch_first(batched, *_augmented_period(
             systems, z_base, adjoint=adjoint, save_steps=True, **aug))

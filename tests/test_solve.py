@@ -9,6 +9,11 @@ import pytest
 from reference import PaperWing
 
 import flapjax as fj
+from flapjax import solve as S
+from flapjax.config import build_model
+from flapjax.config.published import resonant_wing_config
+from flapjax.signal import peak_to_peak
+from flapjax.solve import _eigvals, _solve
 
 A45 = np.deg2rad(45.0)
 
@@ -180,7 +185,6 @@ def test_parallel_affine_pass_equals_the_sequential_pass(case, request):
     against the sequential augmented pass from z = 0, Z = I: the value, its tangent along the
     model's own leaves (`jax.jvp`) and a cotangent pulled back (`jax.vjp`), which checks the
     custom derivative of `_compositions` against AD through the sequential loop."""
-    from flapjax import solve as S
 
     if case == "mohren_beam":  # six states, no air (the inertial-sensing wing)
         model = fj.presets.mohren2015("periodic", "y", structure="beam")
@@ -225,8 +229,6 @@ def test_parallel_affine_pass_equals_the_sequential_pass(case, request):
 def _small_quasisteady():
     """The resonant wing's beam (2 modes, 6 elements), quasi-steady two-way: a small model
     with `has_jacobian`."""
-    from flapjax.config import build_model
-    from flapjax.config.published import resonant_wing_config
 
     cfg = resonant_wing_config(2, "beam")
     cfg["modes"].update(count=2, elements=6)
@@ -244,7 +246,6 @@ def test_parallel_variational_pass_equals_the_sequential_pass(batched, tangent):
     tangent maps (the final pass), one lane and a batch of two frequencies, and the final
     pass's tangent along the model's own leaves (`jax.jvp`: the orbit's and the monodromy's
     derivative; slow, with the batch)."""
-    from flapjax import solve as S
 
     model = _small_quasisteady()
     if batched:
@@ -308,8 +309,6 @@ def _reference_affine_h13(model, steps=128):
     """1w, 3w gauge strain of an affine model's orbit by plain AD through the discrete flow
     map: M = jacfwd of the one-period map, z0 = (I - M)^-1 Phi(0), the orbit a pass from z0
     (no implicit-function rule, no variational pass)."""
-    from flapjax import solve as S
-    from flapjax.signal import peak_to_peak
 
     system = model.reduced()
 
@@ -492,7 +491,6 @@ def test_stack_models_equals_filter_vmap(air2):
 
 
 def test_small_closed_forms_match_lapack():
-    from flapjax.solve import _eigvals, _solve
 
     rng = np.random.default_rng(1)
     for _ in range(20):
