@@ -26,7 +26,8 @@ $z(t) = z(t; z_b) + Z(t)\,\delta$.
   fixed-point step $z \leftarrow \Phi(z)$, which contracts by the largest Floquet multiplier
   for a stable orbit; one final augmented pass from $z^*$ gives the orbit. For quasi-steady
   strips (single solves) every variational pass is a plain pass that saves its stages, with the
-  Jacobians at all stages evaluated at once afterwards (`_parallel_variational`).
+  Jacobians at all stages evaluated at once afterwards (`_parallel_variational`), and the final
+  pass is the Newton loop's last trip (`_stage_parallel_orbit`).
   Because $\Phi(z^*) - z^* \approx 0$, the derivative of $z^* + \delta$ with respect to any
   parameter $\theta$ is $(I - M)^{-1}\partial\Phi/\partial\theta$: the implicit function theorem,
   not an unrolled Newton loop.
@@ -539,24 +540,12 @@ def _parallel_variational(systems, z, *, steps, tableau, batched, save_steps=Fal
 
     Returns $(\Phi(z), M)$, shapes (s,), (s, s), or with `save_steps` the trajectory and
     tangent maps (N+1, s), (N+1, s, s); for a batch the batch axis is first."""
-    field = _batched(_phase_field) if batched else _phase_field
-    step = _rk_step(field, systems, tableau=tableau, steps=steps, stages=True)
     y0 = z.T if batched else z
-
-    def body(y, k):
-        y1, Y = step(k * (1.0 / steps), y)  # tau_k, exactly as k h
-        return y1, (Y, y1 if save_steps else None)
-
-    zT, (Y, ys) = jax.lax.scan(body, y0, jnp.arange(steps, dtype=jnp.float64))
-    taus = _stage_nodes(tableau, steps).reshape(-1)
+    zT, Y, ys = _stage_pass(systems, y0, steps=steps, tableau=tableau, batched=batched)
 
     def lane(system, Y):  # Y (N, stages, s): the step maps, then their product(s)
-        J = _stage_jacobians(system, taus, Y.reshape(-1, Y.shape[-1]))
-        S = _step_maps(J.reshape(Y.shape + Y.shape[-1:]), tableau, steps)
-        if not save_steps:
-            return _product(S)
-        Z, _ = _compositions(S, jnp.zeros(S.shape[:-1]))
-        return jnp.concatenate([jnp.eye(S.shape[-1])[None], Z])
+        S = _stage_step_maps(system, Y, steps=steps, tableau=tableau)
+        return _running_maps(S) if save_steps else _product(S)
 
     lanes = (lambda f: jax.vmap(f)(systems, jnp.moveaxis(Y, -1, 0))) if batched else (
         lambda f: f(systems, Y))
@@ -565,6 +554,113 @@ def _parallel_variational(systems, z, *, steps, tableau, batched, save_steps=Fal
         return (zT.T if batched else zT), Z
     traj = jnp.concatenate([y0[None], ys])
     return (jnp.moveaxis(traj, -1, 0) if batched else traj), Z
+
+
+def _stage_pass(systems, y0, *, steps, tableau, batched):
+    """The plain pass of `_parallel_variational` from `y0` (s,) or (s, lanes): (y_N, the
+    inputs of the used stages (N, stages, s[, lanes]), the states after each step (N, s[,
+    lanes]))."""
+    field = _batched(_phase_field) if batched else _phase_field
+    step = _rk_step(field, systems, tableau=tableau, steps=steps, stages=True)
+
+    def body(y, k):
+        y1, Y = step(k * (1.0 / steps), y)  # tau_k, exactly as k h
+        return y1, (Y, y1)
+
+    zT, (Y, ys) = jax.lax.scan(body, y0, jnp.arange(steps, dtype=jnp.float64))
+    return zT, Y, ys
+
+
+def _stage_step_maps(system, Y, *, steps, tableau):
+    """The step maps (N, s, s) of one lane from its stage inputs Y (N, stages, s)."""
+    taus = _stage_nodes(tableau, steps).reshape(-1)
+    J = _stage_jacobians(system, taus, Y.reshape(-1, Y.shape[-1]))
+    return _step_maps(J.reshape(Y.shape + Y.shape[-1:]), tableau, steps)
+
+
+def _running_maps(S):
+    """(I, S_0, S_1 S_0, ..., S_{N-1} ... S_0), shape (N+1, s, s) (`_compositions`)."""
+    Z, _ = _compositions(S, jnp.zeros(S.shape[:-1]))
+    return jnp.concatenate([jnp.eye(S.shape[-1])[None], Z])
+
+
+@eqx.filter_custom_jvp
+def _stage_parallel_orbit(systems, *, steps, solver, max_newton, rtol):
+    r"""The periodic solve of one quasi-steady lane (`_stage_parallel`): (z_base, traj, Z,
+    res, k), the Newton root, the final pass's trajectory and tangent maps from it (N+1, s),
+    (N+1, s, s), the last estimated correction and the Newton iterations.
+
+    The final pass is the loop's last trip (`_stage_parallel_newton` with `final`), so the
+    pass is compiled once, not once in the loop and again after it (measured on
+    `resonant_wing_model2`: the pass alone compiles in 3.5-4 s, its plain loop in 2 s). Its
+    derivative is the final pass's from the root held fixed, as where the final pass followed
+    the loop (the implicit function theorem then acts in `_finish`): the rule iterates
+    without that last trip and differentiates the final pass itself. (`solver`, not its
+    tableau, is the static argument: the tableau holds numpy arrays.)"""
+    tableau = _explicit_tableau(solver, None)
+    return _stage_parallel_newton(systems, steps=steps, tableau=tableau,
+                                  max_newton=max_newton, rtol=rtol, final=True)
+
+
+@_stage_parallel_orbit.def_jvp
+def _stage_parallel_orbit_jvp(primals, tangents, *, steps, solver, max_newton, rtol):
+    (systems,), (dsystems,) = primals, tangents
+    tableau = _explicit_tableau(solver, None)
+    z_base, res, k = _stage_parallel_newton(systems, steps=steps, tableau=tableau,
+                                            max_newton=max_newton, rtol=rtol, final=False)
+
+    def final(s):
+        return _parallel_variational(s, z_base, steps=steps, tableau=tableau, batched=False,
+                                     save_steps=True)
+
+    # along the leaves with tangents only (the others' are symbolic zeros, `None`: dense zeros
+    # would carry their derivatives through the pass)
+    live = jax.tree.map(lambda t: t is not None, dsystems, is_leaf=lambda x: x is None)
+    diff, rest = eqx.partition(systems, live)
+    (traj, Z), (dtraj, dZ) = jax.jvp(lambda d: final(eqx.combine(d, rest)), (diff,),
+                                     (eqx.filter(dsystems, live),))
+    return (z_base, traj, Z, res, k), (None, dtraj, dZ, None, None)
+
+
+def _stage_parallel_newton(systems, *, steps, tableau, max_newton, rtol, final):
+    """The Newton loop of `_stage_parallel_orbit` (`_newton_update`, stopped parameters). With
+    `final`, one more trip after convergence evaluates the final pass from the root (its
+    running tangent maps instead of their product): (z_base, traj, Z, res, k); without,
+    (z_base, res, k)."""
+    frozen = jax.lax.stop_gradient(systems)
+    n2 = 2 * systems.natural_frequency.shape[-1]
+    z0 = jnp.zeros(n2)
+
+    def body(c):
+        z, res, z_prev, zT_prev, d_prev, picked, k, last, _, traj, Z = c
+        zT, Y, ys = _stage_pass(frozen, z, steps=steps, tableau=tableau, batched=False)
+        S = _stage_step_maps(frozen, Y, steps=steps, tableau=tableau)
+        if final:  # the running maps on the final trip only
+            Z = jax.lax.cond(last, _running_maps,
+                             lambda S: jnp.zeros_like(Z).at[-1].set(_product(S)), S)
+            traj = jnp.concatenate([z[None], ys])
+            MT = Z[-1]
+        else:
+            MT = _product(S)
+        out = _newton_update(z, zT, MT, z_prev, zT_prev, d_prev, picked)
+        # the final trip updates nothing: z is the root the pass started from
+        inner = jax.tree.map(lambda a, b: jnp.where(last, a, b),
+                             (z, res, z_prev, zT_prev, d_prev, picked), out)
+        k1 = jnp.where(last, k, k + 1)
+        # (`~(res > rtol)`: a NaN correction ends the iteration, as in `_steady_body`)
+        last1 = ~last & (~(inner[1] > rtol) | (k1 >= max_newton))
+        return (*inner, k1, last1, last, traj, Z)
+
+    def cond(c):
+        last, done = c[7], c[8]
+        return ~done if final else ~last
+
+    inf = jnp.asarray(jnp.inf)
+    no = jnp.asarray(False)
+    init = (z0, inf, z0, z0, inf, no, jnp.asarray(0), jnp.asarray(max_newton <= 0), no,
+            jnp.zeros((steps + 1, n2)), jnp.zeros((steps + 1, n2, n2)))
+    z, res, *_, k, _, _, traj, Z = jax.lax.while_loop(cond, body, init)
+    return (z, traj, Z, res, k) if final else (z, res, k)
 
 
 def _batched(field):
@@ -695,6 +791,37 @@ def _broyden(M, z, zT, z_prev, zT_prev):
     dz, dF = z - z_prev, zT - zT_prev
     nn = dz @ dz
     return jnp.where(nn > 0, M + jnp.outer(dF - M @ dz, dz) / jnp.where(nn > 0, nn, 1.0), M)
+
+
+def _newton_update(z, zT, MT, z_prev, zT_prev, d_prev, picked):
+    """One safeguarded Newton update of the periodic solve (one lane) from the pass at `z`
+    (zT = Phi(z), MT its monodromy): (z_next, res, z_prev, zT_prev, d_prev, picked)."""
+    # Safeguarded Newton. The defect |Phi(z) - z| of a Newton iterate must be below
+    # that of the last accepted iterate; where it is not (a nonsmooth vector field can
+    # make Newton cycle) the iterate is rejected and the fixed-point step
+    # z <- Phi(z_prev) is taken from the last accepted one instead. That step is
+    # accepted unconditionally (`picked`), so the iteration cannot stall; it contracts
+    # by the largest Floquet multiplier near a stable orbit.
+    d = jnp.linalg.norm(zT - z) / (jnp.linalg.norm(zT) + 1e-300)
+    accept = (d < d_prev) | picked
+    z_newton = z + _solve(jnp.eye(z.shape[-1]) - MT, zT - z)
+    z_next = jnp.where(accept, z_newton, zT_prev)
+    # converged: the relative Newton correction that the *next* pass would make is
+    # below rtol, or, for a rejected iterate at round-off level, its defect is. The next
+    # correction is estimated as this one times the defect's last contraction rate
+    # d / d_prev (Newton's rate falls as it converges); the final variational pass
+    # (`_finish`) makes that correction, exactly, and reports it as `residual`, which
+    # must then be below `RESIDUAL_FACTOR` rtol (the estimate is not a bound). This
+    # saves the last Newton pass, whose correction was at round-off (the answers agree
+    # to 1e-15: tested).
+    corr = jnp.linalg.norm(z_newton - z) / (jnp.linalg.norm(z_newton) + 1e-300)
+    # (no estimate after the safeguard's fixed-point step: its contraction says
+    # nothing of Newton's, which the safeguard just found unreliable there)
+    known = jnp.isfinite(d_prev) & (d_prev > 0) & ~picked
+    rate = jnp.where(known, jnp.minimum(1.0, d / jnp.where(known, d_prev, 1.0)), 1.0)
+    res = jnp.where(accept, corr * rate, d)
+    keep = lambda a, b: jnp.where(accept, a, b)  # noqa: E731
+    return z_next, res, keep(z, z_prev), keep(zT, zT_prev), keep(d, d_prev), ~accept
 
 
 def _eigvals(M):
@@ -890,7 +1017,8 @@ def _steady_body(model, *, steps, solver, adjoint, max_newton, rtol, throw, batc
     # vectorised over lanes too, measured slower than mapping single lanes, `_mapped_lanes`:
     # over 64 frequencies per point, 2 beam modes 168 ms against the sequential pass's 132
     # (160 strips: the stage Jacobians' arithmetic dominates), 4 beam modes compiled in 16 s.)
-    stage_parallel = not batched and _stage_parallel(systems, solver, adjoint, steps)
+    stage_parallel = (not (batched or probe.aero.linear_in_state or triangular)
+                      and _stage_parallel(systems, solver, adjoint, steps))
     if probe.aero.linear_in_state or triangular:
         z_base = z0
         newton_steps = jnp.ones(shape, dtype=int)
@@ -898,42 +1026,13 @@ def _steady_body(model, *, steps, solver, adjoint, max_newton, rtol, throw, batc
     else:
         frozen = jax.tree.map(jax.lax.stop_gradient, systems)
 
-        def newton_update(z, zT, MT, z_prev, zT_prev, d_prev, picked):
-            # Safeguarded Newton. The defect |Phi(z) - z| of a Newton iterate must be below
-            # that of the last accepted iterate; where it is not (a nonsmooth vector field can
-            # make Newton cycle) the iterate is rejected and the fixed-point step
-            # z <- Phi(z_prev) is taken from the last accepted one instead. That step is
-            # accepted unconditionally (`picked`), so the iteration cannot stall; it contracts
-            # by the largest Floquet multiplier near a stable orbit.
-            d = jnp.linalg.norm(zT - z) / (jnp.linalg.norm(zT) + 1e-300)
-            accept = (d < d_prev) | picked
-            z_newton = z + _solve(jnp.eye(n2) - MT, zT - z)
-            z_next = jnp.where(accept, z_newton, zT_prev)
-            # converged: the relative Newton correction that the *next* pass would make is
-            # below rtol, or, for a rejected iterate at round-off level, its defect is. The next
-            # correction is estimated as this one times the defect's last contraction rate
-            # d / d_prev (Newton's rate falls as it converges); the final variational pass
-            # (`_finish`) makes that correction, exactly, and reports it as `residual`, which
-            # must then be below `RESIDUAL_FACTOR` rtol (the estimate is not a bound). This
-            # saves the last Newton pass, whose correction was at round-off (the answers agree
-            # to 1e-15: tested).
-            corr = jnp.linalg.norm(z_newton - z) / (jnp.linalg.norm(z_newton) + 1e-300)
-            # (no estimate after the safeguard's fixed-point step: its contraction says
-            # nothing of Newton's, which the safeguard just found unreliable there)
-            known = jnp.isfinite(d_prev) & (d_prev > 0) & ~picked
-            rate = jnp.where(known, jnp.minimum(1.0, d / jnp.where(known, d_prev, 1.0)), 1.0)
-            res = jnp.where(accept, corr * rate, d)
-            keep = lambda a, b: jnp.where(accept, a, b)  # noqa: E731
-            return z_next, res, keep(z, z_prev), keep(zT, zT_prev), keep(d, d_prev), ~accept
+        newton_update = _newton_update
 
         def cond(c):
             res, k = c[1], c[-1]
             return (k < max_newton) & jnp.any(res > rtol)
 
         def period(z):
-            if stage_parallel:
-                return _parallel_variational(frozen, z, steps=steps, tableau=tableau,
-                                             batched=False)
             (zT,), (MT,) = _augmented_period(
                 frozen, z, adjoint=adjoint, save_steps=False, **aug
             )
@@ -947,7 +1046,10 @@ def _steady_body(model, *, steps, solver, adjoint, max_newton, rtol, throw, batc
 
         inf = jnp.full(shape, jnp.inf)
         picked0 = jnp.zeros(shape, dtype=bool)
-        if probe.aero.state_count(probe.modes) == 0:
+        if stage_parallel:  # the Newton loop and the final pass in one
+            z_base, traj, Z, res, k = _stage_parallel_orbit(
+                systems, steps=steps, solver=solver, max_newton=max_newton, rtol=rtol)
+        elif probe.aero.state_count(probe.modes) == 0:
             z_base, res, *_, k = jax.lax.while_loop(
                 cond, body, (z0, inf, z0, z0, inf, picked0, jnp.array(0)))
         else:
@@ -996,10 +1098,7 @@ def _steady_body(model, *, steps, solver, adjoint, max_newton, rtol, throw, batc
         z_base, traj, Z = _triangular_period(systems, n2, shape, adjoint=adjoint, **aug)
     elif parallel:
         traj, Z = lift(lambda s: _affine_period(s, n2, steps=steps, tableau=tableau))(systems)
-    elif stage_parallel:
-        traj, Z = _parallel_variational(systems, z_base, steps=steps, tableau=tableau,
-                                        batched=False, save_steps=True)
-    else:
+    elif not stage_parallel:  # (otherwise traj, Z came with the root)
         traj, Z = _batch_first(batched, *_augmented_period(
             systems, z_base, adjoint=adjoint, save_steps=True, **aug))
     # after Newton the multipliers' whole derivative needs the orbit's shift

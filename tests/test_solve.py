@@ -235,6 +235,20 @@ def _small_quasisteady():
     return build_model(cfg)
 
 
+_QS_STEPS = 64
+
+
+@functools.partial(jax.jit, static_argnames=("save", "batched"))
+def _sequential_pass(system, z, *, save, batched=False):
+    """The sequential variational pass (`_augmented_period`) at `_QS_STEPS`: (Phi, M), or with
+    `save` the trajectory and its tangent maps; batch axis first. Compiled once for the
+    tests below."""
+    out = S._augmented_period(system, z, steps=_QS_STEPS, solver=diffrax.Tsit5(), adjoint=None,
+                              save_steps=save, batched=batched)
+    out = S._batch_first(batched, *out)
+    return out if save else jax.tree.map(lambda a: a[:, 0] if batched else a[0], out)
+
+
 @pytest.mark.parametrize("batched, tangent", [
     (False, False), pytest.param(False, True, marks=pytest.mark.slow),
     pytest.param(True, True, marks=pytest.mark.slow)])
@@ -250,7 +264,7 @@ def test_parallel_variational_pass_equals_the_sequential_pass(batched, tangent):
     model = _small_quasisteady()
     if batched:
         model = S.stack_models([with_(model, frequency=f) for f in (40.0, 52.0)])
-    steps, n2 = 64, _small_quasisteady().state_size
+    steps, n2 = _QS_STEPS, _small_quasisteady().state_size
     tableau = diffrax.Tsit5().tableau
     one = _small_quasisteady()
     # about 1 mm of deflection, its rates at the flapping frequency
@@ -264,26 +278,64 @@ def test_parallel_variational_pass_equals_the_sequential_pass(batched, tangent):
                                        batched=batched, save_steps=save)
 
     def sequential(system, save):
-        out = S._augmented_period(system, z, steps=steps, solver=diffrax.Tsit5(), adjoint=None,
-                                  save_steps=save, batched=batched)
-        out = S._batch_first(batched, *out)
-        return out if save else jax.tree.map(lambda a: a[:, 0] if batched else a[0], out)
+        return _sequential_pass(system, z, save=save, batched=batched)
 
     lift = eqx.filter_vmap if batched else (lambda f: f)
     system = lift(lambda m: m.reduced())(model)
     assert system.has_jacobian
     tangents = jax.tree.map(lambda x: 0.1 * x, system)
 
-    @functools.partial(jax.jit, static_argnums=0)
     def run(f, s):
         if not tangent:
             return f(s, False), f(s, True)
         return f(s, False), jax.jvp(lambda ss: f(ss, True), (s,), (tangents,))
 
-    for a, b in zip(jax.tree.leaves(run(parallel, system)),
+    for a, b in zip(jax.tree.leaves(jax.jit(functools.partial(run, parallel))(system)),
                     jax.tree.leaves(run(sequential, system)), strict=True):
         assert a.shape == b.shape
         np.testing.assert_allclose(a, b, rtol=1e-10, atol=1e-12 * float(jnp.max(jnp.abs(b))))
+
+
+@pytest.mark.parametrize("tangent", [False, pytest.param(True, marks=pytest.mark.slow)])
+def test_quasisteady_orbit_equals_newton_then_a_final_pass(tangent):
+    """`solve._stage_parallel_orbit` (the Newton loop whose last trip is the final pass,
+    with a derivative rule that differentiates the final pass from the root held fixed)
+    against the solve written in the test: plain Newton on the sequential variational pass
+    (`_augmented_period`) to round-off, then a separate final pass from the root, and (slow)
+    `jax.jvp` of that pass along the model's own leaves."""
+    model = _small_quasisteady()
+    system = model.reduced()
+    n2 = model.state_size
+    z = jnp.zeros(n2)
+    for _ in range(12):
+        zT, M = _sequential_pass(system, z, save=False)
+        z_next = z + jnp.linalg.solve(jnp.eye(n2) - M, zT - z)
+        done = float(jnp.linalg.norm(z_next - z)) <= 1e-13 * float(jnp.linalg.norm(z_next))
+        z = z_next
+        if done:
+            break
+    assert done
+    tangents = jax.tree.map(lambda x: 0.1 * x, system)
+
+    def orbit(s):
+        return S._stage_parallel_orbit(s, steps=_QS_STEPS, solver=diffrax.Tsit5(),
+                                       max_newton=40, rtol=1e-10)
+
+    if tangent:
+        (zb, traj, Z, res, k), (_, dtraj, dZ, _, _) = jax.jit(
+            lambda s: jax.jvp(orbit, (s,), (tangents,)))(system)
+        ref, dref = jax.jvp(lambda s: _sequential_pass(s, z, save=True), (system,),
+                            (tangents,))
+        pairs = list(zip((traj, Z, dtraj, dZ), (*ref, *dref), strict=True))
+    else:
+        zb, traj, Z, res, k = jax.jit(orbit)(system)
+        pairs = list(zip((traj, Z), _sequential_pass(system, z, save=True), strict=True))
+    assert 2 <= int(k) <= 10 and float(res) <= 1e-10
+    # the root: to Newton's tolerance (rtol 1e-10 on the predicted correction)
+    np.testing.assert_allclose(zb, z, rtol=0, atol=1e-9 * float(jnp.max(jnp.abs(z))))
+    for a, b in pairs:
+        assert a.shape == b.shape
+        np.testing.assert_allclose(a, b, rtol=1e-8, atol=1e-9 * float(jnp.max(jnp.abs(b))))
 
 
 def test_quasisteady_batch_equals_single_solves():
