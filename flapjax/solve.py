@@ -429,10 +429,9 @@ def _compositions_jvp(primals, tangents):
     return (Z, t), (X[..., :n], X[..., n])
 
 
-def _rk_step(field, system, *, tableau, steps, stages=False):
+def _rk_step(field, system, *, tableau, steps):
     """One step `(tau, y) -> y1` of the explicit Runge-Kutta method of `tableau`, stages
-    unrolled, step 1/`steps`. With `stages`, `(tau, y) -> (y1, Y)`: Y the inputs of the used
-    stages stacked on a leading axis (`_stage_nodes` gives their phases)."""
+    unrolled, step 1/`steps`."""
     c, a, b, used = _tableau_lists(tableau)
     h = 1.0 / steps
 
@@ -443,16 +442,48 @@ def _rk_step(field, system, *, tableau, steps, stages=False):
                             y, *[k for _, k in terms]) if terms else y
 
     def step(tau, y):
-        ks, ys = [], []
+        ks = []
         for i in range(len(b)):
             if not used[i]:
                 ks.append(None)
                 continue
             yi = y if i == 0 else combine(y, a[i - 1], ks)
-            ys.append(yi)
             ks.append(field(tau + c[i] * h, yi, system))
-        y1 = combine(y, b, ks)
-        return (y1, jnp.stack(ys)) if stages else y1
+        return combine(y, b, ks)
+
+    return step
+
+
+def _stage_step(field, system, *, tableau, steps):
+    """One step `(tau, y) -> (y1, Y)` of the explicit Runge-Kutta method of `tableau`, as
+    `_rk_step`, with Y the inputs of the used stages stacked on a leading axis (`_stage_nodes`
+    gives their phases), the stages in a loop (`lax.fori_loop`) instead of unrolled: the same
+    arithmetic (equal to round-off), the vector field compiled once instead of once per stage.
+    For the quasi-steady strips' plain pass (`_stage_pass`), whose vector field is large:
+    measured on `resonant_wing_model2` (128 steps), the pass alone compiles in 0.45 s instead
+    of 1.9 s and runs in 2.8 ms instead of 2.1; in one process, the compile of a jitted steady
+    solve, unrolled -> rolled: 4 plate modes 6.2 -> 3.4 s, 2 beam modes 4.1 -> 2.7 s, the
+    rotor `pan2024_dw_a-beam` (6 elements) 6.0 -> 4.0 s, with run times within the machine's
+    noise (31 / 29, 56 / 62, 24 / 21 ms) and orbits equal to 1e-15."""
+    c, a, b, used = _tableau_lists(tableau)
+    idx = [i for i, u in enumerate(used) if u]
+    h = 1.0 / steps
+    A = np.zeros((len(idx), len(idx)))
+    for r, i in enumerate(idx):
+        for col, j in enumerate(idx):
+            A[r, col] = a[i - 1][j] if i and j < len(a[i - 1]) else 0.0
+    A, B = jnp.asarray(A), jnp.asarray([b[i] for i in idx])
+    C = jnp.asarray([c[i] for i in idx])
+
+    def step(tau, y):
+        def stage(r, KY):
+            K, Y = KY
+            yi = y + h * jnp.tensordot(A[r], K, axes=1)
+            return K.at[r].set(field(tau + C[r] * h, yi, system)), Y.at[r].set(yi)
+
+        zeros = jnp.zeros((len(idx),) + y.shape, y.dtype)
+        K, Y = jax.lax.fori_loop(0, len(idx), stage, (zeros, zeros))
+        return y + h * jnp.tensordot(B, K, axes=1), Y
 
     return step
 
@@ -559,9 +590,9 @@ def _parallel_variational(systems, z, *, steps, tableau, batched, save_steps=Fal
 def _stage_pass(systems, y0, *, steps, tableau, batched):
     """The plain pass of `_parallel_variational` from `y0` (s,) or (s, lanes): (y_N, the
     inputs of the used stages (N, stages, s[, lanes]), the states after each step (N, s[,
-    lanes]))."""
+    lanes])), the stages in a loop (`_stage_step`)."""
     field = _batched(_phase_field) if batched else _phase_field
-    step = _rk_step(field, systems, tableau=tableau, steps=steps, stages=True)
+    step = _stage_step(field, systems, tableau=tableau, steps=steps)
 
     def body(y, k):
         y1, Y = step(k * (1.0 / steps), y)  # tau_k, exactly as k h
