@@ -132,7 +132,13 @@ def _series(model, t, z, ixx):
 
 def rigid_inertia(wing, points: int = 64):
     r"""$I_{xx} = \int y^2\,dm$ of the wing about the flapping axis [kg m^2], by
-    `points`-point Gauss-Legendre quadrature along the span."""
+    `points`-point Gauss-Legendre quadrature along the span. (Compiled: evaluated eagerly, the
+    layered wing's sections took 1.8 s of small operations on first use.)"""
+    return _rigid_inertia(wing, points)
+
+
+@eqx.filter_jit
+def _rigid_inertia(wing, points):
     xg, wg = np.polynomial.legendre.leggauss(points)
     s = jnp.asarray(0.5 * (xg + 1))
     sec = wing.section(s)
@@ -172,16 +178,20 @@ def station_shapes(modes, y):
     quadrature's spanwise points. $W(0, y)$ of each point's strip is $W - xW_{,x}$; in the beam
     model both are constant across the chord. Pure JAX (the points may be traced); a station
     off the quadrature raises an `InputError` where the points are concrete."""
-    ys = concrete(modes.y)
-    if ys is not None and not (ys.min() <= float(y) <= ys.max()):
-        raise InputError(f"section y = {float(y):g} m lies outside the wing's quadrature "
-                          f"[{ys.min():g}, {ys.max():g}] m")
+    _check_station(modes, y)
     dx = modes.slope()
     w0 = modes.reference_shape()
     order = jnp.argsort(modes.y)
     yy = modes.y[order]
     at = jax.vmap(lambda row: jnp.interp(y, yy, row[order]))
     return at(w0), at(dx)
+
+
+def _check_station(modes, y):
+    ys, yc = concrete(modes.y), concrete(y)
+    if ys is not None and yc is not None and not (ys.min() <= float(yc) <= ys.max()):
+        raise InputError(f"section y = {float(yc):g} m lies outside the wing's quadrature "
+                          f"[{ys.min():g}, {ys.max():g}] m")
 
 
 def section_angles(model, t, z, y):
@@ -203,11 +213,19 @@ def section_motion(sol, y) -> dict:
     and phase of the fundamental, `feathering_lead_deg` (feathering ahead of flapping)."""
     if sol.batched:
         raise InputError("section_motion takes one steady state, not a batch")
-    flap, feather = section_angles(sol.model, sol.t, sol.z, y)
-    flap_amp, feather_amp, lead = section_fundamentals(flap, feather)
+    _check_station(sol.model.modes, y)
+    flap, feather, flap_amp, feather_amp, lead = _section_motion(
+        sol.model, sol.t, sol.z, jnp.asarray(y, dtype=float))
     return {"t": np.asarray(sol.t), "flapping": np.asarray(flap),
             "feathering": np.asarray(feather), "flapping_amplitude_deg": float(flap_amp),
             "feathering_amplitude_deg": float(feather_amp), "feathering_lead_deg": float(lead)}
+
+
+@eqx.filter_jit
+def _section_motion(model, t, z, y):
+    # one compiled function (eagerly, its small operations took 2 s on first use)
+    flap, feather = section_angles(model, t, z, y)
+    return flap, feather, *section_fundamentals(flap, feather)
 
 
 def section_fundamentals(flapping, feathering):

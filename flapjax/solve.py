@@ -978,7 +978,17 @@ def _shifted_monodromy_jvp(steps, solver, adjoint, primals, tangents):
     return M, dM + dM_shift
 
 
+def _strong(x):
+    """`x` without JAX's weak type (an array made from a Python float, e.g. `jnp.deg2rad(12.0)`
+    put in with `eqx.tree_at`): the compiled solve is keyed on it, so a weak leaf would
+    compile the same model structure again."""
+    if isinstance(x, jax.Array) and getattr(x, "weak_type", False):
+        return jax.lax.convert_element_type(x, x.dtype)
+    return x
+
+
 def _steady(model, *, steps_per_period, solver, adjoint, max_newton, rtol, throw, batched):
+    model = jax.tree.map(_strong, model)
     probe = _unbatch_probe(model) if batched else model
     if steps_per_period is None:
         steps_per_period = auto_steps(model)
