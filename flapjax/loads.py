@@ -134,7 +134,7 @@ def rigid_inertia(wing, points: int = 64):
     r"""$I_{xx} = \int y^2\,dm$ of the wing about the flapping axis [kg m^2], by
     `points`-point Gauss-Legendre quadrature along the span. (Compiled: evaluated eagerly, the
     layered wing's sections took 1.8 s of small operations on first use.)"""
-    return _rigid_inertia(wing, points)
+    return _rigid_inertia(wing, int(points))
 
 
 @eqx.filter_jit

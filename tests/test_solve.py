@@ -249,9 +249,8 @@ def _sequential_pass(system, z, *, save, batched=False):
     return out if save else jax.tree.map(lambda a: a[:, 0] if batched else a[0], out)
 
 
-@pytest.mark.parametrize("batched, tangent", [
-    (False, False), pytest.param(False, True, marks=pytest.mark.slow),
-    pytest.param(True, True, marks=pytest.mark.slow)])
+@pytest.mark.slow  # the default set checks the pass inside the orbit (test below)
+@pytest.mark.parametrize("batched, tangent", [(False, False), (False, True), (True, True)])
 def test_parallel_variational_pass_equals_the_sequential_pass(batched, tangent):
     """`solve._parallel_variational` (a plain pass saving the stages, the Jacobians at all of
     them at once, the steps' tangent maps and their product or running compositions) against
@@ -296,13 +295,15 @@ def test_parallel_variational_pass_equals_the_sequential_pass(batched, tangent):
         np.testing.assert_allclose(a, b, rtol=1e-10, atol=1e-12 * float(jnp.max(jnp.abs(b))))
 
 
-@pytest.mark.parametrize("tangent", [False, pytest.param(True, marks=pytest.mark.slow)])
+@pytest.mark.parametrize("tangent", [None, "damping",
+                                     pytest.param("all", marks=pytest.mark.slow)])
 def test_quasisteady_orbit_equals_newton_then_a_final_pass(tangent):
     """`solve._stage_parallel_orbit` (the Newton loop whose last trip is the final pass,
     with a derivative rule that differentiates the final pass from the root held fixed)
     against the solve written in the test: plain Newton on the sequential variational pass
-    (`_augmented_period`) to round-off, then a separate final pass from the root, and (slow)
-    `jax.jvp` of that pass along the model's own leaves."""
+    (`_augmented_period`) to round-off, then a separate final pass from the root, and
+    `jax.jvp` of that pass along the modal damping alone (the other leaves' tangents
+    symbolic zeros) and (slow) along all the model's own leaves."""
     model = _small_quasisteady()
     system = model.reduced()
     n2 = model.state_size
@@ -315,24 +316,37 @@ def test_quasisteady_orbit_equals_newton_then_a_final_pass(tangent):
         if done:
             break
     assert done
-    tangents = jax.tree.map(lambda x: 0.1 * x, system)
 
     def orbit(s):
         return S._stage_parallel_orbit(s, steps=_QS_STEPS, solver=diffrax.Tsit5(),
                                        max_newton=40, rtol=1e-10)
 
-    if tangent:
+    if tangent == "all":
+        tangents = jax.tree.map(lambda x: 0.1 * x, system)
         (zb, traj, Z, res, k), (_, dtraj, dZ, _, _) = jax.jit(
             lambda s: jax.jvp(orbit, (s,), (tangents,)))(system)
         ref, dref = jax.jvp(lambda s: _sequential_pass(s, z, save=True), (system,),
                             (tangents,))
         pairs = list(zip((traj, Z, dtraj, dZ), (*ref, *dref), strict=True))
+    elif tangent == "damping":
+        def along(f, zeta):  # f's outputs as functions of the modal damping alone
+            return f(eqx.tree_at(lambda s: s.damping_ratio, system, zeta))
+
+        zeta, dzeta = system.damping_ratio, 0.3 * system.damping_ratio
+        (zb, traj, Z, res, k), (_, dtraj, dZ, _, _) = jax.jit(
+            lambda a: jax.jvp(lambda b: along(orbit, b), (a,), (dzeta,)))(zeta)
+        ref, dref = jax.jvp(lambda b: along(lambda s: _sequential_pass(s, z, save=True), b),
+                            (zeta,), (dzeta,))
+        assert float(jnp.max(jnp.abs(dref[0]))) > 1e-6 * float(jnp.max(jnp.abs(ref[0])))
+        pairs = list(zip((traj, Z, dtraj, dZ), (*ref, *dref), strict=True))
     else:
         zb, traj, Z, res, k = jax.jit(orbit)(system)
         pairs = list(zip((traj, Z), _sequential_pass(system, z, save=True), strict=True))
     assert 2 <= int(k) <= 10 and float(res) <= 1e-10
-    # the root: to Newton's tolerance (rtol 1e-10 on the predicted correction)
+    # the root: to Newton's tolerance (rtol 1e-10 on the predicted correction); the final
+    # pass starts from it exactly
     np.testing.assert_allclose(zb, z, rtol=0, atol=1e-9 * float(jnp.max(jnp.abs(z))))
+    np.testing.assert_array_equal(traj[0], zb)
     for a, b in pairs:
         assert a.shape == b.shape
         np.testing.assert_allclose(a, b, rtol=1e-8, atol=1e-9 * float(jnp.max(jnp.abs(b))))
