@@ -352,6 +352,19 @@ def test_quasisteady_orbit_equals_newton_then_a_final_pass(tangent):
         np.testing.assert_allclose(a, b, rtol=1e-8, atol=1e-9 * float(jnp.max(jnp.abs(b))))
 
 
+def test_weakly_typed_leaf_solves_as_the_strong_one(air2):
+    """A leaf made from a Python float (`jnp.deg2rad(...)`, weakly typed) put into a model
+    with `eqx.tree_at` reaches the compiled solve strongly typed (`solve._strong`), so it
+    compiles nothing new, and solves as the same value given as float64."""
+    weak = eqx.tree_at(lambda m: m.kinematics.amplitude, air2, jnp.deg2rad(30.0))
+    strong = eqx.tree_at(lambda m: m.kinematics.amplitude, air2,
+                         jnp.asarray(np.deg2rad(30.0)))
+    assert weak.kinematics.amplitude.weak_type and not strong.kinematics.amplitude.weak_type
+    a, b = fj.steady_state(weak), fj.steady_state(strong)
+    assert not a.model.kinematics.amplitude.weak_type
+    np.testing.assert_array_equal(a.z, b.z)
+
+
 def test_quasisteady_batch_equals_single_solves():
     """A batch of quasi-steady models (`steady_state_batch`, a loop over single solves with
     the parallel variational pass) against single solves, lane by lane: the orbit, the
