@@ -82,11 +82,13 @@ def test_newton_stop_on_the_predicted_correction_keeps_the_orbit(air2):
     assert int(sol.status) == 0 and float(sol.residual) < 1e-12
 
 
-def test_floquet_multiplier_gradient_includes_the_orbit_shift(air2):
+@pytest.mark.parametrize("mode", ["reverse", pytest.param("forward", marks=pytest.mark.slow)])
+def test_floquet_multiplier_gradient_includes_the_orbit_shift(air2, mode):
     """d max|mu| / d zeta (`floquet_max_abs`, through `orbit_multipliers`) of the exact-drag
     orbit against central differences of the whole solve: the monodromy depends on the orbit,
     so its derivative needs dM/dz dz*/dzeta as well as dM/dzeta (without it: 1.6e-3 off, found
-    in review). Both modes of differentiation; a batch of two lanes gives the same values."""
+    in review). Reverse mode in the default set; forward mode, and a batch of two lanes giving
+    the same values, in the slow set (each is a compile of its own)."""
     model = eqx.tree_at(lambda m: m.aero, air2, fj.NormalDrag(3.0, 1.22, linearised=False))
 
     def mu(zeta):
@@ -96,7 +98,9 @@ def test_floquet_multiplier_gradient_includes_the_orbit_shift(air2):
     z0 = model.modes.damping_ratio
     h = 1e-6 * z0
     fd = (mu(z0 + h) - mu(z0 - h)) / (2 * h[0])
-    np.testing.assert_allclose(jax.grad(mu)(z0)[0], fd, rtol=1e-7)
+    if mode == "reverse":
+        np.testing.assert_allclose(jax.grad(mu)(z0)[0], fd, rtol=1e-7)
+        return
     np.testing.assert_allclose(jax.jacfwd(mu)(z0)[0], fd, rtol=1e-7)
     batch = fj.solve.stack_models([model, model])
     np.testing.assert_allclose(fj.steady_state_batch(batch).floquet_max_abs,
