@@ -43,9 +43,13 @@ def test_grad_through_lag_states_matches_central_differences():
         return amplitude(params.set_value(model, ax, u))
 
     u0 = 5.0
-    g = jax.jacfwd(f)(jnp.asarray(u0))  # forward mode: one parameter, far cheaper to compile
+    # forward mode (one parameter, far cheaper to compile), compiled once: the differences'
+    # values are the primal outputs of the same function (a second compile of the forward
+    # solve alone doubled the test's time)
+    jvp = jax.jit(lambda u: jax.jvp(f, (u,), (jnp.ones_like(u),)))
+    _, g = jvp(jnp.asarray(u0))
     h = 1e-4 * u0
-    fd = (f(jnp.asarray(u0 + h)) - f(jnp.asarray(u0 - h))) / (2 * h)
+    fd = (jvp(jnp.asarray(u0 + h))[0] - jvp(jnp.asarray(u0 - h))[0]) / (2 * h)
     np.testing.assert_allclose(g, fd, rtol=1e-5)
     assert g != 0
 
