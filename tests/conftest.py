@@ -86,6 +86,9 @@ SLOW_IN_CI_ONLY = {
     "test_references.py::test_beam_matrices_match_a_numpy_assembly[rod]",
     "test_kinematics3d.py::test_kinematics_conformance[base-excitation]",
     "test_sweep.py::test_product_two_params_uneven_chunks",
+    # session 14: the default set measured 256 s and 303 s at two moments of the same hour
+    # (460 tests); the other two cases keep the check
+    "test_sweep.py::test_zip_and_more_params[1]",
 }
 
 
