@@ -27,7 +27,9 @@ $z(t) = z(t; z_b) + Z(t)\,\delta$.
   for a stable orbit; one final augmented pass from $z^*$ gives the orbit. For quasi-steady
   strips (single solves) every variational pass is a plain pass that saves its stages, with the
   Jacobians at all stages evaluated at once afterwards (`_parallel_variational`), and the final
-  pass is the Newton loop's last trip (`_stage_parallel_orbit`).
+  pass is the Newton loop's last pass, from the last iterate, once its own correction is below
+  100 `rtol` (`_stage_parallel_orbit`); a batch of them starts each lane's Newton iteration
+  from the orbits of the lanes before it (`_mapped_lanes`).
   Because $\Phi(z^*) - z^* \approx 0$, the derivative of $z^* + \delta$ with respect to any
   parameter $\theta$ is $(I - M)^{-1}\partial\Phi/\partial\theta$: the implicit function theorem,
   not an unrolled Newton loop.
@@ -616,28 +618,29 @@ def _running_maps(S):
 
 
 @eqx.filter_custom_jvp
-def _stage_parallel_orbit(systems, *, steps, solver, max_newton, rtol):
-    r"""The periodic solve of one quasi-steady lane (`_stage_parallel`): (z_base, traj, Z,
-    res, k), the Newton root, the final pass's trajectory and tangent maps from it (N+1, s),
-    (N+1, s, s), the last estimated correction and the Newton iterations.
+def _stage_parallel_orbit(systems, z_start, *, steps, solver, max_newton, rtol):
+    r"""The periodic solve of one quasi-steady lane (`_stage_parallel`) from `z_start` (the
+    state where Newton starts, never differentiated): (z_base, traj, Z, res, k), the start of
+    the final pass, its trajectory and tangent maps (N+1, s), (N+1, s, s), the estimated
+    remaining correction and the Newton passes before the final one.
 
-    The final pass is the loop's last trip (`_stage_parallel_newton` with `final`), so the
-    pass is compiled once, not once in the loop and again after it (measured on
-    `resonant_wing_model2`: the pass alone compiles in 3.5-4 s, its plain loop in 2 s). Its
-    derivative is the final pass's from the root held fixed, as where the final pass followed
-    the loop (the implicit function theorem then acts in `_finish`): the rule iterates
-    without that last trip and differentiates the final pass itself. (`solver`, not its
-    tableau, is the static argument: the tableau holds numpy arrays.)"""
+    The final pass is the loop's last pass (`_stage_parallel_newton`), so the pass is compiled
+    once, not once in the loop and again after it (measured on `resonant_wing_model2`: the
+    pass alone compiles in 3.5-4 s, its plain loop in 2 s), and it is not made twice. Its
+    derivative is the final pass's from its start held fixed (the implicit function theorem
+    then acts in `_finish`): the rule iterates without keeping the running maps and
+    differentiates the final pass itself. (`solver`, not its tableau, is the static argument:
+    the tableau holds numpy arrays.)"""
     tableau = _explicit_tableau(solver, None)
-    return _stage_parallel_newton(systems, steps=steps, tableau=tableau,
+    return _stage_parallel_newton(systems, z_start, steps=steps, tableau=tableau,
                                   max_newton=max_newton, rtol=rtol, final=True)
 
 
 @_stage_parallel_orbit.def_jvp
 def _stage_parallel_orbit_jvp(primals, tangents, *, steps, solver, max_newton, rtol):
-    (systems,), (dsystems,) = primals, tangents
+    (systems, z_start), (dsystems, _) = primals, tangents
     tableau = _explicit_tableau(solver, None)
-    z_base, res, k = _stage_parallel_newton(systems, steps=steps, tableau=tableau,
+    z_base, res, k = _stage_parallel_newton(systems, z_start, steps=steps, tableau=tableau,
                                             max_newton=max_newton, rtol=rtol, final=False)
 
     def final(s):
@@ -653,45 +656,56 @@ def _stage_parallel_orbit_jvp(primals, tangents, *, steps, solver, max_newton, r
     return (z_base, traj, Z, res, k), (None, dtraj, dZ, None, None)
 
 
-def _stage_parallel_newton(systems, *, steps, tableau, max_newton, rtol, final):
-    """The Newton loop of `_stage_parallel_orbit` (`_newton_update`, stopped parameters). With
-    `final`, one more trip after convergence evaluates the final pass from the root (its
-    running tangent maps instead of their product): (z_base, traj, Z, res, k); without,
-    (z_base, res, k)."""
+def _stage_parallel_newton(systems, z_start, *, steps, tableau, max_newton, rtol, final):
+    """The Newton loop of `_stage_parallel_orbit` (`_newton_update`, stopped parameters).
+
+    The pass at an iterate is the final pass where its own Newton correction is accepted, at
+    most `RESIDUAL_FACTOR` rtol + `RESIDUAL_FLOOR` (the bound that `_finish` checks), and the
+    correction after it, estimated as in `_newton_update`, is below rtol: `_finish` then makes
+    that correction along the pass's tangent maps, which leaves an error of second order in it
+    (at most 1e-20 relative). That saves the pass from the corrected state, whose correction
+    is at round-off (before: 6 passes on `resonant_wing_model2`, now 5; the orbits agree to
+    1e-15). With `final`, the final pass keeps its trajectory and running tangent maps (a
+    `lax.cond`): (z_base, traj, Z, res, k); without, (z_base, res, k). A start `z_start` other
+    than zero whose defect is no smaller than rest's (the relative defect at z = 0 is 1) is
+    dropped after its first pass, and Newton starts again from rest."""
     frozen = jax.lax.stop_gradient(systems)
     n2 = 2 * systems.natural_frequency.shape[-1]
     z0 = jnp.zeros(n2)
+    z_start = jax.lax.stop_gradient(z_start)
+    bound = RESIDUAL_FACTOR * rtol + RESIDUAL_FLOOR
 
     def body(c):
-        z, res, z_prev, zT_prev, d_prev, picked, k, last, _, traj, Z = c
+        z, res, z_prev, zT_prev, d_prev, picked, k, _, *kept = c
         zT, Y, ys = _stage_pass(frozen, z, steps=steps, tableau=tableau, batched=False)
         S = _stage_step_maps(frozen, Y, steps=steps, tableau=tableau)
-        if final:  # the running maps on the final trip only
-            Z = jax.lax.cond(last, _running_maps,
-                             lambda S: jnp.zeros_like(Z).at[-1].set(_product(S)), S)
-            traj = jnp.concatenate([z[None], ys])
-            MT = Z[-1]
-        else:
-            MT = _product(S)
+        MT = _product(S)
         out = _newton_update(z, zT, MT, z_prev, zT_prev, d_prev, picked)
-        # the final trip updates nothing: z is the root the pass started from
-        inner = jax.tree.map(lambda a, b: jnp.where(last, a, b),
-                             (z, res, z_prev, zT_prev, d_prev, picked), out)
-        k1 = jnp.where(last, k, k + 1)
+        accepted = ~out[5]
+        corr = jnp.linalg.norm(out[0] - z) / (jnp.linalg.norm(out[0]) + 1e-300)
         # (`~(res > rtol)`: a NaN correction ends the iteration, as in `_steady_body`)
-        last1 = ~last & (~(inner[1] > rtol) | (k1 >= max_newton))
-        return (*inner, k1, last1, last, traj, Z)
-
-    def cond(c):
-        last, done = c[7], c[8]
-        return ~done if final else ~last
+        done = ((accepted & (corr <= bound) & ~(out[1] > rtol)) | ~jnp.isfinite(out[1])
+                | (k + 1 > max_newton))
+        # a start no better than rest: Newton again from rest (after the first pass only)
+        restart = (k == 0) & jnp.any(z != 0) & ~(out[4] < 1.0) & ~done
+        fresh = (z0, jnp.asarray(jnp.inf), z0, z0, jnp.asarray(jnp.inf), jnp.asarray(False))
+        nxt = jax.tree.map(lambda a, b: jnp.where(restart, a, b), fresh, out)
+        # the final pass updates nothing: z is where it started
+        inner = jax.tree.map(lambda a, b: jnp.where(done, a, b),
+                             (z, out[1], z_prev, zT_prev, d_prev, picked), nxt)
+        if final:  # the running maps of the final pass only
+            Zs = jax.lax.cond(done, _running_maps, lambda S: jnp.zeros_like(kept[1]), S)
+            kept = [jnp.concatenate([z[None], ys]), Zs]
+        return (*inner, jnp.where(done, k, k + 1), done, *kept)
 
     inf = jnp.asarray(jnp.inf)
     no = jnp.asarray(False)
-    init = (z0, inf, z0, z0, inf, no, jnp.asarray(0), jnp.asarray(max_newton <= 0), no,
-            jnp.zeros((steps + 1, n2)), jnp.zeros((steps + 1, n2, n2)))
-    z, res, *_, k, _, _, traj, Z = jax.lax.while_loop(cond, body, init)
-    return (z, traj, Z, res, k) if final else (z, res, k)
+    init = (z_start, inf, z0, z0, inf, no, jnp.asarray(0), no)
+    if final:
+        init += (jnp.zeros((steps + 1, n2)), jnp.zeros((steps + 1, n2, n2)))
+    out = jax.lax.while_loop(lambda c: ~c[7], body, init)
+    z, res, k = out[0], out[1], out[6]
+    return (z, out[8], out[9], res, k) if final else (z, res, k)
 
 
 def _batched(field):
@@ -1011,18 +1025,28 @@ def _stage_parallel(system, solver, adjoint, steps) -> bool:
 
 
 def _mapped_lanes(model, **kwargs):
-    """`_steady_core` of a batch as a loop over its lanes (`jax.lax.map`), each solved as a
-    single model; the result carries the batch axis first, as the batched solve's."""
+    """`_steady_core` of a batch as a loop over its lanes (`jax.lax.scan`), each solved as a
+    single model whose Newton iteration starts from a prediction by the lanes before it (a
+    continuation along the batch: the last converged orbit's start, extrapolated linearly
+    from the one before where there is one; rest for the first lane and after a failed one;
+    `_stage_parallel_newton` drops a prediction no better than rest). The result carries the
+    batch axis first, as the batched solve's."""
     dynamic, static = eqx.partition(model, eqx.is_array)
     out_static = []
+    zero = jnp.zeros(_unbatch_probe(model).state_size)
 
-    def lane(d):
-        sol = _steady_body(eqx.combine(d, static), batched=False, **kwargs)
+    def lane(carry, d):
+        last, before, known = carry
+        start = jnp.where(known >= 2, 2.0 * last - before, jnp.where(known >= 1, last, zero))
+        sol = _steady_body(eqx.combine(d, static), batched=False, z_start=start, **kwargs)
         out, st = eqx.partition(sol, eqx.is_array)
         out_static.append(st)
-        return out
+        converged = sol.status != RESULTS.failed
+        carry = (jnp.where(converged, jax.lax.stop_gradient(sol.z[0]), zero),
+                 jnp.where(converged, last, zero), jnp.where(converged, known + 1, 0))
+        return carry, out
 
-    out = jax.lax.map(lane, dynamic)
+    _, out = jax.lax.scan(lane, (zero, zero, jnp.asarray(0)), dynamic)
     return dataclasses.replace(eqx.combine(out, out_static[0]), batched=True)
 
 
@@ -1042,7 +1066,8 @@ def _steady_core(model, *, steps, solver, adjoint, max_newton, rtol, throw, batc
     return _steady_body(model, batched=batched, **kwargs)
 
 
-def _steady_body(model, *, steps, solver, adjoint, max_newton, rtol, throw, batched):
+def _steady_body(model, *, steps, solver, adjoint, max_newton, rtol, throw, batched,
+                 z_start=None):
     probe = _unbatch_probe(model) if batched else model
     lift = eqx.filter_vmap if batched else (lambda f: f)
     systems = lift(lambda m: m.reduced())(model)
@@ -1089,7 +1114,8 @@ def _steady_body(model, *, steps, solver, adjoint, max_newton, rtol, throw, batc
         picked0 = jnp.zeros(shape, dtype=bool)
         if stage_parallel:  # the Newton loop and the final pass in one
             z_base, traj, Z, res, k = _stage_parallel_orbit(
-                systems, steps=steps, solver=solver, max_newton=max_newton, rtol=rtol)
+                systems, z0 if z_start is None else z_start, steps=steps, solver=solver,
+                max_newton=max_newton, rtol=rtol)
         elif probe.aero.state_count(probe.modes) == 0:
             z_base, res, *_, k = jax.lax.while_loop(
                 cond, body, (z0, inf, z0, z0, inf, picked0, jnp.array(0)))
@@ -1204,7 +1230,9 @@ def steady_state(
       affine models need one exact step): Newton stops when the relative correction of the
       next pass, estimated from the last correction and the defect's contraction, is below
       `rtol`; the final pass makes that correction (`residual`), which must be below
-      100 rtol + 1e-14 for `status` ok.
+      100 rtol + 1e-14 for `status` ok. (Quasi-steady strips: the last Newton pass is the
+      final pass where its own correction is already below that bound and the estimate
+      after it below `rtol`; the correction then leaves an error of second order in it.)
     - `throw`: raise (via `eqx.error_if`) if the solve failed or the orbit is unstable. With
       `throw=False` read `status` instead (what sweeps do).
 
@@ -1232,6 +1260,12 @@ def steady_state_batch(
     size (e.g. from `eqx.filter_vmap(build)(frequencies)` or `stack_models`). The batch is
     integrated as a single ODE on the shared phase grid. Returns a `SteadyState` whose
     attributes have the batch axis first. `throw` defaults to False: read `status`.
+
+    Quasi-steady strips: the lanes are solved one after the other, each Newton iteration
+    starting from a prediction by the lanes before it (the last orbit, extrapolated linearly
+    from the one before): order the lanes along a path through the parameters (a sweep's
+    grid in its order is one) to save Newton passes. The orbits are those of single solves
+    to the Newton tolerance; a prediction worse than rest is dropped after one pass.
     """
     return _steady(
         models, steps_per_period=steps_per_period, solver=solver, adjoint=adjoint,

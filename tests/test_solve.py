@@ -299,18 +299,9 @@ def test_parallel_variational_pass_equals_the_sequential_pass(batched, tangent):
         np.testing.assert_allclose(a, b, rtol=1e-10, atol=1e-12 * float(jnp.max(jnp.abs(b))))
 
 
-@pytest.mark.parametrize("tangent", [None, "damping",
-                                     pytest.param("all", marks=pytest.mark.slow)])
-def test_quasisteady_orbit_equals_newton_then_a_final_pass(tangent):
-    """`solve._stage_parallel_orbit` (the Newton loop whose last trip is the final pass,
-    with a derivative rule that differentiates the final pass from the root held fixed)
-    against the solve written in the test: plain Newton on the sequential variational pass
-    (`_augmented_period`) to round-off, then a separate final pass from the root, and
-    `jax.jvp` of that pass along the modal damping alone (the other leaves' tangents
-    symbolic zeros) and (slow) along all the model's own leaves."""
-    model = _small_quasisteady()
-    system = model.reduced()
-    n2 = model.state_size
+def _plain_newton_root(system, n2):
+    """The periodic orbit's start by plain Newton on the sequential variational pass
+    (`_augmented_period`) from rest to 1e-13, written in the test."""
     z = jnp.zeros(n2)
     for _ in range(12):
         zT, M = _sequential_pass(system, z, save=False)
@@ -318,18 +309,36 @@ def test_quasisteady_orbit_equals_newton_then_a_final_pass(tangent):
         done = float(jnp.linalg.norm(z_next - z)) <= 1e-13 * float(jnp.linalg.norm(z_next))
         z = z_next
         if done:
-            break
-    assert done
+            return z
+    raise AssertionError("the reference Newton iteration did not converge")
 
-    def orbit(s):
-        return S._stage_parallel_orbit(s, steps=_QS_STEPS, solver=diffrax.Tsit5(),
-                                       max_newton=40, rtol=1e-10)
+
+def _qs_orbit(s, z_start, rtol=1e-10):
+    return S._stage_parallel_orbit(s, z_start, steps=_QS_STEPS, solver=diffrax.Tsit5(),
+                                   max_newton=40, rtol=rtol)
+
+
+@pytest.mark.parametrize("tangent", [None, "damping",
+                                     pytest.param("all", marks=pytest.mark.slow)])
+def test_quasisteady_orbit_equals_newton_then_a_final_pass(tangent):
+    """`solve._stage_parallel_orbit` (the Newton loop whose last pass is the final pass, with
+    a derivative rule that differentiates the final pass from its start held fixed) against
+    the solve written in the test: plain Newton on the sequential variational pass
+    (`_augmented_period`) to round-off, and the sequential pass from the loop's last iterate
+    with its `jax.jvp` along the modal damping alone (the other leaves' tangents symbolic
+    zeros) and (slow) along all the model's own leaves. The last iterate's own Newton
+    correction along that pass is at most 100 rtol, and after it the state is the root."""
+    model = _small_quasisteady()
+    system = model.reduced()
+    n2 = model.state_size
+    root = _plain_newton_root(system, n2)
+    orbit = functools.partial(_qs_orbit, z_start=jnp.zeros(n2))
 
     if tangent == "all":
         tangents = jax.tree.map(lambda x: 0.1 * x, system)
         (zb, traj, Z, res, k), (_, dtraj, dZ, _, _) = jax.jit(
             lambda s: jax.jvp(orbit, (s,), (tangents,)))(system)
-        ref, dref = jax.jvp(lambda s: _sequential_pass(s, z, save=True), (system,),
+        ref, dref = jax.jvp(lambda s: _sequential_pass(s, zb, save=True), (system,),
                             (tangents,))
         pairs = list(zip((traj, Z, dtraj, dZ), (*ref, *dref), strict=True))
     elif tangent == "damping":
@@ -339,21 +348,44 @@ def test_quasisteady_orbit_equals_newton_then_a_final_pass(tangent):
         zeta, dzeta = system.damping_ratio, 0.3 * system.damping_ratio
         (zb, traj, Z, res, k), (_, dtraj, dZ, _, _) = jax.jit(
             lambda a: jax.jvp(lambda b: along(orbit, b), (a,), (dzeta,)))(zeta)
-        ref, dref = jax.jvp(lambda b: along(lambda s: _sequential_pass(s, z, save=True), b),
+        ref, dref = jax.jvp(lambda b: along(lambda s: _sequential_pass(s, zb, save=True), b),
                             (zeta,), (dzeta,))
         assert float(jnp.max(jnp.abs(dref[0]))) > 1e-6 * float(jnp.max(jnp.abs(ref[0])))
         pairs = list(zip((traj, Z, dtraj, dZ), (*ref, *dref), strict=True))
     else:
         zb, traj, Z, res, k = jax.jit(orbit)(system)
-        pairs = list(zip((traj, Z), _sequential_pass(system, z, save=True), strict=True))
+        pairs = list(zip((traj, Z), _sequential_pass(system, zb, save=True), strict=True))
     assert 2 <= int(k) <= 10 and float(res) <= 1e-10
-    # the root: to Newton's tolerance (rtol 1e-10 on the predicted correction); the final
-    # pass starts from it exactly
-    np.testing.assert_allclose(zb, z, rtol=0, atol=1e-9 * float(jnp.max(jnp.abs(z))))
-    np.testing.assert_array_equal(traj[0], zb)
+    np.testing.assert_array_equal(traj[0], zb)  # the final pass starts at the last iterate
     for a, b in pairs:
         assert a.shape == b.shape
         np.testing.assert_allclose(a, b, rtol=1e-8, atol=1e-9 * float(jnp.max(jnp.abs(b))))
+    # the last iterate's Newton correction along the final pass (`_finish` makes it)
+    delta = jnp.linalg.solve(jnp.eye(n2) - Z[-1], traj[-1] - zb)
+    assert float(jnp.linalg.norm(delta)) <= (100 * 1e-10 + 1e-14) * float(jnp.linalg.norm(zb))
+    scale = float(jnp.max(jnp.abs(root)))
+    np.testing.assert_allclose(zb + delta, root, rtol=0, atol=1e-12 * scale)
+
+
+def test_quasisteady_orbit_from_a_prediction():
+    """`_stage_parallel_orbit` from a start near the orbit (a batch's continuation) takes
+    fewer passes to the same root; from a start worse than rest (defect above rest's, which
+    is 1) it drops it after one pass and takes rest's iterations, to the same root."""
+    model = _small_quasisteady()
+    system = model.reduced()
+    n2 = model.state_size
+    root = _plain_newton_root(system, n2)
+    run = jax.jit(lambda s, z: _qs_orbit(s, z, rtol=1e-12))
+
+    def corrected(out):
+        zb, traj, Z, res, k = out
+        return zb + jnp.linalg.solve(jnp.eye(n2) - Z[-1], traj[-1] - zb), int(k)
+
+    (z_rest, k_rest), (z_near, k_near), (z_far, k_far) = (
+        corrected(run(system, z)) for z in (jnp.zeros(n2), 1.01 * root, 30.0 * root))
+    assert k_near < k_rest and k_far == k_rest + 1
+    for z in (z_rest, z_near, z_far):
+        np.testing.assert_allclose(z, root, rtol=0, atol=1e-12 * float(jnp.max(jnp.abs(root))))
 
 
 def test_weakly_typed_leaf_solves_as_the_strong_one(air2):
@@ -374,7 +406,7 @@ def test_quasisteady_batch_equals_single_solves():
     the parallel variational pass) against single solves, lane by lane: the orbit, the
     multipliers, the Newton count, and the batch's per-lane attributes."""
     model = _small_quasisteady()
-    freqs = (40.0, 52.0, 61.0)
+    freqs = (48.0, 48.2, 48.4)  # close: the later lanes start from their predecessors'
     batch = fj.steady_state_batch(fj.stack_models([with_(model, frequency=f) for f in freqs]),
                                   steps_per_period=64)
     assert batch.batched and batch.z.shape[0] == 3 and batch.status.shape == (3,)
@@ -382,8 +414,11 @@ def test_quasisteady_batch_equals_single_solves():
         one = fj.steady_state(with_(model, frequency=f), steps_per_period=64, throw=False)
         np.testing.assert_allclose(batch.z[k], one.z, rtol=0,
                                    atol=1e-13 * float(jnp.max(jnp.abs(one.z))))
-        np.testing.assert_allclose(batch.multipliers[k], one.multipliers, rtol=0, atol=1e-13)
-        assert int(batch.newton_steps[k]) == int(one.newton_steps)
+        # the monodromy is the final pass's, from a Newton iterate within 100 rtol = 1e-10 of
+        # the orbit's start, which differs between the two (the multipliers to first order)
+        np.testing.assert_allclose(batch.multipliers[k], one.multipliers, rtol=0, atol=1e-10)
+        # (lanes after the first start from their predecessors' orbits: fewer passes)
+        assert int(batch.newton_steps[k]) <= int(one.newton_steps) - min(k, 1)
         assert int(batch.status[k]) == int(one.status)
         np.testing.assert_allclose(batch.output("tip")[k], one.output("tip"), rtol=1e-12)
 

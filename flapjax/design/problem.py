@@ -73,8 +73,9 @@ class DesignProblem:
         wing = build_wing(cfg)
         stations = parametrisation.stations or (0.0, 1.0)
         self.base_wing = _on_stations(wing, stations) if parametrisation.rebuilds_wing else wing
-        with jax.ensure_compile_time_eval():
-            self._quadrature_y = np.asarray(self.modes_of(self.base_wing).y)
+        with jax.ensure_compile_time_eval():  # the base modes, built once (1-2.5 s)
+            base_modes = self.modes_of(self.base_wing)
+        self._quadrature_y = np.asarray(base_modes.y)
         points = operating_points or [{}]
         self.operating_points = []
         self.kinematics = []
@@ -89,7 +90,7 @@ class DesignProblem:
             self.kinematics.append(build_kinematics(k))
         self.aero = build_aero(cfg)
         with jax.ensure_compile_time_eval():
-            self.base_model = self.model_of(self.modes_of(self.base_wing), self.kinematics[0])
+            self.base_model = self.model_of(base_modes, self.kinematics[0])
         parametrisation.check(self.base_wing, self.base_model)  # the variable exists
         steps = steps_per_period or cfg.get("solver", {}).get("steps_per_period")
         self.solver = {"steps_per_period": int(steps)} if steps else {}
