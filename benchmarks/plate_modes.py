@@ -10,9 +10,9 @@ per station so that the gradient has one entry per station; 4 modes on the defau
 
 1. Cold: assembly + eigen-solve of `plate_modes`, first call (compilation included) in a fresh
    Python process (imports excluded); best of `--cold-repeats` fresh processes (all reported).
-   A concrete call compiles the plate core with `plate.TOP_LEVEL_COMPILER_OPTIONS`; the
-   benchmark checks that the nested (plain) compile inside `jax.jit` gives the same
-   frequencies and shapes (`top_level_vs_jit_max_rel_diff`).
+   A concrete call compiles the plate core with `_compile.COMPILER_OPTIONS`
+   (`_compile.top_level_jit`); the benchmark checks that the nested (plain) compile
+   inside `jax.jit` gives the same frequencies and shapes (`top_level_vs_jit_max_rel_diff`).
 2. Warm: the same call with a changed thickness (no recompilation), best of `--repeats`.
 3. Gradient of f1 with respect to the station thicknesses (compiled `jax.grad`), warm, and its
    ratio to the warm solve (compiled `jax.jit` of the same function). Beside it, in the same

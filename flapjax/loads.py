@@ -49,6 +49,7 @@ import numpy as np
 from scipy.optimize import brentq
 
 from ._checks import concrete
+from ._compile import top_level_jit
 from .aero import NormalDrag, QuasiSteady, Vacuum, rigid_normal_velocity
 from .errors import InputError
 from .kinematics import BodyRotation
@@ -123,7 +124,7 @@ def _instant(model, t, z, zdot, rigid_inertia):
     return out
 
 
-@eqx.filter_jit
+@top_level_jit
 def _series(model, t, z, ixx):
     system = model.reduced()
     zdot = jax.vmap(lambda ti, zi: system.vector_field(ti, zi))(t, z)
@@ -137,7 +138,7 @@ def rigid_inertia(wing, points: int = 64):
     return _rigid_inertia(wing, int(points))
 
 
-@eqx.filter_jit
+@top_level_jit
 def _rigid_inertia(wing, points):
     xg, wg = np.polynomial.legendre.leggauss(points)
     s = jnp.asarray(0.5 * (xg + 1))
@@ -221,7 +222,7 @@ def section_motion(sol, y) -> dict:
             "feathering_amplitude_deg": float(feather_amp), "feathering_lead_deg": float(lead)}
 
 
-@eqx.filter_jit
+@top_level_jit
 def _section_motion(model, t, z, y):
     # one compiled function (eagerly, its small operations took 2 s on first use)
     flap, feather = section_angles(model, t, z, y)

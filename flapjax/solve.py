@@ -67,6 +67,7 @@ from jaxtyping import Array, Bool, Complex, Float, Int
 
 from . import limits
 from ._checks import concrete
+from ._compile import top_level_jit
 from .aero import materialised_angle_functions
 from .errors import InputError
 from .model import FlappingWing
@@ -1050,7 +1051,7 @@ def _mapped_lanes(model, **kwargs):
     return dataclasses.replace(eqx.combine(out, out_static[0]), batched=True)
 
 
-@eqx.filter_jit
+@top_level_jit
 def _steady_core(model, *, steps, solver, adjoint, max_newton, rtol, throw, batched):
     # One compiled function per model structure and settings: without the jit the Newton
     # `while_loop` closes over new Python functions on every call and recompiles each time.

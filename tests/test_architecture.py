@@ -114,7 +114,7 @@ def test_no_module_imports_a_face_above_it():
 #: or below (within a layer the no-cycle test rules). A package's face sits with its modules.
 LAYERS = [
     ("flapjax.errors", "flapjax._version"),
-    ("flapjax._checks", "flapjax._io", "flapjax.limits", "flapjax._cache"),
+    ("flapjax._checks", "flapjax._io", "flapjax.limits", "flapjax._cache", "flapjax._compile"),
     ("flapjax.params", "flapjax.signal", "flapjax.data"),
     ("flapjax.wing",),
     ("flapjax.modes",),

@@ -64,6 +64,7 @@ import numpy as np
 import optax
 import scipy.optimize
 
+from .._compile import top_level_jit
 from ..errors import InputError, SolveError
 from .objectives import Objective
 from .problem import DesignProblem
@@ -268,7 +269,7 @@ def _compiled_merit(problem, objective, constraints, sign):
     key = (id(objective), tuple(id(c) for c in constraints))
     cache = problem.__dict__.setdefault("_compiled", {})
     if key not in cache:  # the objects are kept with it, so their ids stay theirs
-        cache[key] = (eqx.filter_jit(_pullbacks(raw, sign)), objective, constraints)
+        cache[key] = (top_level_jit(_pullbacks(raw, sign)), objective, constraints)
     return cache[key][0]
 
 

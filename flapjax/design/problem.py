@@ -2,12 +2,14 @@
 
 from __future__ import annotations
 
+import contextlib
 import copy
 
 import jax
 import jax.numpy as jnp
 import numpy as np
 
+from .._compile import top_level
 from ..config import build_aero, build_kinematics, build_modes, build_wing, validate
 from ..errors import InputError
 from ..model import FlappingWing
@@ -46,6 +48,14 @@ class Evaluation:
         return [c.series for c in self.cases]
 
 
+def _concrete_eval():
+    """`jax.ensure_compile_time_eval()` inside a trace (the base modes must be concrete), and
+    nothing at the top level, where they are: under it, every constant that the jitted beam
+    or plate core builds while it is traced is evaluated eagerly, one small compile each (the
+    paper wing's problem took 5.4 s, 2.2 s of it tracing the beam core)."""
+    return contextlib.nullcontext() if top_level() else jax.ensure_compile_time_eval()
+
+
 class DesignProblem:
     """The wing of a config and how to rebuild its model at a design.
 
@@ -73,7 +83,7 @@ class DesignProblem:
         wing = build_wing(cfg)
         stations = parametrisation.stations or (0.0, 1.0)
         self.base_wing = _on_stations(wing, stations) if parametrisation.rebuilds_wing else wing
-        with jax.ensure_compile_time_eval():  # the base modes, built once (1-2.5 s)
+        with _concrete_eval():  # the base modes, built once (1-2.5 s)
             base_modes = self.modes_of(self.base_wing)
         self._quadrature_y = np.asarray(base_modes.y)
         points = operating_points or [{}]
@@ -89,7 +99,7 @@ class DesignProblem:
                                           "amplitude_deg": k["amplitude_deg"]})
             self.kinematics.append(build_kinematics(k))
         self.aero = build_aero(cfg)
-        with jax.ensure_compile_time_eval():
+        with _concrete_eval():
             self.base_model = self.model_of(base_modes, self.kinematics[0])
         parametrisation.check(self.base_wing, self.base_model)  # the variable exists
         steps = steps_per_period or cfg.get("solver", {}).get("steps_per_period")

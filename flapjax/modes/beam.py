@@ -37,13 +37,13 @@ from __future__ import annotations
 import dataclasses
 import warnings
 
-import equinox as eqx
 import jax
 import jax.numpy as jnp
 import jax.scipy.linalg as jsl
 import numpy as np
 
 from .._checks import concrete
+from .._compile import top_level_jit
 from ..errors import InputError
 from ..wing import Wing
 from .base import Modes, check_count, gauge_strain_rows, mode_character
@@ -260,7 +260,7 @@ def beam_modes(
     return modes.with_measured(natural_frequency_hz, damping_ratio)
 
 
-@eqx.filter_jit
+@top_level_jit
 def _beam_core(wing, count, chord_points, nodes, masks, torsion="st-venant"):
     asm = _assemble(wing, nodes, torsion)
     idx, nd, pos, clamp = asm["idx"], asm["nd"], asm["pos"], asm["clamp"]

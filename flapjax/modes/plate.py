@@ -101,21 +101,15 @@ import dataclasses
 import functools
 from typing import NamedTuple
 
-import equinox as eqx
 import jax
 import jax.numpy as jnp
 import jax.scipy.linalg as jsl
 import numpy as np
 from jaxtyping import Array
 
-try:  # private since JAX 0.5; without it every call takes the plain jit (slower compile only)
-    from jax._src.core import trace_state_clean as _top_level
-except ImportError:  # pragma: no cover
-    def _top_level():
-        return False
-
 from .. import limits
 from .._checks import concrete
+from .._compile import top_level_jit
 from ..errors import InputError
 from ..wing import Wing
 from .base import Modes, check_count, mode_character
@@ -753,18 +747,9 @@ def _gauge_cells(wing: Wing, s, eta):
 
 
 def _core_call(*args):
-    """`_plate_core`, compiled with `TOP_LEVEL_COMPILER_OPTIONS` when called outside any trace
-    (a concrete `plate_modes`: its cold start is mostly this compile); inside a trace (jit, grad,
-    vmap of a caller) the plain nested jit, since JAX takes compiler options only at the top
-    level."""
-    global _plate_core_top
-    if _plate_core_top is not None and _top_level():
-        try:
-            return _plate_core_top(*args)
-        except Exception as e:  # a jaxlib without the option: the plain jit from now on
-            if "compile option" not in str(e):
-                raise
-            _plate_core_top = None
+    """`_plate_core`, compiled with `_compile.COMPILER_OPTIONS` when called outside any trace
+    (a concrete `plate_modes`: its cold start is mostly this compile); inside a trace (jit,
+    grad, vmap of a caller) the plain nested jit (`top_level_jit`)."""
     return _plate_core(*args)
 
 
@@ -858,17 +843,11 @@ def _plate_core_fn(wing, count, s, eta, chord_points, span_points, root, extra, 
     )
 
 
-#: XLA options of the top-level compile of the plate core (`_core_call`). The ~200 small
-#: fusions of the element, assembly and quadrature graph dominate a cold `plate_modes`; XLA:CPU's
-#: classic loop emitters compile them in about half the CPU time of its MLIR fusion emitters
-#: (resonant wing with rod, 20 x 6: 4.3 s -> 2.1 s of compile CPU), with bitwise-equal results
-#: and no slower run time (`benchmarks/plate_modes.py`). The option is ignored on other backends.
-TOP_LEVEL_COMPILER_OPTIONS = {"xla_cpu_use_fusion_emitters": False}
-_plate_core = eqx.filter_jit(_plate_core_fn)
-try:
-    _plate_core_top = eqx.filter_jit(_plate_core_fn, compiler_options=TOP_LEVEL_COMPILER_OPTIONS)
-except TypeError:  # pragma: no cover - a JAX whose jit takes no compiler_options
-    _plate_core_top = None
+# The ~200 small fusions of the element, assembly and quadrature graph dominate a cold
+# `plate_modes`; XLA:CPU's classic loop emitters (`top_level_jit`) compile them in about half
+# the CPU time of its MLIR fusion emitters (resonant wing with rod, 20 x 6: 4.3 s -> 2.1 s of
+# compile CPU), with bitwise-equal results and no slower run time (`benchmarks/plate_modes.py`).
+_plate_core = top_level_jit(_plate_core_fn)
 
 
 def _extra_mass(Ms, V, nodes, B, moments):
