@@ -24,6 +24,7 @@ from flapjax.design import (
     load_design,
     optimize,
 )
+from flapjax.errors import InputError
 from flapjax.presets import PRESETS
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -84,6 +85,30 @@ def test_design_gradient_matches_finite_differences(paper_problem):
         e = jnp.zeros(3).at[i].set(h)
         fd = (float(f(v0 + e)) - float(f(v0 - e))) / (2 * h)
         assert g[i] == pytest.approx(fd, rel=1e-4), i
+
+
+def test_problem_values_are_the_objectives_compiled_once():
+    """`DesignProblem.values` returns `Objective.value(evaluate(v))` for each objective (here
+    against the closed-form first frequency of a uniform cantilever plate strip and the
+    eager evaluation), evaluating the design once per call and tracing once per set of
+    objectives: a second design reuses the compiled function."""
+    cfg = plain_plate_config()
+    problem = DesignProblem(cfg, Spanwise("thickness", (0.0, 1.0), 3e-5, 5e-4))
+    f1, ratio = Objective("natural_frequency", mode=1), Objective("frequency_ratio", mode=1)
+    traced = []
+    evaluate = problem.evaluate
+    problem.evaluate = lambda v: (traced.append(1), evaluate(v))[1]
+    k = BETA1**2 * np.sqrt(3e9 / (12 * 1180.0)) / (2 * np.pi * 0.05**2)
+    for h in (1e-4, 2e-4):
+        a, b = problem.values(np.full(2, h), f1, ratio)
+        ev = evaluate(jnp.full(2, h))
+        assert float(a) == pytest.approx(k * h, rel=1e-6)
+        # (compiled against eager: the FE eigen-solve's round-off differs, 1e-10 measured)
+        assert float(a) == pytest.approx(float(f1.value(ev)), rel=1e-9)
+        assert float(b) == pytest.approx(float(ratio.value(ev)), rel=1e-9)
+    assert len(traced) == 1
+    with pytest.raises(InputError, match="at least one Objective"):
+        problem.values(np.full(2, 1e-4))
 
 
 def test_frequency_and_mass_outputs_against_hand_values():

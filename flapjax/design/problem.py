@@ -9,7 +9,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from .._compile import top_level
+from .._compile import top_level, top_level_jit
 from ..config import build_aero, build_kinematics, build_modes, build_wing, validate
 from ..errors import InputError
 from ..model import FlappingWing
@@ -130,3 +130,22 @@ class DesignProblem:
 
     def evaluate(self, values) -> Evaluation:
         return Evaluation(self, jnp.asarray(values, dtype=jnp.float64))
+
+    def values(self, values, *objectives) -> tuple:
+        """The values of `objectives` (`Objective`s) at the design `values` (SI, as
+        `initial()`), as a tuple of scalar arrays: `Objective.value(evaluate(values))`,
+        compiled once per set of objectives and kept on the problem, so that calls at other
+        designs reuse it (a top-level compile, `flapjax._compile.top_level_jit`; a call inside
+        a caller's trace is traced with it)."""
+        if not objectives:
+            raise InputError("DesignProblem.values needs at least one Objective")
+        key = tuple(id(o) for o in objectives)
+        cache = self.__dict__.setdefault("_values", {})
+        if key not in cache:  # the objects are kept with it, so their ids stay theirs
+            def fn(v):
+                ev = self.evaluate(v)  # one evaluation (one solve) for all of them
+                return tuple(o.value(ev) for o in objectives)
+
+            fn = top_level_jit(fn)
+            cache[key] = (fn, objectives)
+        return cache[key][0](jnp.asarray(values, dtype=jnp.float64))
