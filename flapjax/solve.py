@@ -1028,26 +1028,33 @@ def _stage_parallel(system, solver, adjoint, steps) -> bool:
 def _mapped_lanes(model, **kwargs):
     """`_steady_core` of a batch as a loop over its lanes (`jax.lax.scan`), each solved as a
     single model whose Newton iteration starts from a prediction by the lanes before it (a
-    continuation along the batch: the last converged orbit's start, extrapolated linearly
-    from the one before where there is one; rest for the first lane and after a failed one;
-    `_stage_parallel_newton` drops a prediction no better than rest). The result carries the
+    continuation along the batch): the last converged orbit's start, or its linear
+    extrapolation from the one before where that predicted the last lane better (on a line
+    through the parameters it does; on a grid whose fastest axis is short, at every turn of
+    the path, it does not); rest for the first lane and after a failed one.
+    `_stage_parallel_newton` drops a prediction no better than rest. The result carries the
     batch axis first, as the batched solve's."""
     dynamic, static = eqx.partition(model, eqx.is_array)
     out_static = []
     zero = jnp.zeros(_unbatch_probe(model).state_size)
 
     def lane(carry, d):
-        last, before, known = carry
-        start = jnp.where(known >= 2, 2.0 * last - before, jnp.where(known >= 1, last, zero))
+        last, before, known, linear = carry
+        extrapolated = 2.0 * last - before
+        start = jnp.where(linear, extrapolated, jnp.where(known >= 1, last, zero))
         sol = _steady_body(eqx.combine(d, static), batched=False, z_start=start, **kwargs)
         out, st = eqx.partition(sol, eqx.is_array)
         out_static.append(st)
+        z = jax.lax.stop_gradient(sol.z[0])
         converged = sol.status != RESULTS.failed
-        carry = (jnp.where(converged, jax.lax.stop_gradient(sol.z[0]), zero),
-                 jnp.where(converged, last, zero), jnp.where(converged, known + 1, 0))
+        # for the next lane: the prediction that would have been closer for this one
+        closer = jnp.linalg.norm(z - extrapolated) < jnp.linalg.norm(z - last)
+        carry = (jnp.where(converged, z, zero), jnp.where(converged, last, zero),
+                 jnp.where(converged, known + 1, 0), converged & (known >= 2) & closer)
         return carry, out
 
-    _, out = jax.lax.scan(lane, (zero, zero, jnp.asarray(0)), dynamic)
+    init = (zero, zero, jnp.asarray(0), jnp.asarray(False))
+    _, out = jax.lax.scan(lane, init, dynamic)
     return dataclasses.replace(eqx.combine(out, out_static[0]), batched=True)
 
 
@@ -1263,9 +1270,9 @@ def steady_state_batch(
     attributes have the batch axis first. `throw` defaults to False: read `status`.
 
     Quasi-steady strips: the lanes are solved one after the other, each Newton iteration
-    starting from a prediction by the lanes before it (the last orbit, extrapolated linearly
-    from the one before): order the lanes along a path through the parameters (a sweep's
-    grid in its order is one) to save Newton passes. The orbits are those of single solves
+    starting from a prediction by the lanes before it (the last orbit, or its linear
+    extrapolation from the one before): order the lanes along a path through the parameters
+    (a sweep's grid in its order is one) to save Newton passes. The orbits are those of single solves
     to the Newton tolerance; a prediction worse than rest is dropped after one pass.
     """
     return _steady(
