@@ -664,7 +664,7 @@ def _stage_parallel_newton(systems, z_start, *, steps, tableau, max_newton, rtol
     most `RESIDUAL_FACTOR` rtol + `RESIDUAL_FLOOR` (the bound that `_finish` checks), and the
     correction after it, estimated as in `_newton_update`, is below rtol: `_finish` then makes
     that correction along the pass's tangent maps, which leaves an error of second order in it
-    (at most 1e-20 relative). That saves the pass from the corrected state, whose correction
+    (of order 1e-20 relative). That saves the pass from the corrected state, whose correction
     is at round-off (before: 6 passes on `resonant_wing_model2`, now 5; the orbits agree to
     1e-15). With `final`, the final pass keeps its trajectory and running tangent maps (a
     `lax.cond`): (z_base, traj, Z, res, k); without, (z_base, res, k). A start `z_start` other
