@@ -1272,8 +1272,9 @@ def steady_state_batch(
     Quasi-steady strips: the lanes are solved one after the other, each Newton iteration
     starting from a prediction by the lanes before it (the last orbit, or its linear
     extrapolation from the one before): order the lanes along a path through the parameters
-    (a sweep's grid in its order is one) to save Newton passes. The orbits are those of single solves
-    to the Newton tolerance; a prediction worse than rest is dropped after one pass.
+    (a sweep's grid in its order is one) to save Newton passes. The orbits are those of
+    single solves to the Newton tolerance; a prediction worse than rest is dropped after one
+    pass.
     """
     return _steady(
         models, steps_per_period=steps_per_period, solver=solver, adjoint=adjoint,

@@ -707,7 +707,7 @@ def plate_modes(
         _positive_int(key, v)
     s, eta = mesh_lines(wing, elements, chord_elements)
     gauges = _gauge_cells(wing, s, eta)
-    modes = _core_call(wing, count, tuple(map(float, s)), tuple(map(float, eta)),
+    modes = _plate_core(wing, count, tuple(map(float, s)), tuple(map(float, eta)),
                        chord_points, span_points, root, extra, gauges)
     c_shape = concrete(modes.shape)
     if c_shape is not None:
@@ -744,13 +744,6 @@ def _gauge_cells(wing: Wing, s, eta):
                                       len(eta) - 2)) for v in e))
         out.append((tuple(rows), tuple(cols)))
     return tuple(out)
-
-
-def _core_call(*args):
-    """`_plate_core`, compiled with `_compile.COMPILER_OPTIONS` when called outside any trace
-    (a concrete `plate_modes`: its cold start is mostly this compile); inside a trace (jit,
-    grad, vmap of a caller) the plain nested jit (`top_level_jit`)."""
-    return _plate_core(*args)
 
 
 def _plate_core_fn(wing, count, s, eta, chord_points, span_points, root, extra, gauges):
