@@ -17,8 +17,10 @@ $z(t) = z(t; z_b) + Z(t)\,\delta$.
   one augmented pass gives the orbit, and it is an explicit differentiable formula. A single
   solve takes that pass without integrating step after step: every Runge-Kutta step is an
   affine map, all N of them are computed at once and only composed in sequence
-  (`_affine_period`); a batch integrates its lanes together (`_batched`) and differentiates
-  the orbit by the implicit function theorem along a plain pass (`_affine_orbit`).
+  (`_affine_period`); a batch integrates its lanes together (`_batched`). Both differentiate
+  the orbit by the implicit function theorem along a plain pass from its start
+  (`_affine_orbit`; `_affine_orbit_parallel` after the parallel pass: the steps' parameter
+  tangents from the orbit's states, all at once, then their recurrence).
 - Nonlinear models (exact two-way drag, quasi-steady): Newton iterations (with
   `stop_gradient`, never differentiated) converge $z_b \to z^*$, safeguarded: where a Newton
   step did not reduce the defect $|\Phi(z) - z|$ (a nonsmooth vector field, such as the
@@ -377,14 +379,23 @@ def _affine_period(system, n2, *, steps, tableau):
     the six-state vacuum beam of `mohren2015` (1720 steps) 10.4 -> 3.3 ms, its plate (38880
     steps) 507 -> 206 ms; compile no slower. (A parallel prefix, `associative_scan`, ran no
     faster and compiled 2x slower.) Used for single solves; a batch keeps the sequential
-    pass with the lanes last (`_batched`), faster there (measured, 20 lanes)."""
+    pass with the lanes last (`_batched`), faster there (measured, 20 lanes). A steady
+    solve differentiates its orbit by `_affine_orbit_parallel` instead of through this pass:
+    the single-mode wing's `jax.grad` 116 -> 85 us against a forward solve of 35-37 us, same
+    machine (the pull-back of the augmented steps' 1 + s columns and of the matrix loop
+    became that of one column and a vector loop)."""
+    return _affine_pass(system, n2, steps=steps, tableau=tableau)[:2]
+
+
+def _affine_pass(system, n2, *, steps, tableau):
+    """(traj, Z, S) of `_affine_period` with the step maps S (N, s, s) themselves."""
     step = _rk_step(_augmented_field, system, tableau=tableau, steps=steps)
     taus = jnp.arange(steps, dtype=jnp.float64) * (1.0 / steps)
     s, S = jax.vmap(lambda tau: step(tau, (jnp.zeros(n2), jnp.eye(n2))))(taus)
 
     Z, traj = _compositions(S, s)
     return (jnp.concatenate([jnp.zeros((1, n2)), traj]),
-            jnp.concatenate([jnp.eye(n2)[None], Z]))
+            jnp.concatenate([jnp.eye(n2)[None], Z]), S)
 
 
 def _recurrence(S, F):
@@ -396,10 +407,10 @@ def _recurrence(S, F):
 
     def body(X, maps):
         Sk, Fk = maps
-        X = jnp.sum(Sk[:, :, None] * X[None, :, :], axis=1) + Fk
+        X = jnp.sum(Sk * X[None, :, :], axis=1) + Fk
         return X, X
 
-    return jax.lax.scan(body, jnp.zeros(F.shape[1:]), (S, F))[1]
+    return jax.lax.scan(body, jnp.zeros(F.shape[1:]), (S[..., None], F))[1]
 
 
 @jax.custom_jvp
@@ -882,13 +893,19 @@ def _eigvals(M):
 
 
 def _finish(model, z_base, traj, Z, newton_steps, newton_ok, *, steps, rtol, throw,
-            shift=None, orbit_pass=None):
-    """Orbit, multipliers and status of one lane from an augmented pass (see module doc)."""
+            shift=None, orbit_pass=None, maps=None):
+    """Orbit, multipliers and status of one lane from an augmented pass (see module doc).
+    `maps`: the step maps of the parallel affine pass (`_affine_pass`), whose orbit is then
+    differentiated by `_affine_orbit_parallel`."""
     eye = jnp.eye(z_base.shape[-1])
     Phi, M = traj[-1], Z[-1]
     affine = model.aero.linear_in_state or model.aero.states_decoupled
     Zs, Ms = Z, M
-    if affine and orbit_pass is not None:
+    if affine and maps is not None:
+        traj_s, Zs, Ms, Ss = jax.lax.stop_gradient((traj, Z, M, maps))
+        z = traj_s[:-1] + Zs[:-1] @ _solve(eye - Ms, traj_s[-1])
+        z = _affine_orbit_parallel(*orbit_pass, z, Zs[:-1], Ms, Ss, model.reduced())
+    elif affine and orbit_pass is not None:
         # Affine in the state, from z_base = 0: the orbit's value is the exact step, and its
         # derivative is the implicit function theorem's along a plain pass from the orbit's
         # start (`_affine_orbit`), so that a gradient runs back through one state column,
@@ -905,7 +922,7 @@ def _finish(model, z_base, traj, Z, newton_steps, newton_ok, *, steps, rtol, thr
         # multipliers' whole derivative: `SteadyState.orbit_multipliers`. An affine model
         # starts at z_base = 0, far from the orbit: there the whole correction is kept.
         Zs, Ms = jax.lax.stop_gradient((Z, M))
-    if not (affine and orbit_pass is not None):
+    if not (affine and (orbit_pass is not None or maps is not None)):
         delta = _solve(eye - Ms, Phi - z_base)
         z = traj[:-1] + Zs[:-1] @ delta
     if affine:
@@ -968,6 +985,37 @@ def _affine_orbit_jvp(steps, solver, adjoint, primals, tangents):
     _, dtraj = jax.jvp(trajectory, (system,), (dsystem,))
     dz0 = _solve(jnp.eye(z.shape[-1]) - M, dtraj[-1])
     return z, dtraj[:-1] + Z[:-1] @ dz0
+
+
+@functools.partial(jax.custom_jvp, nondiff_argnums=(0, 1, 2))
+def _affine_orbit_parallel(steps, solver, adjoint, z, Z, M, S, system):
+    r"""`z`, the periodic orbit (N, s) of a model affine in the state (one lane), as
+    `_affine_orbit`, for the parallel pass (`_affine_pass`): the tangent of the plain pass from
+    the orbit's start is the recurrence $e_{k+1} = S_k e_k + g_k$ from $e_0 = 0$, with
+    $g_k = \partial_\theta \varphi(\tau_k, z_k)$ the parameter tangent of step k taken from
+    the orbit's own state $z_k$ (all N steps at once, one state column, not the variational
+    pass's 1 + s) and $S_k$ the steps' maps; then $dz_k = e_k + Z_k\,dz_0$,
+    $dz_0 = (I - M)^{-1} e_N$. Reverse mode transposes that into one backward loop of vector
+    products and the pull-back of the N steps. The tangents of `z`, `Z` (here Z_0..Z_{N-1}),
+    `M`, `S` are ignored (the caller stops them)."""
+    return z
+
+
+@_affine_orbit_parallel.defjvp
+def _affine_orbit_parallel_jvp(steps, solver, adjoint, primals, tangents):
+    z, Z, M, S, system = primals
+    dsystem = tangents[4]
+    taus = jnp.arange(steps, dtype=jnp.float64) * (1.0 / steps)
+
+    def steps_from_orbit(s):
+        step = _rk_step(_phase_field, s, tableau=_explicit_tableau(solver, adjoint),
+                        steps=steps)
+        return jax.vmap(step)(taus, z)
+
+    _, g = jax.jvp(steps_from_orbit, (system,), (dsystem,))
+    e = _recurrence(S, g[..., None])[..., 0]  # e_1 .. e_N
+    dz0 = _solve(jnp.eye(z.shape[-1]) - M, e[-1])
+    return z, jnp.concatenate([jnp.zeros_like(e[:1]), e[:-1]]) + Z @ dz0
 
 
 @functools.partial(jax.custom_jvp, nondiff_argnums=(0, 1, 2))
@@ -1172,7 +1220,7 @@ def _steady_body(model, *, steps, solver, adjoint, max_newton, rtol, throw, batc
     if triangular:
         z_base, traj, Z = _triangular_period(systems, n2, shape, adjoint=adjoint, **aug)
     elif parallel:
-        traj, Z = lift(lambda s: _affine_period(s, n2, steps=steps, tableau=tableau))(systems)
+        traj, Z, maps = _affine_pass(systems, n2, steps=steps, tableau=tableau)
     elif not stage_parallel:  # (otherwise traj, Z came with the root)
         traj, Z = _batch_first(batched, *_augmented_period(
             systems, z_base, adjoint=adjoint, save_steps=True, **aug))
@@ -1180,13 +1228,13 @@ def _steady_body(model, *, steps, solver, adjoint, max_newton, rtol, throw, batc
     # (`SteadyState.orbit_multipliers`)
     shift = (None if probe.aero.linear_in_state or triangular
              else dict(solver=solver, adjoint=adjoint))
-    # (the parallel pass is differentiated as it is: its derivative runs through vectorised
-    # code and one loop of tiny products, `_compositions`)
+    # an affine model's orbit is differentiated along one plain pass from its start
+    # (`_affine_orbit`; after the parallel pass `_affine_orbit_parallel`, with its step maps)
     orbit_pass = ((steps, solver, adjoint) if probe.aero.linear_in_state and not triangular
-                  and not parallel else None)
+                  else None)
     finish = lambda m, zb, tr, ZZ, ns, ok: _finish(  # noqa: E731
         m, zb, tr, ZZ, ns, ok, steps=steps, rtol=rtol, throw=throw, shift=shift,
-        orbit_pass=orbit_pass)
+        orbit_pass=orbit_pass, maps=maps if parallel else None)
     sol = lift(finish)(model, z_base, traj, Z, newton_steps, newton_ok)
     return dataclasses.replace(sol, batched=True) if batched else sol
 

@@ -441,10 +441,12 @@ def _reference_affine_h13(model, steps=128):
 
 
 def test_affine_orbit_gradient_equals_plain_ad_through_the_flow_map(air2):
-    """The affine orbit's derivative (`solve._affine_orbit`: the implicit function theorem
-    along a plain pass, one state column in reverse mode) against plain AD of the periodic
-    orbit written from the flow map, for every float leaf of the model at once (aerodynamic,
-    modal, kinematic, geometric), by jax.grad."""
+    """The affine orbit's derivative (the implicit function theorem along a plain pass, one
+    state column in reverse mode; a single solve takes the parallel pass, so this is
+    `solve._affine_orbit_parallel`: the steps' parameter tangents from the orbit's states, all
+    at once, and their recurrence) against plain AD of the periodic orbit written from the
+    flow map, for every float leaf of the model at once (aerodynamic, modal, kinematic,
+    geometric), by jax.grad."""
     assert air2.aero.linear_in_state
     loss = lambda h: h[0] + 3.0 * h[1]  # noqa: E731
     steps = 128
