@@ -1,8 +1,10 @@
 """Posterior of a calibration by NUTS (flapjax.posterior, issue 13 item 4).
 
 The model is the real solver on the paper wing (1 mode, two-way drag), made cheap by few rows
-(5 frequencies x 1w, 3w) and 32 steps per period; the synthetic data come from the same solver
-at the same resolution, so the only error is the noise that the test draws.
+(5 frequencies x 1w, 3w) and 16 steps per period; the synthetic data come from the same solver
+at the same resolution, so the only error is the noise that the test draws. (16 steps instead
+of 32: the sampling half as long, 17 -> 8 s of the coverage test's run; its trace and compile,
+about 13 s, do not depend on it.)
 """
 
 import equinox as eqx
@@ -19,7 +21,7 @@ from flapjax.posterior import make_sampler, posterior, summarise  # noqa: E402
 
 TRUE_C, TRUE_ZETA = 2.2, 0.02
 FREQS = np.linspace(6.0, 14.0, 5)
-SPP = 32
+SPP = 16
 NOISE = 0.02  # relative std of every row
 
 
@@ -76,20 +78,22 @@ def _gauss_newton(fit, measured, iterations=4):
     def res(u, y):
         return (fit.predict_fn(u) - y) / sig
 
+    @jax.jit
+    @jax.vmap
     def step(u, y):
+        # one compiled function (one trace of the Jacobian) serves every iteration: the next
+        # iterate, and the value and standard error at this one
         J = jax.jacfwd(res)(u, y)
-        return u - jnp.linalg.solve(J.T @ J, J.T @ res(u, y))
-
-    def one(y):
-        # one traced step (a loop, not unrolled: a quarter of the compile)
-        u = jax.lax.fori_loop(0, iterations, lambda _, u: step(u, y), jnp.asarray(fit.u))
-        J = jax.jacfwd(res)(u, y)
-        cov = jnp.linalg.inv(J.T @ J)
+        JtJ = J.T @ J
         theta = jnp.stack([p.to_physical(u[k]) for k, p in enumerate(spec)])
         dth = jnp.stack([jax.grad(p.to_physical)(u[k]) for k, p in enumerate(spec)])
-        return theta, dth * jnp.sqrt(jnp.diag(cov))
+        se = dth * jnp.sqrt(jnp.diag(jnp.linalg.inv(JtJ)))
+        return u - jnp.linalg.solve(JtJ, J.T @ res(u, y)), theta, se
 
-    return jax.jit(jax.vmap(one))(measured)
+    u = jnp.broadcast_to(jnp.asarray(fit.u), (measured.shape[0], len(fit.u)))
+    for _ in range(iterations):
+        u, *_ = step(u, measured)
+    return step(u, measured)[1:]
 
 
 @pytest.mark.slow
