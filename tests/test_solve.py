@@ -461,6 +461,20 @@ def test_affine_orbit_gradient_equals_plain_ad_through_the_flow_map(air2):
         np.testing.assert_allclose(a, b, rtol=1e-9, atol=1e-12 * scale)
 
 
+@pytest.mark.slow  # (9 s: three compiles)
+def test_affine_orbit_hessian_matches_central_differences_of_the_gradient(air2):
+    """A second derivative through a single affine solve (`solve._affine_orbit_parallel`,
+    whose rule is differentiated along its inputs' true tangents): d2(3w)/dC2 by
+    `jax.hessian` against a central difference of `jax.grad` (step 1e-3 C: truncation
+    ~1e-6 relative)."""
+    f = lambda c: h13(with_(air2, C=c))[1]  # noqa: E731
+    c = jnp.asarray(3.0)
+    g = jax.jit(jax.grad(f))
+    h = 1e-3 * 3.0
+    fd = (g(c + h) - g(c - h)) / (2 * h)
+    np.testing.assert_allclose(jax.jit(jax.hessian(f))(c), fd, rtol=1e-5)
+
+
 @pytest.mark.slow
 def test_affine_orbit_forward_mode_and_batch_equal_plain_ad(air2):
     """As above, along frequency and C by jacfwd and jacrev, and for a batch."""
@@ -481,8 +495,13 @@ def test_affine_orbit_forward_mode_and_batch_equal_plain_ad(air2):
 
     lane = jax.jit(jax.grad(lambda c, fq: _reference_affine_h13(
         with_(air2, frequency=fq, C=c), steps)[1]))
-    lanes = sum(lane(jnp.asarray(3.0), fq) for fq in freqs)
-    np.testing.assert_allclose(jax.jit(jax.grad(total))(jnp.asarray(3.0)), lanes, rtol=1e-9)
+    lanes = [lane(jnp.asarray(3.0), fq) for fq in freqs]
+    np.testing.assert_allclose(jax.jit(jax.grad(total))(jnp.asarray(3.0)), sum(lanes),
+                               rtol=1e-9)
+    # single solves' reverse mode under a user's vmap, against the same lanes
+    vg = jax.jit(jax.vmap(jax.grad(lambda c, fq: h13(with_(air2, frequency=fq, C=c))[1]),
+                          in_axes=(None, 0)))(jnp.asarray(3.0), freqs)
+    np.testing.assert_allclose(vg, np.stack(lanes), rtol=1e-9)
 
 
 @pytest.mark.slow
