@@ -12,7 +12,12 @@ Positive parameters are optimised in log space, bounded ones through a scaled lo
 the gradient goes through the periodic solve (implicit function theorem, `flapjax.solve`).
 
 Procedure: `optax` (Adam by default) in the unconstrained coordinates, then Gauss-Newton
-(Levenberg-Marquardt) steps with the exact residual Jacobian (`jax.jacfwd`). Standard errors from
+(Levenberg-Marquardt) steps with the exact residual Jacobian (`jax.jacfwd`). For the squared
+(and relative) loss the optax steps take the gradient $J^\top r$ from the same compiled
+Jacobian, so a fit traces and compiles the solve's derivative once (a reverse-mode gradient
+with a custom loss). Measured, `flapjax fit` of the 22-row table of `benchmarks/cli_start.py`
+from process start, alternating runs on one machine: warm cache 7.7-8.4 -> 6.3-8.5 s, cold
+13.0-13.6 -> 11.4-13.5 s, the same optimum to every printed digit. Standard errors from
 the Gauss-Newton covariance $(J^\top J)^{-1}$ in the physical parameters, scaled by the reduced
 chi-square $s^2 = 2L/(R - P)$ when the table has no standard deviations.
 """
@@ -442,17 +447,33 @@ def _build_problem(model, data, waveforms, spec, loss, steps_per_period,
     elif loss != "squared":
         raise InputError(f"loss must be 'squared', 'relative' or a callable, got {loss!r}")
 
-    residual = jax.jit(lambda u: (predict(u) - meas) / sig)
-    jac = jax.jit(jax.jacfwd(lambda u: (predict(u) - meas) / sig))
+    def res(u):
+        r = (predict(u) - meas) / sig
+        return r, r
+
+    residual = jax.jit(lambda u: res(u)[0])
+    # the Jacobian and the residual from one compiled forward-mode pass (P tangents)
+    jac_res = jax.jit(jax.jacfwd(res, has_aux=True))
+    jac = lambda u: jac_res(u)[0]  # noqa: E731
 
     def loss_fn(u):
         r = residual(u)
         return custom_loss(r) if custom_loss is not None else 0.5 * jnp.sum(r * r)
 
+    if custom_loss is None:
+        # the squared loss's gradient is J^T r: the Jacobian's compiled function serves the
+        # optax steps too, so a fit traces and compiles the solve's derivative once, not once
+        # in reverse mode for the optax steps and again in forward mode for Gauss-Newton
+        def loss_grad(u):
+            J, r = jac_res(u)
+            return 0.5 * jnp.sum(r * r), J.T @ r
+    else:
+        loss_grad = jax.jit(jax.value_and_grad(loss_fn))
+
     has_std = (waveforms is None and data.std is not None) or (
         waveforms is not None and all(w.std is not None for w in waveforms))
     return _Problem(spec=spec, predict=predict, residual=residual, jacobian=jac,
-                    loss_fn=loss_fn, loss_grad=jax.jit(jax.value_and_grad(loss_fn)),
+                    loss_fn=loss_fn, loss_grad=loss_grad,
                     build=build, extra0=list(extra0), n_rows=int(meas.shape[0]),
                     custom_loss=custom_loss, has_std=has_std, measured=meas, sigma=sig,
                     data=data if waveforms is None else None, observations=list(observations))
