@@ -14,10 +14,11 @@ the gradient goes through the periodic solve (implicit function theorem, `flapja
 Procedure: `optax` (Adam by default) in the unconstrained coordinates, then Gauss-Newton
 (Levenberg-Marquardt) steps with the exact residual Jacobian (`jax.jacfwd`). For the squared
 (and relative) loss the optax steps take the gradient $J^\top r$ from the same compiled
-Jacobian, so a fit traces and compiles the solve's derivative once (a reverse-mode gradient
-with a custom loss). Measured, `flapjax fit` of the 22-row table of `benchmarks/cli_start.py`
-from process start, alternating runs on one machine: warm cache 7.7-8.4 -> 6.3-8.5 s, cold
-13.0-13.6 -> 11.4-13.5 s, the same optimum to every printed digit. Standard errors from
+Jacobian, and the residual alone too, so a fit traces and compiles the solve once, in forward
+mode (a custom loss keeps a residual and a reverse-mode gradient of its own). Measured,
+`flapjax fit` of the 22-row table of `benchmarks/cli_start.py` from process start,
+alternating runs on one machine: tracing and lowering 4.8 -> 2.8 s, warm cache 10.0-10.7 ->
+7.6-8.5 s, cold 17.6-17.9 -> 12.7-13.5 s; the optimum equal to 1e-15. Standard errors from
 the Gauss-Newton covariance $(J^\top J)^{-1}$ in the physical parameters, scaled by the reduced
 chi-square $s^2 = 2L/(R - P)$ when the table has no standard deviations.
 """
@@ -451,10 +452,14 @@ def _build_problem(model, data, waveforms, spec, loss, steps_per_period,
         r = (predict(u) - meas) / sig
         return r, r
 
-    residual = jax.jit(lambda u: res(u)[0])
     # the Jacobian and the residual from one compiled forward-mode pass (P tangents)
     jac_res = jax.jit(jax.jacfwd(res, has_aux=True))
     jac = lambda u: jac_res(u)[0]  # noqa: E731
+    # With the squared loss the residual alone comes from the same function (its P tangents
+    # cost a few ms per call, a separate trace of the solve 1.2 s of every fit); a custom
+    # loss differentiates the residual in reverse mode, so it keeps its own.
+    residual = (jax.jit(lambda u: res(u)[0]) if custom_loss is not None
+                else (lambda u: jac_res(u)[1]))
 
     def loss_fn(u):
         r = residual(u)
