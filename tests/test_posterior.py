@@ -83,12 +83,13 @@ def _gauss_newton(fit, measured, iterations=4):
     def step(u, y):
         # one compiled function (one trace of the Jacobian) serves every iteration: the next
         # iterate, and the value and standard error at this one
-        J = jax.jacfwd(res)(u, y)
+        # (the residual as jacfwd's aux: one solve in the compiled step, not two)
+        J, r = jax.jacfwd(lambda v: (res(v, y),) * 2, has_aux=True)(u)
         JtJ = J.T @ J
         theta = jnp.stack([p.to_physical(u[k]) for k, p in enumerate(spec)])
         dth = jnp.stack([jax.grad(p.to_physical)(u[k]) for k, p in enumerate(spec)])
         se = dth * jnp.sqrt(jnp.diag(jnp.linalg.inv(JtJ)))
-        return u - jnp.linalg.solve(JtJ, J.T @ res(u, y)), theta, se
+        return u - jnp.linalg.solve(JtJ, J.T @ r), theta, se
 
     u = jnp.broadcast_to(jnp.asarray(fit.u), (measured.shape[0], len(fit.u)))
     for _ in range(iterations):
