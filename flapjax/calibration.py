@@ -278,12 +278,14 @@ def _params(model, names, bounds) -> tuple[_Fitted, ...]:
 class _Problem:
     """What the optimiser needs: the residual (prediction - data)/sigma of the unconstrained
     coordinates `u` (parameters, then alignment parameters), its Jacobian, the loss and its
-    gradient, the start vector of a start and the model built at `u`."""
+    gradient, the start vector of a start and the model built at `u`. `jacobian_residual(u)`
+    gives both (J, r) from one call."""
 
     spec: tuple
     predict: object
     residual: object
     jacobian: object
+    jacobian_residual: object
     loss_fn: object
     loss_grad: object
     build: object
@@ -477,7 +479,9 @@ def _build_problem(model, data, waveforms, spec, loss, steps_per_period,
 
     has_std = (waveforms is None and data.std is not None) or (
         waveforms is not None and all(w.std is not None for w in waveforms))
+    jac_r = jac_res if custom_loss is None else (lambda u: (jac(u), residual(u)))
     return _Problem(spec=spec, predict=predict, residual=residual, jacobian=jac,
+                    jacobian_residual=jac_r,
                     loss_fn=loss_fn, loss_grad=loss_grad,
                     build=build, extra0=list(extra0), n_rows=int(meas.shape[0]),
                     custom_loss=custom_loss, has_std=has_std, measured=meas, sigma=sig,
@@ -518,8 +522,7 @@ def _optimise(problem: _Problem, u, opt, steps, gauss_newton, tol):
     converged = problem.custom_loss is not None and len(history) > 10 and abs(
         history[-10] - val) <= 1e-6 * max(abs(val), 1e-300)
     for _ in range(gauss_newton):
-        r = np.asarray(problem.residual(u))
-        J = np.asarray(problem.jacobian(u))
+        J, r = (np.asarray(x) for x in problem.jacobian_residual(u))
         if not (np.all(np.isfinite(r)) and np.all(np.isfinite(J))):
             break  # _assemble names the point
         A = J.T @ J
@@ -545,11 +548,10 @@ def _assemble(problem: _Problem, u, val, lm_converged, history, u0) -> Calibrati
     """The result at the optimum `u`: physical values, Gauss-Newton standard errors and the
     diagnostics (`CalibrationResult`)."""
     spec, P = problem.spec, len(problem.spec)
-    r = np.asarray(problem.residual(u))
+    J, r = (np.asarray(x) for x in problem.jacobian_residual(u))
     # predict(u) from the residual (p - m) / s: run eagerly, predict costs ~70 small kernels
     pred = np.asarray(problem.measured) + np.asarray(problem.sigma) * r
     # standard errors in physical units: J_phys = J_u (du/dtheta)
-    J = np.asarray(problem.jacobian(u))
     if not (np.all(np.isfinite(r)) and np.all(np.isfinite(J))):
         at = ", ".join(f"{p.name} = {float(np.ravel(p.to_physical(uk))[0]) / p.axis.factor:.3g}"
                        for p, uk in zip(spec, u[:P], strict=True))
