@@ -12,7 +12,9 @@ import csv
 import importlib
 import io
 import json
+import logging
 import math
+import os
 import sys
 import time
 from pathlib import Path
@@ -288,6 +290,31 @@ def _read_microstrain(args):
     rec = read_csv(args.file, time_column=args.time_column, time_unit=args.time_unit,
                    units=args.units, delimiter=args.delimiter)
     return rec, rec.strain(args.channel, bridge) * 1e6
+
+
+def run() -> None:
+    """The console script and `python -m flapjax`: `main`, then the process ends at once.
+
+    A normal interpreter exit after a JAX command spends 0.5-0.7 s (measured on 2 CPU cores
+    after `flapjax fit`) in clean-up that does nothing for a finished command: clearing JAX's
+    caches, freeing thousands of traced objects module by module and destroying the CPU
+    client's thread pools. So once `main` has returned, its results written (every file it
+    writes is closed when it returns; the compilation cache writes as it compiles), JAX's
+    pending effects are waited for (`jax.effects_barrier`), the output streams flushed and the
+    process ends with `os._exit`. `FLAPJAX_FULL_EXIT=1` keeps the normal exit. An exception
+    out of `main` (argparse's `--help` and usage errors raise `SystemExit`) exits normally."""
+    rc = main()
+    if os.environ.get("FLAPJAX_FULL_EXIT", "") not in ("", "0"):
+        sys.exit(rc)
+    if "jax" in sys.modules:  # (a command that never loaded JAX has nothing pending)
+        sys.modules["jax"].effects_barrier()
+    for stream in (sys.stdout, sys.stderr):
+        try:
+            stream.flush()
+        except (OSError, ValueError):  # a closed pipe: the normal exit would fail there too
+            rc = rc or 1
+    logging.shutdown()
+    os._exit(rc if isinstance(rc, int) else 1)
 
 
 def main(argv=None) -> int:
