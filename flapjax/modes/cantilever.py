@@ -21,6 +21,7 @@ computed without subtraction of large numbers), so any mode count is accurate.
 
 from __future__ import annotations
 
+import equinox as eqx
 import jax.numpy as jnp
 import numpy as np
 
@@ -103,6 +104,16 @@ def cantilever_modes(
             f"modes.quadrature_points must be an integer >= 2, got {quadrature_points!r}"
         )
     nq = int(quadrature_points) if quadrature_points is not None else max(24, 6 * count)
+    # one compiled function for the whole construction: eagerly, its ~60 small operations
+    # each took a trace, a lowering and a cache lookup, 0.42 s of `flapjax fit`'s start on 2
+    # CPU cores (compiled, with a warm cache: 0.06 s)
+    modes = _cantilever_modes(wing, count, nq, _damping(damping_ratio, count))
+    return modes.with_measured(natural_frequency_hz)
+
+
+@eqx.filter_jit
+def _cantilever_modes(wing: Wing, count: int, nq: int, damping) -> Modes:
+    """The body of `cantilever_modes` (`count`, `nq` static; the wing's arrays traced)."""
     betas = cantilever_betas(count)[:, None]
     L = wing.span
     m = wing.mass_per_length * L
@@ -139,7 +150,7 @@ def cantilever_modes(
     analytic = jnp.asarray(betas[:, 0] ** 2) * jnp.sqrt(wing.bending_stiffness / (mu * L**4))
     modes = Modes(
         natural_frequency=analytic,
-        damping_ratio=_damping(damping_ratio, count),
+        damping_ratio=damping,
         x=jnp.full(nq, 1.0) * x_c,
         y=y,
         area=wq * wing.chord,
@@ -156,4 +167,4 @@ def cantilever_modes(
         gauge_names=wing.gauge_names,
         character=("bending",) * count,
     )
-    return modes.with_measured(natural_frequency_hz)
+    return modes
