@@ -11,6 +11,7 @@ reverse-taper and uniform starts, and `--write-config` through `flapjax steady`.
 import copy
 import itertools
 import json
+from types import SimpleNamespace
 
 import numpy as np
 import pytest
@@ -192,13 +193,17 @@ def test_rotor_strip_converges_and_no_move_improves_it():
     stations = (0.0, 0.5, 1.0)
     problem = DesignProblem(cfg, Spanwise("layers.leading_edge_beam.thickness", stations,
                                           0.1e-3, 1.2e-3), steps_per_period=80)
-    lpp, lift = Objective("lift_per_power", "maximize"), Objective("mean_force", axis="z")
-    l0 = float(lift.value(problem.evaluate(np.full(3, 0.3e-3))))
+    lpp = Objective("lift_per_power", "maximize")
+    text = "lift_per_power,mean_force(axis=z)"
+    # the lift of the start by the plain config path, which the checks below compile anyway
+    # (notebook 06 takes it from `problem.values`: a compile of its own, 4 s of this test)
+    v0 = np.full(3, 0.3e-3)
+    start = design_config(SimpleNamespace(problem=problem, values=v0))
+    l0 = _direct(start, "leading_edge_beam", stations, v0, text)["mean_force"]
     res = optimize(problem, lpp, [Constraint("mean_force", lower=0.95 * l0, axis="z")],
                    tol=tol, progress=False)
     assert res.converged and res.kkt["residual"] <= tol and res.feasible
     written = design_config(res)
-    text = "lift_per_power,mean_force(axis=z)"
     at = _direct(written, "leading_edge_beam", stations, res.values, text)
     assert at["lift_per_power"] == pytest.approx(res.objective, rel=1e-9)
     tested = 0
