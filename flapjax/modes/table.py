@@ -64,6 +64,7 @@ from __future__ import annotations
 
 import csv
 import dataclasses
+import importlib
 import io
 import math
 from dataclasses import dataclass, field
@@ -71,7 +72,6 @@ from pathlib import Path
 
 import jax.numpy as jnp
 import numpy as np
-from scipy.interpolate import CloughTocher2DInterpolator, CubicSpline
 
 from .._checks import concrete
 from .._io import csv_rows, excerpt, read_text, write_text
@@ -79,6 +79,12 @@ from ..errors import InputError
 from ..params import REGISTRY
 from ..wing import Wing
 from .base import Modes, check_count, mode_character
+
+
+def _interpolate():
+    """`scipy.interpolate`, imported at the first table read: it takes 0.35 s to import (2
+    CPU cores), which every `flapjax` process paid through `flapjax.config` before."""
+    return importlib.import_module("scipy.interpolate")
 
 NORMALISATION_TOL = 1e-3
 NORMALISE = ("apply", "check", "none")
@@ -231,7 +237,7 @@ class _Interpolant:
             if np.unique(s).size != s.size:
                 raise InputError(f"{where}: repeated shape points")
             self.kind = "span"
-            self.f = CubicSpline(s[order], values[order], axis=0)
+            self.f = _interpolate().CubicSpline(s[order], values[order], axis=0)
         elif us.size * uxi.size == s.size:
             grid = np.full((us.size, uxi.size, values.shape[1]), np.nan)
             i = np.searchsorted(us, np.round(s, 9))
@@ -244,10 +250,10 @@ class _Interpolant:
             ks, kxi = np.zeros(us.size), np.zeros(uxi.size)
             ks[i], kxi[j] = s, xi
             self.us, self.uxi, self.grid = ks, kxi, grid
-            self.cs = CubicSpline(ks, grid, axis=0)
+            self.cs = _interpolate().CubicSpline(ks, grid, axis=0)
         else:
             try:
-                self.f = CloughTocher2DInterpolator(np.column_stack([s, xi]), values)
+                self.f = _interpolate().CloughTocher2DInterpolator(np.column_stack([s, xi]), values)
             except Exception as e:  # qhull: collinear or too few points
                 raise InputError(f"{where}: cannot triangulate the shape points ({e})".split(
                     "\n")[0]) from None
@@ -264,7 +270,8 @@ class _Interpolant:
             cols = self.cs(s)  # (P, nxi, n)
             # the chordwise spline is linear in its data: its cardinal functions at each xi
             # (one spline of the identity) weight the columns, as a spline per point would
-            basis = CubicSpline(self.uxi, np.eye(self.uxi.size), axis=0)(xi)  # (P, nxi)
+            spline = _interpolate().CubicSpline(self.uxi, np.eye(self.uxi.size), axis=0)
+            basis = spline(xi)  # (P, nxi)
             out = np.einsum("pj,pjn->pn", basis, cols)
             outside = ((s < self.lo[0] - 1e-9) | (s > self.hi[0] + 1e-9)
                        | (xi < self.lo[1] - 1e-9) | (xi > self.hi[1] + 1e-9))
