@@ -302,8 +302,12 @@ def run() -> None:
     writes is closed when it returns; the compilation cache writes as it compiles), JAX's
     pending effects are waited for (`jax.effects_barrier`), the output streams flushed and the
     process ends with `os._exit`. `FLAPJAX_FULL_EXIT=1` keeps the normal exit. An exception
-    out of `main` (argparse's `--help` and usage errors raise `SystemExit`) exits normally."""
-    rc = main()
+    out of `main` (argparse's `--help` and usage errors raise `SystemExit`) exits normally,
+    but for a reader that closed the pipe (`flapjax ... | head`): status 1, no traceback."""
+    try:
+        rc = main()
+    except BrokenPipeError:
+        os._exit(1)  # (nothing can be written any more, a traceback neither)
     if os.environ.get("FLAPJAX_FULL_EXIT", "") not in ("", "0"):
         sys.exit(rc)
     if "jax" in sys.modules:  # (a command that never loaded JAX has nothing pending)

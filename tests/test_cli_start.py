@@ -160,3 +160,33 @@ def test_bad_cache_folder_warns_in_one_line_and_goes_on(monkeypatch, tmp_path, c
 
 def test_sweep_default_outputs_written_out_in_the_cli():
     assert cli.SWEEP_DEFAULT_OUTPUTS == ",".join(sweeps.DEFAULT_OUTPUTS)
+
+
+@pytest.mark.slow  # four fresh processes, two of them build beam modes: 14 s on 2 cores
+def test_the_console_process_ends_at_once_with_its_output_whole(tmp_path):
+    """`python -m flapjax` ends with `os._exit` after `main` (`cli.run`): its JSON and the
+    table it writes are whole and equal to those of the normal exit (`FLAPJAX_FULL_EXIT=1`),
+    bad input still exits 2 with one line, and a closed pipe ends it with status 1 and no
+    traceback."""
+    def flapjax_(*args, full=False, **kw):
+        env = {**os.environ, "FLAPJAX_NO_CACHE": "1", "FLAPJAX_FULL_EXIT": "1" if full else ""}
+        return subprocess.run([sys.executable, "-m", "flapjax", *args], capture_output=True,
+                              text=True, cwd=ROOT, env=env, timeout=120, **kw)
+
+    runs = {}
+    for full in (False, True):
+        table = tmp_path / f"modes-{full}.csv"
+        out = flapjax_("modes", "schwab2019-air-beam", "--json", "--table", str(table),
+                       full=full)
+        assert out.returncode == 0, out.stderr
+        summary = json.loads(out.stdout.strip().splitlines()[-1])
+        assert summary.pop("table") == str(table)
+        runs[full] = (summary, table.read_text())
+    assert runs[False] == runs[True]
+    assert runs[False][1].count("\n") > 10 and runs[False][0]["natural_frequency_hz"]
+    bad = flapjax_("modes", "schwab2019-air", "--set", "wing.thickness=-1")
+    assert bad.returncode == 2 and bad.stdout == ""
+    assert bad.stderr.count("\n") == 1 and bad.stderr.startswith("flapjax: error:"), bad.stderr
+    closed = subprocess.run(f"{sys.executable} -m flapjax presets --json | head -c 1",
+                            shell=True, capture_output=True, text=True, cwd=ROOT, timeout=120)
+    assert "Traceback" not in closed.stderr, closed.stderr
