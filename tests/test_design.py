@@ -308,3 +308,40 @@ def test_several_starts_find_both_minima_of_a_double_well():
     # a bound exactly, so it is judged by the same KKT residual)
     adam = optimize(problem, J, method="adam", steps=20, initial=[4.5], progress=False)
     assert adam.converged == (adam.kkt["residual"] <= adam.tolerance)
+
+
+@pytest.mark.slow  # two compiles of the merit: 15-20 s on 2 cores
+def test_forward_and_reverse_merit_derivatives_agree():
+    """The optimiser's merit takes its gradients by forward mode for up to
+    `FORWARD_MAX_VARIABLES` design variables and by two pull-backs above: both give the same
+    J, constraint values, merit gradient (with active multipliers) and objective gradient, and
+    the objective's gradient matches central differences (relative step 1e-4: truncation
+    error 3e-7 there, 4e-5 at 1e-3; round-off dominates below 1e-5)."""
+    from flapjax.design import optimizer as opt
+
+    problem = DesignProblem(plain_plate_config(), Spanwise("thickness", (0.0, 0.5, 1.0), 3e-5,
+                                                           5e-4), steps_per_period=32)
+    tip = Objective(lambda ev: 1e6 * jnp.mean(ev.solutions[0].output("tip") ** 2))
+    cons = (Constraint("natural_frequency", lower=25.0, mode=1),
+            Constraint("mass", upper=0.9 * float(problem.base_wing.total_mass)))
+
+    def raw(values):
+        ev = problem.evaluate(values)
+        vals = tuple(jnp.atleast_1d(c.fn(ev)) for c in cons)
+        g = jnp.concatenate([c.violations_of(v) for c, v in zip(cons, vals, strict=True)])
+        return tip.value(ev), g, vals
+
+    v = jnp.asarray([1.2e-4, 0.9e-4, 0.7e-4])
+    args = (v, jnp.asarray([0.3, 0.2]), jnp.asarray(2.0), jnp.asarray(1.7))
+    forward = jax.jit(opt._tangents(raw, -1.0))
+    fwd, rev = forward(*args), jax.jit(opt._pullbacks(raw, -1.0))(*args)
+    for a, b in zip(jax.tree.leaves(fwd), jax.tree.leaves(rev), strict=True):
+        np.testing.assert_allclose(np.asarray(a), np.asarray(b), rtol=1e-9, atol=0)
+    assert np.all(np.abs(np.asarray(fwd[3])) > 0) and np.any(np.asarray(fwd[1]) > -0.3)
+    J = lambda x: forward(x, *args[1:])[0]  # noqa: E731  (no compile of its own)
+    for i in range(3):
+        h = 1e-4 * float(v[i])
+        e = jnp.zeros(3).at[i].set(h)
+        fd = (float(J(v + e)) - float(J(v - e))) / (2 * h)
+        assert float(fwd[4][i]) == pytest.approx(fd, rel=2e-6), i
+    assert problem.parametrisation.size <= opt.FORWARD_MAX_VARIABLES

@@ -43,6 +43,18 @@ whole box changes $J$ by at most $10^{-5} |J_{ref}|$ to first order. `converged`
 constraint (bound, operating point) is active when $\tilde\lambda_i > 0$ or
 $g_i \ge -10\,$`tol`.
 
+**Derivatives.** Every evaluation returns $J$, $g$ and two gradients: the merit's,
+$\nabla_v L = (s/|J_{ref}|)\nabla_v J + \sum_i \tilde\lambda_i \nabla_v g_i$, and the
+objective's own (the sensitivity reported). With up to `FORWARD_MAX_VARIABLES` (8) design
+variables they come from forward mode, the Jacobian of $(J, g)$ by one tangent per variable
+(`jax.jacfwd`), combined with the weights outside it; above, from reverse mode, two pull-backs
+of one forward pass. Both equal to round-off; forward mode skips the transposed program, so it
+compiles in 63-80 % of the time (measured, 2 CPU cores: the paper wing's merit 8.3 -> 5.3 s,
+the rotor strip's 16.6 -> 12.5 s, the resonant rod's 11.1 -> 8.8 s, the rotor with 6 stations
+14.6 -> 10.0 s), while an evaluation costs 0.65-1.25x reverse mode's (paper 1.11 -> 0.72 ms,
+rotor 29.0 -> 29.9 ms, rod, 2 variables, 20.4 -> 25.7 ms, rotor with 6 stations 27.9 -> 32.9
+ms): for the tens to hundreds of evaluations of a study, the compile is the larger cost.
+
 **Several starts.** `starts = N` runs the start (the config's design or `initial`) and N - 1
 Latin-hypercube draws in the box (seeded by `seed`), one after another with the one compiled
 function; every local optimum found is reported (`DesignResult.local_optima`: objective, design,
@@ -251,10 +263,16 @@ def optimize(problem: DesignProblem, objective: Objective, constraints=(), *,
     return result
 
 
+#: up to this many design variables the merit's gradients come from forward mode (module
+#: docstring, "Derivatives")
+FORWARD_MAX_VARIABLES = 8
+
+
 def _compiled_merit(problem, objective, constraints, sign):
-    """One compiled forward pass with two pullbacks that serves every step: the gradient of
-    the merit function (cotangents sign/|J_ref| on J and dM/dg = max(0, lam + mu g) on g) and
-    the objective's own gradient (the sensitivity). It is kept on the problem, so further runs
+    """One compiled function that serves every step: J, g, the gradient of the merit function
+    (weights sign/|J_ref| on J and dM/dg = max(0, lam + mu g) on g) and the objective's own
+    gradient (the sensitivity), by forward mode for up to `FORWARD_MAX_VARIABLES` variables,
+    else by two pull-backs of one forward pass. It is kept on the problem, so further runs
     with the same objective and constraints reuse the compiled function."""
 
     def raw(values):
@@ -269,8 +287,24 @@ def _compiled_merit(problem, objective, constraints, sign):
     key = (id(objective), tuple(id(c) for c in constraints))
     cache = problem.__dict__.setdefault("_compiled", {})
     if key not in cache:  # the objects are kept with it, so their ids stay theirs
-        cache[key] = (top_level_jit(_pullbacks(raw, sign)), objective, constraints)
+        forward = problem.parametrisation.size <= FORWARD_MAX_VARIABLES
+        merit = _tangents(raw, sign) if forward else _pullbacks(raw, sign)
+        cache[key] = (top_level_jit(merit), objective, constraints)
     return cache[key][0]
+
+
+def _tangents(raw, sign):
+    """`_pullbacks`' function by forward mode: the Jacobian of (J, g), one tangent per design
+    variable, then the merit's weights on its rows (module docstring, "Derivatives")."""
+    def evaluate(values, lam, mu, scale):
+        def outputs(v):
+            J, g, vals = raw(v)
+            return (J, g), (J, g, vals)
+
+        (dJ, dg), (J, g, vals) = jax.jacfwd(outputs, has_aux=True)(values)
+        w = jnp.maximum(0.0, lam + mu * g)
+        return J, g, vals, sign / scale * dJ + w @ dg, dJ
+    return evaluate
 
 
 def _pullbacks(raw, sign):
