@@ -318,7 +318,7 @@ def run() -> None:
         except (OSError, ValueError):  # a closed pipe: the normal exit would fail there too
             rc = rc or 1
     logging.shutdown()
-    os._exit(rc if isinstance(rc, int) else 1)
+    os._exit(0 if rc is None else rc if isinstance(rc, int) else 1)  # (as `sys.exit` reads it)
 
 
 def main(argv=None) -> int:
