@@ -24,6 +24,7 @@ from flapjax.design import (
     load_design,
     optimize,
 )
+from flapjax.design import optimizer as opt
 from flapjax.errors import InputError
 from flapjax.presets import PRESETS
 
@@ -317,8 +318,6 @@ def test_forward_and_reverse_merit_derivatives_agree():
     J, constraint values, merit gradient (with active multipliers) and objective gradient, and
     the objective's gradient matches central differences (relative step 1e-4: truncation
     error 3e-7 there, 4e-5 at 1e-3; round-off dominates below 1e-5)."""
-    from flapjax.design import optimizer as opt
-
     problem = DesignProblem(plain_plate_config(), Spanwise("thickness", (0.0, 0.5, 1.0), 3e-5,
                                                            5e-4), steps_per_period=32)
     tip = Objective(lambda ev: 1e6 * jnp.mean(ev.solutions[0].output("tip") ** 2))
