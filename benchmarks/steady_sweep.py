@@ -20,6 +20,7 @@ import equinox as eqx
 import jax
 import jax.numpy as jnp
 import numpy as np
+from scipy.integrate import solve_ivp
 
 import flapjax as fj
 
@@ -46,8 +47,6 @@ def flapjax_sweep(model, steps):
 
 def baseline_point(model, f_hz, a_rad, periods=50, last=10, samples_per_period=64):
     """The paper's model integrated from rest with scipy, FFT of the last `last` periods."""
-    from scipy.integrate import solve_ivp
-
     red = model.reduced()
     wn = float(red.natural_frequency[0])
     zeta = float(red.damping_ratio[0])

@@ -23,7 +23,7 @@ import numpy as np
 import flapjax as fj
 from flapjax.config import build_model
 from flapjax.presets import PRESETS
-from flapjax.sweeps import SWEEP_STEPS, sweep
+from flapjax.sweeps import SWEEP_STEPS, _workers, sweep
 
 sys.path.insert(0, str(Path(__file__).parent))
 from steady_sweep import baseline_point  # noqa: E402
@@ -128,8 +128,6 @@ def main(argv=None):
     base = (time.perf_counter() - t0) / args.baseline_points
     for r in rows:
         r["speedup_vs_scipy"] = r["points_per_s"] * base
-    from flapjax.sweeps import _workers
-
     result = {"baseline_s_per_point": base, "workers": _workers(args.workers), "runs": rows}
     if args.json:
         print(json.dumps(result))
