@@ -88,6 +88,13 @@ class AbstractAero(eqx.Module):
         """(Q, dQ/dq, dQ/dqdot) [(n,), (n, n), (n, n)] where `has_force_jacobian`."""
         raise NotImplementedError
 
+    #: the solvers integrate its vector field with the Runge-Kutta stages in a loop, compiled
+    #: once, instead of unrolled, compiled once per stage (`solve._looped_rk_step`): for
+    #: models whose field is hundreds of operations (`QuasiSteady`), where the unrolled
+    #: stages cost compile time and no run time. Default False: the small fields of the
+    #: normal-drag models fuse across the unrolled stages.
+    stage_loop: ClassVar[bool] = False
+
     def state_rate_bound(self, modes: Modes, kinematics) -> float | None:
         """Largest decay rate of the aerodynamic states [1/s] for the automatic step count of
         the solvers (concrete models only), or None (no states, the default)."""
@@ -824,6 +831,9 @@ class QuasiSteady(AbstractAero):
     #: the strips with the quadrature folded in (`StripSections`), set by `prepare` (the
     #: modal force is then evaluated per strip; per point otherwise)
     strips: StripSections | None = None
+    #: the Runge-Kutta stages in a loop (`AbstractAero.stage_loop`): the strip forces are
+    #: hundreds of operations per stage
+    stage_loop: ClassVar[bool] = True
 
     def __check_init__(self):
         check_leaf("aero.density", self.density)

@@ -336,8 +336,12 @@ def _integrate(field, y0, system, *, steps, periods, solver, adjoint, save_steps
 
 
 def _unrolled_rk(field, y0, system, *, steps, periods, tableau, save_steps):
-    """Fixed-step explicit Runge-Kutta with the stages of `tableau` unrolled, in `lax.scan`."""
-    step = _rk_step(field, system, tableau=tableau, steps=steps)
+    """Fixed-step explicit Runge-Kutta with the stages of `tableau` unrolled, in `lax.scan`;
+    the stages in a loop instead (`_looped_rk_step`) where the force model asks for it
+    (`AbstractAero.stage_loop`)."""
+    looped = getattr(getattr(system, "aero", None), "stage_loop", False)
+    step = (_looped_rk_step if looped else _rk_step)(field, system, tableau=tableau,
+                                                       steps=steps)
 
     def body(y, k):
         y1 = step(k * (1.0 / steps), y)  # tau_k, exactly as k h
@@ -479,15 +483,8 @@ def _stage_step(field, system, *, tableau, steps):
     solve, unrolled -> rolled: 4 plate modes 6.2 -> 3.4 s, 2 beam modes 4.1 -> 2.7 s, the
     rotor `pan2024_dw_a-beam` (6 elements) 6.0 -> 4.0 s, with run times within the machine's
     noise (31 / 29, 56 / 62, 24 / 21 ms) and orbits equal to 1e-15."""
-    c, a, b, used = _tableau_lists(tableau)
-    idx = [i for i, u in enumerate(used) if u]
+    A, B, C = _stage_coefficients(tableau)
     h = 1.0 / steps
-    A = np.zeros((len(idx), len(idx)))
-    for r, i in enumerate(idx):
-        for col, j in enumerate(idx):
-            A[r, col] = a[i - 1][j] if i and j < len(a[i - 1]) else 0.0
-    A, B = jnp.asarray(A), jnp.asarray([b[i] for i in idx])
-    C = jnp.asarray([c[i] for i in idx])
 
     def step(tau, y):
         def stage(r, KY):
@@ -495,11 +492,48 @@ def _stage_step(field, system, *, tableau, steps):
             yi = y + h * jnp.tensordot(A[r], K, axes=1)
             return K.at[r].set(field(tau + C[r] * h, yi, system)), Y.at[r].set(yi)
 
-        zeros = jnp.zeros((len(idx),) + y.shape, y.dtype)
-        K, Y = jax.lax.fori_loop(0, len(idx), stage, (zeros, zeros))
+        zeros = jnp.zeros((B.shape[0],) + y.shape, y.dtype)
+        K, Y = jax.lax.fori_loop(0, B.shape[0], stage, (zeros, zeros))
         return y + h * jnp.tensordot(B, K, axes=1), Y
 
     return step
+
+
+def _looped_rk_step(field, system, *, tableau, steps):
+    """`_rk_step` with the stages in a loop (`lax.fori_loop`), for a state of any pytree (the
+    variational pass's (z, Z)): the same arithmetic as the unrolled stages (equal to
+    round-off), the vector field compiled once instead of once per stage. Measured (2 CPU
+    cores, one process each): the steady solve of the two-way `resonant_wing_model2-beam`
+    with circulation lag (2 modes, 4 lag states, 280 steps, its tangent through the force
+    along every column) compiles in 4.6 s instead of 12.3 s and runs in 736 ms against 747
+    ms, the orbits equal to 1e-15."""
+    A, B, C = _stage_coefficients(tableau)
+    h = 1.0 / steps
+
+    def step(tau, y):
+        def stage(r, K):
+            yi = jax.tree.map(lambda y_, K_: y_ + h * jnp.tensordot(A[r], K_, axes=1), y, K)
+            k = field(tau + C[r] * h, yi, system)
+            return jax.tree.map(lambda K_, k_: K_.at[r].set(k_), K, k)
+
+        zeros = jax.tree.map(lambda y_: jnp.zeros((B.shape[0],) + y_.shape, y_.dtype), y)
+        K = jax.lax.fori_loop(0, B.shape[0], stage, zeros)
+        return jax.tree.map(lambda y_, K_: y_ + h * jnp.tensordot(B, K_, axes=1), y, K)
+
+    return step
+
+
+def _stage_coefficients(tableau):
+    """(A, B, C) of the used stages of an explicit tableau (`_tableau_lists`): A (r, r) the
+    stage weights below the diagonal, B (r,) the solution's, C (r,) the nodes."""
+    c, a, b, used = _tableau_lists(tableau)
+    idx = [i for i, u in enumerate(used) if u]
+    A = np.zeros((len(idx), len(idx)))
+    for r, i in enumerate(idx):
+        for col, j in enumerate(idx):
+            A[r, col] = a[i - 1][j] if i and j < len(a[i - 1]) else 0.0
+    return (jnp.asarray(A), jnp.asarray([b[i] for i in idx]),
+            jnp.asarray([c[i] for i in idx]))
 
 
 def _tableau_lists(tableau):

@@ -529,6 +529,47 @@ def test_unrolled_rk_equals_diffeqsolve(air2):
     np.testing.assert_allclose(ta.z, tb.z, rtol=1e-12, atol=1e-18)
 
 
+@pytest.mark.slow  # the unrolled stages of this field compile for 8-12 s
+@pytest.mark.parametrize("batched", [False, True])
+def test_looped_stages_equal_the_unrolled_stages(batched):
+    """`solve._looped_rk_step` (the stages in a loop, for `QuasiSteady`) against `_rk_step` (the
+    stages unrolled, the normal-drag models' step) on the variational state (z, Z) of the
+    small quasi-steady wing with circulation lag (the tangent through the force along every
+    column): 8 steps from a state of about 1 mm, one lane and a batch of two frequencies; and
+    which step each force model gets."""
+    cfg = resonant_wing_config(2, "beam")
+    cfg["modes"].update(count=2, elements=6)
+    cfg["aero"].update(circulation_lag=True, terms=["translational", "rotational", "added-mass",
+                                                    "suction"])
+    model = build_model(cfg)
+    assert fj.QuasiSteady.stage_loop and not fj.NormalDrag.stage_loop
+    tableau, steps, n2 = diffrax.Tsit5().tableau, 64, model.state_size
+    scale = 1e-3 / float(jnp.max(jnp.abs(model.modes.shape)))
+    z = jnp.asarray(scale * np.random.default_rng(5).standard_normal(n2))
+
+    def steps_of(make, batched):
+        def run(system, z):
+            field = S._batched(S._augmented_field) if batched else S._augmented_field
+            step = make(field, system, tableau=tableau, steps=steps)
+            y = (z.T, jnp.broadcast_to(jnp.eye(n2)[:, :, None], (n2, n2, z.shape[0]))) \
+                if batched else (z, jnp.eye(n2))
+            return jax.lax.scan(lambda y, k: (step(k / steps, y), None), y,
+                                jnp.arange(8.0))[0]
+        return jax.jit(run)
+
+    if batched:
+        models = S.stack_models([with_(model, frequency=f) for f in (40.0, 52.0)])
+        system, y0 = eqx.filter_vmap(lambda m: m.reduced())(models), jnp.stack([z, -z])
+    else:
+        system, y0 = model.reduced(), z
+    a = steps_of(S._looped_rk_step, batched)(system, y0)
+    b = steps_of(S._rk_step, batched)(system, y0)
+    start = y0.T if batched else y0
+    assert float(jnp.max(jnp.abs(b[0] - start))) > 1e-3 * float(jnp.max(jnp.abs(start)))
+    for x, y in zip(a, b, strict=True):
+        np.testing.assert_allclose(x, y, rtol=0, atol=1e-13 * float(jnp.max(jnp.abs(y))))
+
+
 @pytest.mark.slow
 def test_grad_through_nonlinear_newton_by_ift(air2):
     model = eqx.tree_at(lambda m: m.aero, air2, fj.NormalDrag(3.0, 1.22, linearised=False))
