@@ -97,30 +97,44 @@ def _gauss_newton(fit, measured, iterations=4):
     return step(u, measured)[1:]
 
 
+def _replicates(clean, n=50):
+    """`n` synthetic measurements of the truth with 2 % noise (seeded)."""
+    rng = np.random.default_rng(7)
+    return jnp.asarray(clean[None, :] * (1 + NOISE * rng.normal(size=(n, clean.size))))
+
+
+TRUTH = np.array([TRUE_C, TRUE_ZETA])
+
+
 @pytest.mark.slow
 def test_posterior_intervals_cover_the_truth(fit, clean):
     """Coverage over 50 synthetic replicates with known truth: the 90 % posterior intervals of
     C and zeta contain the truth in 80-97 % of them (binomial: with the nominal 90 %, 50
-    replicates fall in that range with probability 0.97). The Gauss-Newton intervals are
-    counted beside."""
-    n = 50
-    rng = np.random.default_rng(7)
-    measured = jnp.asarray(clean[None, :] * (1 + NOISE * rng.normal(size=(n, clean.size))))
+    replicates fall in that range with probability 0.97)."""
+    measured = _replicates(clean)
+    n = measured.shape[0]
     run = make_sampler(fit, draws=150, warmup=120, chains=2)
     keys = jax.random.split(jax.random.key(3), n)
     with jax.numpy_dtype_promotion("standard"):
         theta, div = jax.jit(jax.vmap(run))(keys, measured)
-        gn_theta, gn_se = _gauss_newton(fit, measured)
-    theta, gn_theta, gn_se = np.asarray(theta), np.asarray(gn_theta), np.asarray(gn_se)
-    truth = np.array([TRUE_C, TRUE_ZETA])
+    theta = np.asarray(theta)
     lo = np.quantile(theta, 0.05, axis=(1, 2))  # (n, P)
     hi = np.quantile(theta, 0.95, axis=(1, 2))
-    cover = np.mean((lo <= truth) & (truth <= hi), axis=0)
-    gn_cover = np.mean(np.abs(gn_theta - truth) <= 1.6448536 * gn_se, axis=0)
-    print(f"posterior 90 % coverage C {cover[0]:.3f} zeta {cover[1]:.3f}; Gauss-Newton "
-          f"{gn_cover[0]:.3f} {gn_cover[1]:.3f}; divergences {int(np.sum(div))}")
+    cover = np.mean((lo <= TRUTH) & (TRUTH <= hi), axis=0)
+    print(f"posterior 90 % coverage C {cover[0]:.3f} zeta {cover[1]:.3f}; divergences "
+          f"{int(np.sum(div))}")
     assert np.all((cover >= 0.80) & (cover <= 0.97)), cover
-    assert np.all(gn_cover >= 0.75), gn_cover  # reported beside, not the acceptance
     # the summary of one replicate has the reported fields
     s = summarise(fit, theta[0], div[0], warmup=120).summary["aero.C"]
     assert s["q05"] < s["mean"] < s["q95"]
+
+
+@pytest.mark.slow
+def test_gauss_newton_intervals_cover_the_truth(fit, clean):
+    """The Gauss-Newton 90 % intervals (value +- 1.645 standard errors) of the same 50
+    replicates, reported beside the posterior's: at least 75 % cover the truth (the
+    likelihood is nearly Gaussian at 2 % noise; a separate test, for the 30 s budget)."""
+    gn_theta, gn_se = (np.asarray(a) for a in _gauss_newton(fit, _replicates(clean)))
+    gn_cover = np.mean(np.abs(gn_theta - TRUTH) <= 1.6448536 * gn_se, axis=0)
+    print(f"Gauss-Newton 90 % coverage C {gn_cover[0]:.3f} zeta {gn_cover[1]:.3f}")
+    assert np.all(gn_cover >= 0.75), gn_cover

@@ -504,20 +504,33 @@ def test_affine_orbit_forward_mode_and_batch_equal_plain_ad(air2):
     np.testing.assert_allclose(vg, np.stack(lanes), rtol=1e-9)
 
 
-@pytest.mark.slow
-def test_forward_mode_matches_reverse(air2):
-    def f(C, adjoint):
-        m = with_(air2, C=C)
-        return fj.steady_state(m, adjoint=adjoint).harmonics("gauge", (1, 3))
+def _harmonics_of_C(model, C, adjoint):
+    return fj.steady_state(with_(model, C=C), adjoint=adjoint).harmonics("gauge", (1, 3))
 
+
+@pytest.fixture(scope="module")
+def reverse_harmonic_jacobian(air2):
+    """d(1w, 3w)/dC of the unrolled path by `jax.jacrev` at C = 3, computed once."""
+    return jax.jacrev(lambda c: _harmonics_of_C(air2, c, None))(jnp.asarray(3.0))
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("path", ["unrolled jacfwd", "diffeqsolve ForwardMode jacfwd",
+                                  "diffeqsolve RecursiveCheckpointAdjoint jacrev"])
+def test_forward_mode_matches_reverse(air2, reverse_harmonic_jacobian, path):
+    """d(1w, 3w)/dC by forward mode (and through diffrax.diffeqsolve: ForwardMode for jacfwd,
+    RecursiveCheckpointAdjoint for jacrev) against reverse mode on the unrolled path (one
+    test per path: each compiles its own solve)."""
+    jr = reverse_harmonic_jacobian
     c = jnp.asarray(3.0)
-    jr = jax.jacrev(lambda c: f(c, None))(c)
-    np.testing.assert_allclose(jax.jacfwd(lambda c: f(c, None))(c), jr, rtol=1e-10)
-    # through diffrax.diffeqsolve: ForwardMode for jacfwd, RecursiveCheckpointAdjoint for jacrev
-    np.testing.assert_allclose(jax.jacfwd(lambda c: f(c, diffrax.ForwardMode()))(c), jr,
-                               rtol=1e-10)
-    np.testing.assert_allclose(
-        jax.jacrev(lambda c: f(c, diffrax.RecursiveCheckpointAdjoint()))(c), jr, rtol=1e-10)
+    if path == "unrolled jacfwd":
+        j = jax.jacfwd(lambda c: _harmonics_of_C(air2, c, None))(c)
+    elif path == "diffeqsolve ForwardMode jacfwd":
+        j = jax.jacfwd(lambda c: _harmonics_of_C(air2, c, diffrax.ForwardMode()))(c)
+    else:
+        j = jax.jacrev(lambda c: _harmonics_of_C(air2, c, diffrax.RecursiveCheckpointAdjoint()))(c)
+    assert float(jnp.max(jnp.abs(jr))) > 0
+    np.testing.assert_allclose(j, jr, rtol=1e-10)
 
 
 def test_unrolled_rk_equals_diffeqsolve(air2):
