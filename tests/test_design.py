@@ -332,15 +332,22 @@ def test_forward_and_reverse_merit_derivatives_agree():
 
     v = jnp.asarray([1.2e-4, 0.9e-4, 0.7e-4])
     args = (v, jnp.asarray([0.3, 0.2]), jnp.asarray(2.0), jnp.asarray(1.7))
-    forward = jax.jit(opt._tangents(raw, -1.0))
+    forward = opt._tangents(problem, tip, cons, -1.0)
     fwd, rev = forward(*args), jax.jit(opt._pullbacks(raw, -1.0))(*args)
     for a, b in zip(jax.tree.leaves(fwd), jax.tree.leaves(rev), strict=True):
         np.testing.assert_allclose(np.asarray(a), np.asarray(b), rtol=1e-9, atol=0)
     assert np.all(np.abs(np.asarray(fwd[3])) > 0) and np.any(np.asarray(fwd[1]) > -0.3)
-    J = lambda x: forward(x, *args[1:])[0]  # noqa: E731  (no compile of its own)
+    J = lambda x: forward(x, *args[1:])[0]  # noqa: E731  (the problem's compiled program)
     for i in range(3):
         h = 1e-4 * float(v[i])
         e = jnp.zeros(3).at[i].set(h)
         fd = (float(J(v + e)) - float(J(v - e))) / (2 * h)
         assert float(fwd[4][i]) == pytest.approx(fd, rel=2e-6), i
     assert problem.parametrisation.size <= opt.FORWARD_MAX_VARIABLES
+    # the probe of the same outputs (`values`) runs the same compiled program, whatever the
+    # bounds: one program on the problem
+    programs = len(problem._programs)
+    mass = Objective("mass")
+    assert float(problem.values(v, tip, Objective("natural_frequency", mode=1), mass)[2]) \
+        == pytest.approx(float(fwd[2][1][0]), rel=1e-14)
+    assert len(problem._programs) == programs

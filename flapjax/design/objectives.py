@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import jax.numpy as jnp
+import numpy as np
 
 from ..errors import InputError
 from ..outputs import OUTPUTS, get  # noqa: F401  (design.OUTPUTS is the registry)
@@ -25,7 +26,18 @@ def _output(name, options):
                                   f"[{yu.min():g}, {yu.max():g}] m")
         return jnp.stack([jnp.asarray(out.fn(case, **opts)) for case in ev.cases])
 
+    try:  # the output's identity: objectives and constraints on it share a compiled program
+        fn.key = ("output", name, tuple(sorted(options.items())))
+        hash(fn.key)
+    except TypeError:  # an option without a hash: this function's own identity
+        fn.key = ("function", id(fn))
     return fn
+
+
+def output_key(fn):
+    """What identifies the output function `fn` in `DesignProblem`'s compiled programs: the
+    registry name and options of an output built here, else the function's identity."""
+    return getattr(fn, "key", None) or ("function", id(fn))
 
 
 class Objective:
@@ -53,6 +65,12 @@ class Objective:
     def value(self, ev):
         """The objective in its own units (mean over the operating points)."""
         return jnp.mean(self.fn(ev))
+
+    @staticmethod
+    def reduce(per_point):
+        """`value` from the output's values at the operating points (the mean; applied to
+        the rows of their Jacobian, as the mean is linear)."""
+        return np.mean(np.asarray(per_point), axis=0)
 
     def label(self):
         opts = ", ".join(f"{k}={v}" for k, v in self.options.items())
@@ -87,6 +105,22 @@ class Constraint:
         if self.upper is not None:
             g.append((v - self.upper) / max(abs(self.upper), 1e-30))
         return jnp.concatenate(g)
+
+    def violation_rows(self, value, jacobian):
+        """(`violations_of(value)`, its Jacobian) in numpy, from the output's values at the
+        operating points (P,) and their Jacobian (P, n) along the design variables."""
+        v = np.atleast_1d(np.asarray(value))
+        d = np.asarray(jacobian).reshape(v.shape[0], -1)
+        g, dg = [], []
+        if self.lower is not None:
+            s = max(abs(self.lower), 1e-30)
+            g.append((self.lower - v) / s)
+            dg.append(-d / s)
+        if self.upper is not None:
+            s = max(abs(self.upper), 1e-30)
+            g.append((v - self.upper) / s)
+            dg.append(d / s)
+        return np.concatenate(g), np.concatenate(dg)
 
     def label(self):
         opts = ", ".join(f"{k}={v}" for k, v in self.options.items())

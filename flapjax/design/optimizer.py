@@ -54,6 +54,12 @@ the rotor strip's 16.6 -> 12.5 s, the resonant rod's 11.1 -> 8.8 s, the rotor wi
 14.6 -> 10.0 s), while an evaluation costs 0.65-1.25x reverse mode's (paper 1.11 -> 0.72 ms,
 rotor 29.0 -> 29.9 ms, rod, 2 variables, 20.4 -> 25.7 ms, rotor with 6 stations 27.9 -> 32.9
 ms): for the tens to hundreds of evaluations of a study, the compile is the larger cost.
+The forward-mode program is the problem's program of the outputs (`DesignProblem.outputs`:
+the objective's and the constraints' values at each operating point and their Jacobians),
+and the mean over the points, the normalised violations and the weights are applied to its
+rows in numpy: the bounds are not compiled in, and `DesignProblem.values` of the same outputs
+(a probe before a study) runs the same program (notebook 06's rotor: its probe and its study
+compiled 5-6 s less in one process than with two programs).
 
 **Several starts.** `starts = N` runs the start (the config's design or `initial`) and N - 1
 Latin-hypercube draws in the box (seeded by `seed`), one after another with the one compiled
@@ -79,7 +85,7 @@ import scipy.optimize
 from .._compile import top_level_jit
 from ..errors import InputError, SolveError
 from .objectives import Objective
-from .problem import DesignProblem
+from .problem import FORWARD_MAX_VARIABLES, DesignProblem
 
 METHODS = ("auto", "lbfgsb", "adam")
 #: "auto" uses L-BFGS-B up to this many design variables, Adam above
@@ -263,17 +269,17 @@ def optimize(problem: DesignProblem, objective: Objective, constraints=(), *,
     return result
 
 
-#: up to this many design variables the merit's gradients come from forward mode (module
-#: docstring, "Derivatives")
-FORWARD_MAX_VARIABLES = 8
-
-
 def _compiled_merit(problem, objective, constraints, sign):
-    """One compiled function that serves every step: J, g, the gradient of the merit function
-    (weights sign/|J_ref| on J and dM/dg = max(0, lam + mu g) on g) and the objective's own
-    gradient (the sensitivity), by forward mode for up to `FORWARD_MAX_VARIABLES` variables,
-    else by two pull-backs of one forward pass. It is kept on the problem, so further runs
-    with the same objective and constraints reuse the compiled function."""
+    """One function that serves every step: J, g, the gradient of the merit function (weights
+    sign/|J_ref| on J and dM/dg = max(0, lam + mu g) on g) and the objective's own gradient
+    (the sensitivity). With up to `FORWARD_MAX_VARIABLES` variables, the problem's compiled
+    program of the outputs and their forward-mode Jacobian (`DesignProblem.outputs`, the one
+    `DesignProblem.values` runs: a probe of the same outputs before the study compiles it),
+    weighted in numpy (`_tangents`); else one compiled function of two pull-backs of one
+    forward pass, kept on the problem, so further runs with the same objective and
+    constraints reuse it."""
+    if problem.parametrisation.size <= FORWARD_MAX_VARIABLES:
+        return _tangents(problem, objective, constraints, sign)
 
     def raw(values):
         ev = problem.evaluate(values)
@@ -287,23 +293,30 @@ def _compiled_merit(problem, objective, constraints, sign):
     key = (id(objective), tuple(id(c) for c in constraints))
     cache = problem.__dict__.setdefault("_compiled", {})
     if key not in cache:  # the objects are kept with it, so their ids stay theirs
-        forward = problem.parametrisation.size <= FORWARD_MAX_VARIABLES
-        merit = _tangents(raw, sign) if forward else _pullbacks(raw, sign)
-        cache[key] = (top_level_jit(merit), objective, constraints)
+        cache[key] = (top_level_jit(_pullbacks(raw, sign)), objective, constraints)
     return cache[key][0]
 
 
-def _tangents(raw, sign):
-    """`_pullbacks`' function by forward mode: the Jacobian of (J, g), one tangent per design
-    variable, then the merit's weights on its rows (module docstring, "Derivatives")."""
-    def evaluate(values, lam, mu, scale):
-        def outputs(v):
-            J, g, vals = raw(v)
-            return (J, g), (J, g, vals)
+def _tangents(problem, objective, constraints, sign):
+    """`_pullbacks`' function by forward mode: the outputs' values and Jacobians from the
+    problem's compiled program (`DesignProblem.outputs`, one tangent per design variable),
+    the objective's mean over the operating points, the constraints' normalised violations
+    and the merit's weights on their rows in numpy (module docstring, "Derivatives"). The
+    bounds are not compiled in: studies with other bounds on the same outputs reuse the
+    program."""
+    fns = (objective.fn, *(c.fn for c in constraints))
 
-        (dJ, dg), (J, g, vals) = jax.jacfwd(outputs, has_aux=True)(values)
-        w = jnp.maximum(0.0, lam + mu * g)
-        return J, g, vals, sign / scale * dJ + w @ dg, dJ
+    def evaluate(values, lam, mu, scale):
+        vals, jacs = problem.outputs(values, *fns)
+        vals = tuple(np.asarray(v) for v in vals)
+        J, dJ = objective.reduce(vals[0]), objective.reduce(jacs[0])
+        rows = [c.violation_rows(v, d) for c, v, d in zip(constraints, vals[1:], jacs[1:],
+                                                          strict=True)]
+        n = dJ.shape[-1]
+        g = np.concatenate([r[0] for r in rows]) if rows else np.zeros(0)
+        dg = np.concatenate([r[1] for r in rows]) if rows else np.zeros((0, n))
+        w = np.maximum(0.0, np.asarray(lam) + float(mu) * g)
+        return J, g, vals[1:], sign / float(scale) * dJ + w @ dg, dJ
     return evaluate
 
 

@@ -15,7 +15,12 @@ from ..errors import InputError
 from ..model import FlappingWing
 from ..outputs import Case
 from ..solve import steady_state
+from .objectives import output_key
 from .parametrisation import _on_stations
+
+#: up to this many design variables the design's derivatives come from forward mode, one
+#: tangent per variable (`DesignProblem.outputs`; `optimizer` module docstring, "Derivatives")
+FORWARD_MAX_VARIABLES = 8
 
 
 class Evaluation:
@@ -134,18 +139,38 @@ class DesignProblem:
     def values(self, values, *objectives) -> tuple:
         """The values of `objectives` (`Objective`s) at the design `values` (SI, as
         `initial()`), as a tuple of scalar arrays: `Objective.value(evaluate(values))`,
-        compiled once per set of objectives and kept on the problem, so that calls at other
-        designs reuse it (a top-level compile, `flapjax._compile.top_level_jit`; a call inside
-        a caller's trace is traced with it)."""
+        from the problem's compiled program of these outputs (`outputs`): with up to
+        `FORWARD_MAX_VARIABLES` design variables the program `optimize` runs for an
+        objective and constraints on the same outputs (in any order), so a probe before a
+        study does not compile twice."""
         if not objectives:
             raise InputError("DesignProblem.values needs at least one Objective")
-        key = tuple(id(o) for o in objectives)
-        cache = self.__dict__.setdefault("_values", {})
-        if key not in cache:  # the objects are kept with it, so their ids stay theirs
-            def fn(v):
-                ev = self.evaluate(v)  # one evaluation (one solve) for all of them
-                return tuple(o.value(ev) for o in objectives)
+        per_point, _ = self.outputs(values, *(o.fn for o in objectives))
+        return tuple(jnp.asarray(o.reduce(v)) for o, v in zip(objectives, per_point,
+                                                              strict=True))
 
-            fn = top_level_jit(fn)
-            cache[key] = (fn, objectives)
+    def outputs(self, values, *fns) -> tuple:
+        """(values, Jacobians) of the output functions `fns` (`Evaluation` -> one value per
+        operating point, as `Objective.fn` and `Constraint.fn`) at the design `values`: a
+        tuple of (P,) arrays, and with up to `FORWARD_MAX_VARIABLES` design variables a
+        tuple of their (P, n) Jacobians by forward mode (one tangent per variable), else
+        None. Compiled once per set of outputs (identified by registry name and options,
+        `objectives.output_key`) and kept on the problem: every later call at other designs,
+        from `values` or from `optimize`, reuses it (a top-level compile,
+        `flapjax._compile.top_level_jit`)."""
+        key = tuple(output_key(f) for f in fns)
+        cache = self.__dict__.setdefault("_programs", {})
+        if key not in cache:  # the functions are kept with it, so their ids stay theirs
+            def per_point(v):
+                ev = self.evaluate(v)  # one evaluation (one solve) for all of them
+                return tuple(jnp.atleast_1d(f(ev)) for f in fns)
+
+            if self.parametrisation.size <= FORWARD_MAX_VARIABLES:
+                def program(v):
+                    jac, out = jax.jacfwd(lambda v: (per_point(v),) * 2, has_aux=True)(v)
+                    return out, jac
+            else:
+                def program(v):
+                    return per_point(v), None
+            cache[key] = (top_level_jit(program), fns)
         return cache[key][0](jnp.asarray(values, dtype=jnp.float64))
