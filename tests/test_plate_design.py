@@ -36,13 +36,15 @@ import jax.numpy as jnp
 
 obj = Objective("harmonic", sensor="gauge", order=1)
 v0 = jnp.asarray(problem.initial())
-f = jax.jit(lambda v: obj.value(problem.evaluate(v)))
-g = [float(x) for x in jax.grad(f)(v0)]
+# one compiled program: the gradient, and the values for the differences (a compile of the
+# plain objective less, 4 s of the test)
+vg = jax.jit(jax.value_and_grad(lambda v: obj.value(problem.evaluate(v))))
+g = [float(x) for x in vg(v0)[1]]
 fd = []
 for i in range(2):
     h = 1e-4 * float(v0[i])
     e = jnp.zeros(2).at[i].set(h)
-    fd.append((float(f(v0 + e)) - float(f(v0 - e))) / (2 * h))
+    fd.append((float(vg(v0 + e)[0]) - float(vg(v0 - e)[0])) / (2 * h))
 print(json.dumps({"grad": g, "fd": fd}))
 """
 
