@@ -68,9 +68,16 @@ class Objective:
 
     @staticmethod
     def reduce(per_point):
-        """`value` from the output's values at the operating points (the mean; applied to
-        the rows of their Jacobian, as the mean is linear)."""
-        return np.mean(np.asarray(per_point), axis=0)
+        """`value` from the output's values at the operating points, (P,) or (P, k): their
+        mean over every entry, as `value`."""
+        return np.mean(np.asarray(per_point))
+
+    @staticmethod
+    def reduce_jacobian(jacobian):
+        """The derivative of `reduce` from the values' Jacobian (P[, k], n): the mean of its
+        rows, (n,) (the mean is linear)."""
+        j = np.asarray(jacobian)
+        return j.reshape(-1, j.shape[-1]).mean(axis=0)
 
     def label(self):
         opts = ", ".join(f"{k}={v}" for k, v in self.options.items())
@@ -109,8 +116,8 @@ class Constraint:
     def violation_rows(self, value, jacobian):
         """(`violations_of(value)`, its Jacobian) in numpy, from the output's values at the
         operating points (P,) and their Jacobian (P, n) along the design variables."""
-        v = np.atleast_1d(np.asarray(value))
-        d = np.asarray(jacobian).reshape(v.shape[0], -1)
+        v = np.asarray(value).ravel()
+        d = np.asarray(jacobian).reshape(v.size, -1)
         g, dg = [], []
         if self.lower is not None:
             s = max(abs(self.lower), 1e-30)

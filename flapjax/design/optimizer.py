@@ -309,7 +309,7 @@ def _tangents(problem, objective, constraints, sign):
     def evaluate(values, lam, mu, scale):
         vals, jacs = problem.outputs(values, *fns)
         vals = tuple(np.asarray(v) for v in vals)
-        J, dJ = objective.reduce(vals[0]), objective.reduce(jacs[0])
+        J, dJ = objective.reduce(vals[0]), objective.reduce_jacobian(jacs[0])
         rows = [c.violation_rows(v, d) for c, v, d in zip(constraints, vals[1:], jacs[1:],
                                                           strict=True)]
         n = dJ.shape[-1]

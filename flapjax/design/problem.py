@@ -146,8 +146,7 @@ class DesignProblem:
         if not objectives:
             raise InputError("DesignProblem.values needs at least one Objective")
         per_point, _ = self.outputs(values, *(o.fn for o in objectives))
-        return tuple(jnp.asarray(o.reduce(v)) for o, v in zip(objectives, per_point,
-                                                              strict=True))
+        return tuple(jnp.mean(v) for v in per_point)  # `Objective.value`: the mean
 
     def outputs(self, values, *fns) -> tuple:
         """(values, Jacobians) of the output functions `fns` (`Evaluation` -> one value per
