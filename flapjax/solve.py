@@ -58,6 +58,8 @@ import dataclasses
 import enum
 import functools
 import math
+import os
+from concurrent.futures import ThreadPoolExecutor
 from fractions import Fraction
 
 import diffrax
@@ -69,7 +71,7 @@ from jaxtyping import Array, Bool, Complex, Float, Int
 
 from . import limits
 from ._checks import concrete
-from ._compile import top_level_jit
+from ._compile import top_level, top_level_jit
 from .aero import materialised_angle_functions
 from .errors import InputError
 from .model import FlappingWing
@@ -1095,8 +1097,71 @@ def _steady(model, *, steps_per_period, solver, adjoint, max_newton, rtol, throw
         steps_per_period = auto_steps(model)
     steps = _check_steps(probe, steps_per_period)
     solver = default_solver() if solver is None else solver
-    return _steady_core(model, steps=steps, solver=solver, adjoint=adjoint,
-                        max_newton=max_newton, rtol=rtol, throw=throw, batched=batched)
+    kwargs = dict(steps=steps, solver=solver, adjoint=adjoint, max_newton=max_newton,
+                  rtol=rtol, throw=throw)
+    if batched and top_level():
+        threads = _lane_threads(_batch_size(model))
+        if threads > 1 and _stage_parallel(jax.eval_shape(lambda m: m.reduced(), probe),
+                                           solver, adjoint, steps):
+            return _threaded_lanes(model, threads, **kwargs)
+    return _steady_core(model, batched=batched, **kwargs)
+
+
+#: a quasi-steady batch at the top level is shared among threads with at least this many lanes
+#: each (`_threaded_lanes`)
+MIN_LANES_PER_THREAD = 2
+
+
+#: the group shapes and settings `_threaded_lanes` has compiled in this process
+_COMPILED_GROUPS: set = set()
+
+
+def _lane_threads(batch: int) -> int:
+    """Threads for a batch of `batch` quasi-steady lanes: the cores this process may use, at
+    most one per `MIN_LANES_PER_THREAD` lanes."""
+    try:
+        cores = len(os.sched_getaffinity(0))
+    except AttributeError:  # not on Linux
+        cores = os.cpu_count() or 1
+    return max(1, min(cores, batch // MIN_LANES_PER_THREAD))
+
+
+def _threaded_lanes(model, threads, **kwargs):
+    """`_steady_core` of a batch of quasi-steady lanes (`_mapped_lanes`, a loop over single
+    solves) in `threads` contiguous groups, one compiled call per group in its own thread:
+    XLA releases the GIL and each call's loop runs on one core, so on `threads` cores the
+    batch takes about 1/`threads` of the time. Each group continues along its own lanes (its
+    first lane starts from rest); the groups have one shape (the last padded by repeating its
+    last lane), so one compile serves them, and the result is the batch in its order. The
+    first call of a shape runs its first group alone, then the others: calls that miss JAX's
+    cache together compile together (measured: 1.5 s more than one compile, 2 cores)."""
+    size = _batch_size(model)
+    per = -(-size // threads)
+    # the groups and the result are cut and joined in numpy: as eager JAX operations each leaf
+    # shape would compile its own gather and concatenation (1-2 s on a first call)
+    host = jax.tree.map(lambda x: np.asarray(x) if eqx.is_array(x) else x, model)
+    parts = [jax.tree.map(lambda x, i=i: jnp.asarray(x[np.minimum(
+        np.arange(i * per, (i + 1) * per), size - 1)]) if isinstance(x, np.ndarray) else x,
+        host) for i in range(threads)]
+
+    def group(part):
+        return _steady_core(part, batched=True, **kwargs)
+
+    try:
+        key = (jax.tree.structure(parts[0]), tuple(
+            (x.shape, x.dtype) for x in jax.tree.leaves(parts[0]) if eqx.is_array(x)),
+            tuple(sorted(kwargs.items())))
+        compiled = key in _COMPILED_GROUPS
+    except TypeError:  # a setting without a hash: as a first call
+        key, compiled = None, False
+    first = [] if compiled else [group(parts[0])]
+    if key is not None:
+        _COMPILED_GROUPS.add(key)
+    with ThreadPoolExecutor(threads, thread_name_prefix="flapjax-lanes") as pool:
+        parts = first + list(pool.map(group, parts[len(first):]))
+    return jax.tree.map(lambda *xs: jnp.asarray(np.concatenate([np.asarray(x) for x in xs])
+                                                [:size]) if eqx.is_array(xs[0]) else xs[0],
+                        *parts)
 
 
 def _stage_parallel(system, solver, adjoint, steps) -> bool:

@@ -423,6 +423,29 @@ def test_quasisteady_batch_equals_single_solves():
         np.testing.assert_allclose(batch.output("tip")[k], one.output("tip"), rtol=1e-12)
 
 
+def test_quasisteady_batch_in_threads_equals_single_solves(monkeypatch):
+    """At the top level a quasi-steady batch is shared among threads (`solve._threaded_lanes`)
+    in contiguous groups of one shape, the last padded: 5 lanes in 2 groups of 3 against
+    single solves, lane by lane and in order (the orbit, the multipliers, the status)."""
+    model = _small_quasisteady()
+    freqs = (47.0, 47.5, 48.0, 48.5, 49.0)
+    calls, threaded = [], S._threaded_lanes
+    monkeypatch.setattr(S, "_lane_threads", lambda n: 2)
+    monkeypatch.setattr(S, "_threaded_lanes",
+                        lambda m, t, **kw: calls.append(t) or threaded(m, t, **kw))
+    batch = fj.steady_state_batch(fj.stack_models([with_(model, frequency=f) for f in freqs]),
+                                  steps_per_period=64)
+    assert calls == [2] and batch.batched
+    assert batch.z.shape[0] == 5 and batch.status.shape == (5,) and batch.t.shape[0] == 5
+    for k, f in enumerate(freqs):
+        one = fj.steady_state(with_(model, frequency=f), steps_per_period=64, throw=False)
+        np.testing.assert_allclose(batch.z[k], one.z, rtol=0,
+                                   atol=1e-13 * float(jnp.max(jnp.abs(one.z))))
+        np.testing.assert_allclose(batch.multipliers[k], one.multipliers, rtol=0, atol=1e-10)
+        assert int(batch.status[k]) == int(one.status)
+        assert float(batch.model.kinematics.frequency[k]) == f  # in order
+
+
 def _reference_affine_h13(model, steps=128):
     """1w, 3w gauge strain of an affine model's orbit by plain AD through the discrete flow
     map: M = jacfwd of the one-period map, z0 = (I - M)^-1 Phi(0), the orbit a pass from z0
