@@ -44,6 +44,8 @@ settings.register_profile("long", max_examples=int(os.environ.get("FLAPJAX_FUZZ_
 #: the default set, or is a second instance of one (another kinematics, another layer); CI
 #: runs them all (`python -m pytest -m slow`).
 SLOW_IN_CI_ONLY = {
+    # the plate instance (7-9 s); the beam instance of the same reference stays in the default
+    "test_qs_numpy_reference.py::test_vector_field_equals_the_numpy_reference[resonant_wing_model2]",
     "test_calibrate.py::test_fit_gradients_match_finite_differences",
     "test_references.py::test_loads_series_and_energy_balance_against_numpy",
     "test_references.py::test_beam_matrices_match_a_numpy_assembly[patch]",
