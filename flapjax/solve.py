@@ -72,7 +72,7 @@ from jaxtyping import Array, Bool, Complex, Float, Int
 from . import limits
 from ._checks import concrete
 from ._compile import top_level, top_level_jit
-from .aero import materialised_angle_functions
+from .aero import QuasiSteady, materialised_angle_functions
 from .errors import InputError
 from .model import FlappingWing
 from .signal import peak_to_peak
@@ -1099,7 +1099,9 @@ def _steady(model, *, steps_per_period, solver, adjoint, max_newton, rtol, throw
     solver = default_solver() if solver is None else solver
     kwargs = dict(steps=steps, solver=solver, adjoint=adjoint, max_newton=max_newton,
                   rtol=rtol, throw=throw)
-    if batched and top_level():
+    # (quasi-steady first: the shapes of `reduced()` cost a trace, 7 ms, which a normal-drag
+    # batch of a few ms should not pay)
+    if batched and isinstance(probe.aero, QuasiSteady) and top_level():
         threads = _lane_threads(_batch_size(model))
         if threads > 1 and _stage_parallel(jax.eval_shape(lambda m: m.reduced(), probe),
                                            solver, adjoint, steps):
