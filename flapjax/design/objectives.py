@@ -26,11 +26,12 @@ def _output(name, options):
                                   f"[{yu.min():g}, {yu.max():g}] m")
         return jnp.stack([jnp.asarray(out.fn(case, **opts)) for case in ev.cases])
 
+    key = ("output", name, tuple(sorted(options.items())))
     try:  # the output's identity: objectives and constraints on it share a compiled program
-        fn.key = ("output", name, tuple(sorted(options.items())))
-        hash(fn.key)
-    except TypeError:  # an option without a hash: this function's own identity
-        fn.key = ("function", id(fn))
+        hash(key)
+        fn.key = key
+    except TypeError:  # an option without a hash: the function's own (`output_key`)
+        pass
     return fn
 
 
